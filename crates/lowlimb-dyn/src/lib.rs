@@ -1,1 +1,432 @@
+//! # lowlimb-dyn: the planar 7-segment lower-limb skeleton
+//!
+//! The skeleton of the paper (Wang et al., section 2.2, Eq. 5-17 and 22, Appendix A; Table 1):
+//! trunk, two thighs, two shanks and two feet in the sagittal plane, 9 generalised coordinates,
+//! and the Lagrangian equations of motion
+//!
+//! ```text
+//! D(q) q'' + C(q, q') q' + G(q) = Q        (paper Eq. 17 / 22)
+//! ```
+//!
+//! with `Q` the generalised forces of muscles, contact and passive joint structures.
+//!
+//! * [`Skeleton`]: the trait a skeleton model implements (mass matrix, velocity-product and
+//!   gravity terms, kinematics of any body-fixed point with its Jacobian, passive joint moments,
+//!   energies).
+//! * [`SevenSegment`]: the paper's model with [`BodyParams::paper_default`] (70 kg).
+//!
+//! ## Coordinates and signs
+//! `q = [hip_x, hip_y, trunk_angle, hip_flexion_r, knee_flexion_r, ankle_dorsiflexion_r,
+//! hip_flexion_l, knee_flexion_l, ankle_dorsiflexion_l]` ([`COORDINATE_NAMES`]):
+//! * `hip_x`, `hip_y` (m): the hip joint in the world, `x` forward (walking direction), `y` up,
+//!   ground at `y = 0` for the contact model.
+//! * `trunk_angle` (rad): absolute, counter-clockwise positive = leaning **backward**; 0 upright.
+//! * Joint angles (rad) are the clinical angles: hip flexion +, knee flexion +, ankle
+//!   dorsiflexion +; all zero is upright standing with the feet flat. Absolute segment angles
+//!   (counter-clockwise) follow as thigh = trunk + hip, shank = thigh - knee, foot = shank + ankle.
+//!   This differs from the paper's Appendix, which uses absolute segment angles from the vertical
+//!   and the top of the trunk as reference point; the dynamics are the same (docs/model.md).
+//!
+//! Because the joint coordinates are relative joint angles, a joint moment `M` (N m) about joint
+//! `j` is simply the generalised force `Q_j = M`.
+//!
+//! ## Exact derivatives
+//! Every method is generic over [`Scalar`] (f64 or a `num-dual` number).
+//!
+//! ```
+//! use lowlimb_dyn::{SevenSegment, Skeleton, BodyParams};
+//! let model = SevenSegment::paper_default();
+//! assert!((model.total_mass_kg() - 70.0).abs() < 1e-9);
+//! let q = model.standing_pose();
+//! let mut tau = vec![0.0; 9];
+//! model.bias_forces(&q, &[0.0; 9], &mut tau); // gravity only: G(q)
+//! assert!((tau[1] - 70.0 * 9.81).abs() < 1e-9); // vertical generalised force = body weight
+//! ```
 
+mod error;
+mod kinematics;
+mod params;
+
+pub use error::SkeletonError;
+pub use kinematics::{BodyState, PointKinematics};
+pub use params::{table1, winter, BodyParams, PassiveJointParams, SegmentParams, SoleGeometry};
+
+use num_dual::DualNum;
+
+/// The scalar type all physics is written over: `f64` or any `num-dual` dual number.
+pub trait Scalar: DualNum<Primitive = f64> + Copy {}
+impl<T: DualNum<Primitive = f64> + Copy> Scalar for T {}
+
+/// Number of generalised coordinates of [`SevenSegment`].
+pub const N_DOF: usize = 9;
+
+/// Names of the generalised coordinates of [`SevenSegment`], in order.
+pub const COORDINATE_NAMES: [&str; N_DOF] = [
+    "hip_x",
+    "hip_y",
+    "trunk_angle",
+    "hip_flexion_r",
+    "knee_flexion_r",
+    "ankle_dorsiflexion_r",
+    "hip_flexion_l",
+    "knee_flexion_l",
+    "ankle_dorsiflexion_l",
+];
+
+/// Bodies of [`SevenSegment`], usable as indices into [`Skeleton::body_states`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Body {
+    /// Head-arms-trunk.
+    Trunk = 0,
+    /// Right thigh.
+    ThighR = 1,
+    /// Right shank.
+    ShankR = 2,
+    /// Right foot.
+    FootR = 3,
+    /// Left thigh.
+    ThighL = 4,
+    /// Left shank.
+    ShankL = 5,
+    /// Left foot.
+    FootL = 6,
+}
+
+/// Names of the bodies, in [`Body`] order.
+pub const BODY_NAMES: [&str; 7] = [
+    "trunk", "thigh_r", "shank_r", "foot_r", "thigh_l", "shank_l", "foot_l",
+];
+
+/// Standard gravity (m/s^2), Earth.
+pub const EARTH_GRAVITY: f64 = 9.81;
+/// Lunar surface gravity (m/s^2), as used by the paper's low-gravity case.
+pub const MOON_GRAVITY: f64 = 1.62;
+/// Martian surface gravity (m/s^2).
+pub const MARS_GRAVITY: f64 = 3.71;
+
+/// A planar multibody skeleton in minimal coordinates.
+///
+/// Required methods compute the kinematics of every body and the inertial data; the equations of
+/// motion are provided from them (paper Eq. 9-17): `D = sum_b m_b J_b^T J_b + I_b a_b^T a_b`,
+/// `C q' + G = sum_b J_b^T m_b (J_b' q' + g e_y)` with `J_b` the CM Jacobian and `a_b` the
+/// angle row of body `b`.
+pub trait Skeleton {
+    /// Number of generalised coordinates.
+    fn n_dof(&self) -> usize;
+    /// Names of the generalised coordinates.
+    fn coordinate_names(&self) -> Vec<String>;
+    /// Names of the bodies.
+    fn body_names(&self) -> Vec<String>;
+    /// Gravitational acceleration (m/s^2, acting along -y).
+    fn gravity_m_s2(&self) -> f64;
+    /// Mass (kg), CM in the body frame (m) and moment of inertia about the CM (kg m^2) of body `b`.
+    fn body_inertia(&self, b: usize) -> (f64, [f64; 2], f64);
+    /// Kinematic state of every body at `(q, q')`.
+    fn body_states<D: Scalar>(&self, q: &[D], qd: &[D]) -> Vec<BodyState<D>>;
+    /// Passive joint moments as generalised forces (N m), added to `out`.
+    fn add_passive_forces<D: Scalar>(&self, q: &[D], qd: &[D], out: &mut [D]);
+
+    /// Total mass (kg).
+    fn total_mass_kg(&self) -> f64 {
+        (0..self.body_names().len())
+            .map(|b| self.body_inertia(b).0)
+            .sum()
+    }
+
+    /// Mass matrix `D(q)` (paper Eq. 9-10), row-major `n x n`, into `out`.
+    fn mass_matrix<D: Scalar>(&self, q: &[D], out: &mut [D]) {
+        let n = self.n_dof();
+        let zero = vec![D::from(0.0); n];
+        for o in out.iter_mut() {
+            *o = D::from(0.0);
+        }
+        for (b, st) in self.body_states(q, &zero).iter().enumerate() {
+            let (m, com, inertia) = self.body_inertia(b);
+            let p = st.point(com);
+            for i in 0..n {
+                let (jxi, jyi) = (p.jacobian[0][i], p.jacobian[1][i]);
+                let ai = st.angle_jacobian[i];
+                for j in 0..n {
+                    out[i * n + j] += (jxi * p.jacobian[0][j] + jyi * p.jacobian[1][j]) * m
+                        + D::from(inertia * ai * st.angle_jacobian[j]);
+                }
+            }
+        }
+    }
+
+    /// Velocity-product and gravity terms `C(q, q') q' + G(q)` (paper Eq. 15-17), into `out`.
+    fn bias_forces<D: Scalar>(&self, q: &[D], qd: &[D], out: &mut [D]) {
+        let g = self.gravity_m_s2();
+        for o in out.iter_mut() {
+            *o = D::from(0.0);
+        }
+        for (b, st) in self.body_states(q, qd).iter().enumerate() {
+            let (m, com, _) = self.body_inertia(b);
+            let p = st.point(com);
+            let fx = p.bias_acceleration[0] * m;
+            let fy = (p.bias_acceleration[1] + g) * m;
+            for (o, (jx, jy)) in out.iter_mut().zip(p.jacobian[0].iter().zip(&p.jacobian[1])) {
+                *o += *jx * fx + *jy * fy;
+            }
+        }
+    }
+
+    /// Residual of the equations of motion, `D q'' + C q' + G - Q_passive - applied` (N or N m),
+    /// into `out`; `applied` are the other generalised forces (muscles, contact).
+    fn dynamics_residual<D: Scalar>(
+        &self,
+        q: &[D],
+        qd: &[D],
+        qdd: &[D],
+        applied: &[D],
+        out: &mut [D],
+    ) {
+        let n = self.n_dof();
+        let mut m = vec![D::from(0.0); n * n];
+        self.mass_matrix(q, &mut m);
+        self.bias_forces(q, qd, out);
+        let mut passive = vec![D::from(0.0); n];
+        self.add_passive_forces(q, qd, &mut passive);
+        for i in 0..n {
+            let mut acc = D::from(0.0);
+            for j in 0..n {
+                acc += m[i * n + j] * qdd[j];
+            }
+            out[i] += acc - passive[i] - applied[i];
+        }
+    }
+
+    /// Accelerations `q'' = D^-1 (Q_passive + applied - C q' - G)` in f64 (Cholesky of `D`).
+    fn forward_dynamics(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        applied: &[f64],
+    ) -> Result<Vec<f64>, SkeletonError> {
+        let n = self.n_dof();
+        for (field, v) in [("q", q), ("qd", qd), ("applied", applied)] {
+            if v.len() != n {
+                return Err(SkeletonError::Dimension {
+                    field,
+                    expected: n,
+                    got: v.len(),
+                });
+            }
+        }
+        let mut m = vec![0.0; n * n];
+        self.mass_matrix(q, &mut m);
+        let mut rhs = vec![0.0; n];
+        self.bias_forces(q, qd, &mut rhs);
+        let mut passive = vec![0.0; n];
+        self.add_passive_forces(q, qd, &mut passive);
+        let b =
+            nalgebra::DVector::from_iterator(n, (0..n).map(|i| passive[i] + applied[i] - rhs[i]));
+        let chol = nalgebra::DMatrix::from_row_slice(n, n, &m)
+            .cholesky()
+            .ok_or(SkeletonError::Singular)?;
+        let x = chol.solve(&b);
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err(SkeletonError::Singular);
+        }
+        Ok(x.iter().copied().collect())
+    }
+
+    /// Kinetic energy `1/2 sum_b (m_b |v_b|^2 + I_b w_b^2)` (J), paper Eq. 9-10.
+    fn kinetic_energy<D: Scalar>(&self, q: &[D], qd: &[D]) -> D {
+        let mut k = D::from(0.0);
+        for (b, st) in self.body_states(q, qd).iter().enumerate() {
+            let (m, com, inertia) = self.body_inertia(b);
+            let v = st.point(com).velocity;
+            k += (v[0] * v[0] + v[1] * v[1]) * (0.5 * m)
+                + st.angular_velocity * st.angular_velocity * (0.5 * inertia);
+        }
+        k
+    }
+
+    /// Gravitational potential energy `sum_b m_b g y_b` (J), paper Eq. 11-12.
+    fn potential_energy<D: Scalar>(&self, q: &[D]) -> D {
+        let zero = vec![D::from(0.0); self.n_dof()];
+        let g = self.gravity_m_s2();
+        let mut v = D::from(0.0);
+        for (b, st) in self.body_states(q, &zero).iter().enumerate() {
+            let (m, com, _) = self.body_inertia(b);
+            v += st.point(com).position[1] * (m * g);
+        }
+        v
+    }
+}
+
+/// The paper's 7-segment model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SevenSegment {
+    body: BodyParams,
+    passive: PassiveJointParams,
+    gravity: f64,
+}
+
+impl SevenSegment {
+    /// Builds a model; every parameter is validated, gravity (m/s^2) must be finite and >= 0.
+    pub fn new(
+        body: BodyParams,
+        passive: PassiveJointParams,
+        gravity_m_s2: f64,
+    ) -> Result<Self, SkeletonError> {
+        body.validate()?;
+        passive.validate()?;
+        error::non_negative("gravity_m_s2", gravity_m_s2)?;
+        Ok(Self {
+            body,
+            passive,
+            gravity: gravity_m_s2,
+        })
+    }
+
+    /// The built-in default: [`BodyParams::paper_default`] (70 kg), default passive joints,
+    /// Earth gravity.
+    pub fn paper_default() -> Self {
+        Self::new(
+            BodyParams::paper_default(),
+            PassiveJointParams::default(),
+            EARTH_GRAVITY,
+        )
+        .expect("built-in data are valid")
+    }
+
+    /// The same model at another gravity (m/s^2, finite and >= 0).
+    pub fn with_gravity(mut self, gravity_m_s2: f64) -> Result<Self, SkeletonError> {
+        error::non_negative("gravity_m_s2", gravity_m_s2)?;
+        self.gravity = gravity_m_s2;
+        Ok(self)
+    }
+
+    /// The same model with other passive joint parameters.
+    pub fn with_passive(mut self, passive: PassiveJointParams) -> Result<Self, SkeletonError> {
+        passive.validate()?;
+        self.passive = passive;
+        Ok(self)
+    }
+
+    /// Body parameters.
+    pub fn body(&self) -> &BodyParams {
+        &self.body
+    }
+
+    /// Passive joint parameters.
+    pub fn passive(&self) -> &PassiveJointParams {
+        &self.passive
+    }
+
+    /// Standing posture: all angles zero, feet flat with the soles at `y = 0`.
+    pub fn standing_pose(&self) -> Vec<f64> {
+        let mut q = vec![0.0; N_DOF];
+        q[1] = self.body.standing_hip_height_m();
+        q
+    }
+
+    /// Passive moment of one joint (N m) for angle `phi` (rad), rate `phid` (rad/s), range `r`.
+    fn joint_moment<D: Scalar>(&self, phi: D, phid: D, r: [f64; 2]) -> D {
+        let p = &self.passive;
+        let mut m = -(phi * p.stiffness_nm_per_rad) - phid * p.damping_nms_per_rad;
+        let k2 = p.limit_stiffness_nm_per_rad2;
+        if phi.re() < r[0] {
+            let d = -phi + r[0];
+            m += d * d * k2;
+        } else if phi.re() > r[1] {
+            let d = phi - r[1];
+            m -= d * d * k2;
+        }
+        m
+    }
+}
+
+fn fixed_origin<D: Scalar>(q: &[D], qd: &[D]) -> PointKinematics<D> {
+    let n = N_DOF;
+    let mut jx = vec![D::from(0.0); n];
+    let mut jy = vec![D::from(0.0); n];
+    jx[0] = D::from(1.0);
+    jy[1] = D::from(1.0);
+    PointKinematics {
+        position: [q[0], q[1]],
+        velocity: [qd[0], qd[1]],
+        jacobian: [jx, jy],
+        bias_acceleration: [D::from(0.0), D::from(0.0)],
+    }
+}
+
+fn body<D: Scalar>(
+    origin: PointKinematics<D>,
+    coeffs: &[(usize, f64)],
+    q: &[D],
+    qd: &[D],
+) -> BodyState<D> {
+    let mut a = vec![0.0; N_DOF];
+    let mut angle = D::from(0.0);
+    let mut rate = D::from(0.0);
+    for &(i, c) in coeffs {
+        a[i] = c;
+        angle += q[i] * c;
+        rate += qd[i] * c;
+    }
+    BodyState {
+        origin,
+        angle,
+        angular_velocity: rate,
+        angle_jacobian: a,
+    }
+}
+
+impl Skeleton for SevenSegment {
+    fn n_dof(&self) -> usize {
+        N_DOF
+    }
+    fn coordinate_names(&self) -> Vec<String> {
+        COORDINATE_NAMES.iter().map(|s| s.to_string()).collect()
+    }
+    fn body_names(&self) -> Vec<String> {
+        BODY_NAMES.iter().map(|s| s.to_string()).collect()
+    }
+    fn gravity_m_s2(&self) -> f64 {
+        self.gravity
+    }
+
+    fn body_inertia(&self, b: usize) -> (f64, [f64; 2], f64) {
+        let s = match b {
+            0 => &self.body.trunk,
+            1 | 4 => &self.body.thigh,
+            2 | 5 => &self.body.shank,
+            _ => &self.body.foot,
+        };
+        (s.mass_kg, s.com_m, s.inertia_kg_m2)
+    }
+
+    /// Chain of Appendix A (Eq. A-1...A-3) in relative joint coordinates: thigh origin at the hip,
+    /// knee at `(0, -L_thigh)` in the thigh frame, ankle at `(0, -L_shank)` in the shank frame.
+    fn body_states<D: Scalar>(&self, q: &[D], qd: &[D]) -> Vec<BodyState<D>> {
+        let hip = fixed_origin(q, qd);
+        let trunk = body(hip.clone(), &[(2, 1.0)], q, qd);
+        let mut out = Vec::with_capacity(7);
+        out.push(trunk);
+        for side in 0..2 {
+            let (ih, ik, ia) = (3 + 3 * side, 4 + 3 * side, 5 + 3 * side);
+            let thigh = body(hip.clone(), &[(2, 1.0), (ih, 1.0)], q, qd);
+            let knee = thigh.point([0.0, -self.body.thigh.length_m]);
+            let shank = body(knee, &[(2, 1.0), (ih, 1.0), (ik, -1.0)], q, qd);
+            let ankle = shank.point([0.0, -self.body.shank.length_m]);
+            let foot = body(ankle, &[(2, 1.0), (ih, 1.0), (ik, -1.0), (ia, 1.0)], q, qd);
+            out.push(thigh);
+            out.push(shank);
+            out.push(foot);
+        }
+        out
+    }
+
+    fn add_passive_forces<D: Scalar>(&self, q: &[D], qd: &[D], out: &mut [D]) {
+        let p = &self.passive;
+        for side in 0..2 {
+            let o = 3 + 3 * side;
+            out[o] += self.joint_moment(q[o], qd[o], p.hip_range_rad);
+            out[o + 1] += self.joint_moment(q[o + 1], qd[o + 1], p.knee_range_rad);
+            out[o + 2] += self.joint_moment(q[o + 2], qd[o + 2], p.ankle_range_rad);
+        }
+    }
+}

@@ -1,0 +1,66 @@
+//! Planar rigid-body kinematics written once, generic over the scalar type.
+
+use crate::Scalar;
+
+/// Position, velocity, Jacobian and velocity-product acceleration of a body-fixed point.
+#[derive(Debug, Clone)]
+pub struct PointKinematics<D> {
+    /// World position `(x, y)` (m); `y` up, `x` forward.
+    pub position: [D; 2],
+    /// World velocity (m/s), `J(q) q'`.
+    pub velocity: [D; 2],
+    /// Jacobian rows `d position / d q` (`[x row, y row]`, each of length n_dof).
+    pub jacobian: [Vec<D>; 2],
+    /// Velocity-product acceleration `J'(q, q') q'` (m/s^2): the point's acceleration is
+    /// `J q'' + bias_acceleration`.
+    pub bias_acceleration: [D; 2],
+}
+
+/// Kinematic state of one rigid body: its frame origin as a [`PointKinematics`], its absolute
+/// angle (rad, counter-clockwise positive, zero in standing) and angular velocity, and the
+/// constant row `d angle / d q`.
+#[derive(Debug, Clone)]
+pub struct BodyState<D> {
+    /// The frame origin (proximal joint).
+    pub origin: PointKinematics<D>,
+    /// Absolute angle (rad).
+    pub angle: D,
+    /// Angular velocity (rad/s).
+    pub angular_velocity: D,
+    /// `d angle / d q` (constant for the chain's coordinates).
+    pub angle_jacobian: Vec<f64>,
+}
+
+impl<D: Scalar> BodyState<D> {
+    /// Kinematics of the point at `local` (m) in this body's frame.
+    ///
+    /// With `r = R(angle) local`: `p = o + r`, `v = v_o + w (-r_y, r_x)`,
+    /// `J = J_o + (-r_y, r_x)^T dangle/dq`, `J'q' = J_o' q' - w^2 r` (planar rigid-body kinematics).
+    pub fn point(&self, local: [f64; 2]) -> PointKinematics<D> {
+        let (s, c) = self.angle.sin_cos();
+        let rx = c * local[0] - s * local[1];
+        let ry = s * local[0] + c * local[1];
+        let w = self.angular_velocity;
+        let o = &self.origin;
+        let n = self.angle_jacobian.len();
+        let mut jx = o.jacobian[0].clone();
+        let mut jy = o.jacobian[1].clone();
+        for k in 0..n {
+            let a = self.angle_jacobian[k];
+            if a != 0.0 {
+                jx[k] -= ry * a;
+                jy[k] += rx * a;
+            }
+        }
+        let w2 = w * w;
+        PointKinematics {
+            position: [o.position[0] + rx, o.position[1] + ry],
+            velocity: [o.velocity[0] - w * ry, o.velocity[1] + w * rx],
+            jacobian: [jx, jy],
+            bias_acceleration: [
+                o.bias_acceleration[0] - w2 * rx,
+                o.bias_acceleration[1] - w2 * ry,
+            ],
+        }
+    }
+}

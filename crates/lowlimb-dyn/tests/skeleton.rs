@@ -1,0 +1,316 @@
+//! Skeleton tests: mass matrix and bias forces against the kinetic energy (Lagrange's route),
+//! energy conservation, kinematics against finite differences, exact derivatives, bad input.
+
+use approx::assert_relative_eq;
+use lowlimb_dyn::{
+    BodyParams, PassiveJointParams, SevenSegment, Skeleton, SkeletonError, MOON_GRAVITY, N_DOF,
+};
+use num_dual::Dual64;
+use proptest::prelude::*;
+
+fn passive_free() -> SevenSegment {
+    SevenSegment::paper_default()
+        .with_passive(PassiveJointParams::none())
+        .unwrap()
+}
+
+fn arb_state() -> impl Strategy<Value = (Vec<f64>, Vec<f64>)> {
+    (
+        proptest::collection::vec(-1.5f64..1.5, N_DOF),
+        proptest::collection::vec(-3.0f64..3.0, N_DOF),
+    )
+}
+
+fn unit(i: usize) -> Vec<f64> {
+    let mut e = vec![0.0; N_DOF];
+    e[i] = 1.0;
+    e
+}
+
+fn add(a: &[f64], b: &[f64], s: f64) -> Vec<f64> {
+    a.iter().zip(b).map(|(x, y)| x + s * y).collect()
+}
+
+/// `(D(q) qd)_i` from the kinetic energy alone: K is quadratic in qd, so
+/// `K(qd + e_i) - K(qd) - K(e_i) = e_i^T D qd` exactly.
+fn momentum_from_energy(m: &SevenSegment, q: &[f64], qd: &[f64]) -> Vec<f64> {
+    (0..N_DOF)
+        .map(|i| {
+            m.kinetic_energy(q, &add(qd, &unit(i), 1.0))
+                - m.kinetic_energy(q, qd)
+                - m.kinetic_energy(q, &unit(i))
+        })
+        .collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// D(q) is symmetric positive definite and equals the Hessian of the kinetic energy in qd.
+    #[test]
+    fn mass_matrix_spd_and_equal_to_energy_hessian((q, _qd) in arb_state()) {
+        let m = passive_free();
+        let mut d = vec![0.0; 81];
+        m.mass_matrix(&q, &mut d);
+        for i in 0..9 {
+            for j in 0..9 {
+                prop_assert!((d[i * 9 + j] - d[j * 9 + i]).abs() < 1e-12);
+                // K(e_i + e_j) - K(e_i) - K(e_j) = D_ij (exact for a quadratic form)
+                let eij = add(&unit(i), &unit(j), 1.0);
+                let dij = if i == j { 2.0 * m.kinetic_energy(&q, &unit(i)) } else {
+                    m.kinetic_energy(&q, &eij) - m.kinetic_energy(&q, &unit(i)) - m.kinetic_energy(&q, &unit(j))
+                };
+                prop_assert!((d[i * 9 + j] - dij).abs() < 1e-10 * (1.0 + dij.abs()));
+            }
+        }
+        let dm = nalgebra::DMatrix::from_row_slice(9, 9, &d);
+        let eig = dm.symmetric_eigen();
+        prop_assert!(eig.eigenvalues.min() > 1e-4, "min eigenvalue {}", eig.eigenvalues.min());
+    }
+
+    /// C(q, qd) qd + G(q) equals Lagrange's d/dt(dK/dqd) - dK/dq + dV/dq, computed from the
+    /// energies only by finite differences (an independent route to Eq. 13-17).
+    #[test]
+    fn bias_forces_match_lagrange_route((q, qd) in arb_state()) {
+        let m = passive_free();
+        let mut bias = vec![0.0; 9];
+        m.bias_forces(&q, &qd, &mut bias);
+        let h = 1e-5;
+        // d/dt (D qd) at constant qd (qdd = 0): derivative along q' = qd
+        let pp = momentum_from_energy(&m, &add(&q, &qd, h), &qd);
+        let pm = momentum_from_energy(&m, &add(&q, &qd, -h), &qd);
+        for i in 0..9 {
+            let dp_dt = (pp[i] - pm[i]) / (2.0 * h);
+            let dk_dq = (m.kinetic_energy(&add(&q, &unit(i), h), &qd) - m.kinetic_energy(&add(&q, &unit(i), -h), &qd)) / (2.0 * h);
+            let dv_dq = (m.potential_energy(&add(&q, &unit(i), h)) - m.potential_energy(&add(&q, &unit(i), -h))) / (2.0 * h);
+            let lagrange = dp_dt - dk_dq + dv_dq;
+            prop_assert!((bias[i] - lagrange).abs() < 1e-5 * (1.0 + lagrange.abs()), "coord {i}: {} vs {}", bias[i], lagrange);
+        }
+    }
+
+    /// Point kinematics: velocity = J qd, J = d position/dq, bias acceleration = J' qd.
+    #[test]
+    fn point_kinematics_consistent((q, qd) in arb_state(), lx in -0.2f64..0.2, ly in -0.3f64..0.3) {
+        let m = passive_free();
+        let h = 1e-6;
+        for b in 0..7 {
+            let p = m.body_states(&q, &qd)[b].point([lx, ly]);
+            for c in 0..2 {
+                let v: f64 = (0..9).map(|k| p.jacobian[c][k] * qd[k]).sum();
+                prop_assert!((v - p.velocity[c]).abs() < 1e-12);
+                for k in 0..9 {
+                    let fp = m.body_states(&add(&q, &unit(k), h), &qd)[b].point([lx, ly]).position[c];
+                    let fm = m.body_states(&add(&q, &unit(k), -h), &qd)[b].point([lx, ly]).position[c];
+                    prop_assert!((p.jacobian[c][k] - (fp - fm) / (2.0 * h)).abs() < 1e-7);
+                }
+                // J' qd = d/dt(J) qd along q' = qd
+                let vp = m.body_states(&add(&q, &qd, h), &qd)[b].point([lx, ly]).velocity[c];
+                let vm = m.body_states(&add(&q, &qd, -h), &qd)[b].point([lx, ly]).velocity[c];
+                prop_assert!((p.bias_acceleration[c] - (vp - vm) / (2.0 * h)).abs() < 1e-6 * (1.0 + p.bias_acceleration[c].abs()));
+            }
+        }
+    }
+
+    /// Dual-number Jacobian of the equations-of-motion residual equals central differences.
+    #[test]
+    fn dynamics_residual_dual_jacobian_matches_fd((q, qd) in arb_state(), qdd in proptest::collection::vec(-5.0f64..5.0, 9)) {
+        let m = SevenSegment::paper_default();
+        // the passive range-of-motion penalty is C1 (not C2) at the limits: keep the central
+        // differences off the kinks
+        let p = m.passive();
+        let limits = [p.hip_range_rad, p.knee_range_rad, p.ankle_range_rad];
+        for side in 0..2 {
+            for j in 0..3 {
+                let x = q[3 + 3 * side + j];
+                prop_assume!(limits[j].iter().all(|l| (x - l).abs() > 1e-4));
+            }
+        }
+        let tau = vec![0.0; 9];
+        let f = |q: &[f64], qd: &[f64], qdd: &[f64]| {
+            let mut r = vec![0.0; 9];
+            m.dynamics_residual(q, qd, qdd, &tau, &mut r);
+            r
+        };
+        let lift = |v: &[f64]| v.iter().map(|&x| Dual64::from(x)).collect::<Vec<_>>();
+        for which in 0..3 {
+            for k in 0..9 {
+                let (mut qq, mut vv, mut aa) = (lift(&q), lift(&qd), lift(&qdd));
+                let target = [&mut qq, &mut vv, &mut aa];
+                let base = [&q, &qd, &qdd][which][k];
+                target[which][k] = Dual64::from_re(base).derivative();
+                let mut r = vec![Dual64::from(0.0); 9];
+                m.dynamics_residual(&qq, &vv, &aa, &lift(&tau), &mut r);
+                let h = 1e-6;
+                let mut plus = [q.clone(), qd.clone(), qdd.clone()];
+                let mut minus = plus.clone();
+                plus[which][k] += h;
+                minus[which][k] -= h;
+                let fp = f(&plus[0], &plus[1], &plus[2]);
+                let fm = f(&minus[0], &minus[1], &minus[2]);
+                for i in 0..9 {
+                    let fd = (fp[i] - fm[i]) / (2.0 * h);
+                    let d = r[i].eps;
+                    // relative 1e-6, plus the round-off of the difference quotient (|f| eps / h)
+                    let roundoff = 1e-15 * fp[i].abs().max(fm[i].abs()) / h;
+                    prop_assert!((d - fd).abs() <= 1e-6 * d.abs().max(fd.abs()).max(1.0) + roundoff, "d r{i}/d x{which},{k}: {d} vs {fd}");
+                }
+                // the value part is the f64 residual
+                prop_assert!((r[0].re - f(&q, &qd, &qdd)[0]).abs() < 1e-12);
+            }
+        }
+    }
+}
+
+fn rk4_energy_drift(m: &SevenSegment, q0: Vec<f64>, qd0: Vec<f64>, t_end: f64, dt: f64) -> f64 {
+    let rhs = |x: &[f64]| -> Vec<f64> {
+        let a = m.forward_dynamics(&x[..9], &x[9..], &[0.0; 9]).unwrap();
+        x[9..].iter().copied().chain(a).collect()
+    };
+    let energy = |x: &[f64]| m.kinetic_energy(&x[..9], &x[9..]) + m.potential_energy(&x[..9]);
+    let mut x: Vec<f64> = q0.into_iter().chain(qd0).collect();
+    let e0 = energy(&x);
+    let scale = e0.abs().max(m.kinetic_energy(&x[..9], &x[9..]));
+    let mut worst = 0.0f64;
+    let steps = (t_end / dt).round() as usize;
+    for _ in 0..steps {
+        let k1 = rhs(&x);
+        let k2 = rhs(&add(&x, &k1, dt / 2.0));
+        let k3 = rhs(&add(&x, &k2, dt / 2.0));
+        let k4 = rhs(&add(&x, &k3, dt));
+        for i in 0..18 {
+            x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        worst = worst.max((energy(&x) - e0).abs() / scale);
+    }
+    worst
+}
+
+#[test]
+fn passive_skeleton_conserves_energy() {
+    // no muscles, no contact, no damping, no passive moments: K + V constant (Earth and Moon)
+    let m = passive_free();
+    let q0 = vec![0.1, 1.0, 0.2, 0.5, 0.8, -0.3, -0.4, 0.2, 0.4];
+    let qd0 = vec![1.0, 0.5, -1.0, 2.0, -3.0, 4.0, 1.0, 2.0, -2.0];
+    let drift = rk4_energy_drift(&m, q0.clone(), qd0.clone(), 1.0, 1e-4);
+    assert!(drift < 1e-8, "relative energy drift {drift}");
+    let moon = m.clone().with_gravity(MOON_GRAVITY).unwrap();
+    assert!(rk4_energy_drift(&moon, q0.clone(), qd0.clone(), 1.0, 1e-4) < 1e-8);
+    // a real check that the test can fail: with joint damping, energy is not conserved
+    let damped = SevenSegment::paper_default();
+    assert!(rk4_energy_drift(&damped, q0, qd0, 1.0, 1e-4) > 1e-3);
+}
+
+#[test]
+fn gravity_term_is_weight_and_total_mass_is_70kg() {
+    let m = SevenSegment::paper_default();
+    assert_relative_eq!(m.total_mass_kg(), 70.0, max_relative = 1e-12);
+    let lit = SevenSegment::new(
+        BodyParams::paper_table1_literal(),
+        PassiveJointParams::default(),
+        9.81,
+    )
+    .unwrap();
+    assert_relative_eq!(lit.total_mass_kg(), 57.12, max_relative = 1e-9);
+    let q = m.standing_pose();
+    let mut g = vec![0.0; 9];
+    m.bias_forces(&q, &[0.0; 9], &mut g);
+    assert_relative_eq!(g[1], 70.0 * 9.81, max_relative = 1e-12);
+    assert!(g[0].abs() < 1e-12);
+    // free fall: the hip accelerates at -g when nothing acts (posture-independent)
+    let free = passive_free().with_gravity(MOON_GRAVITY).unwrap();
+    let a = free
+        .forward_dynamics(
+            &[0.0, 1.0, 0.3, 0.2, 0.5, 0.1, -0.2, 0.1, 0.0],
+            &[0.0; 9],
+            &[0.0; 9],
+        )
+        .unwrap();
+    // the whole-body CM falls at g; check with the CM acceleration J_cm qdd (qd = 0)
+    let qq = [0.0, 1.0, 0.3, 0.2, 0.5, 0.1, -0.2, 0.1, 0.0];
+    let st = free.body_states(&qq, &[0.0; 9]);
+    let mut acc_y = 0.0;
+    for (b, s) in st.iter().enumerate() {
+        let (mass, com, _) = free.body_inertia(b);
+        let p = s.point(com);
+        acc_y += mass * (0..9).map(|k| p.jacobian[1][k] * a[k]).sum::<f64>();
+    }
+    assert_relative_eq!(
+        acc_y / free.total_mass_kg(),
+        -MOON_GRAVITY,
+        max_relative = 1e-9
+    );
+}
+
+#[test]
+fn standing_pose_puts_soles_on_ground() {
+    let m = SevenSegment::paper_default();
+    let q = m.standing_pose();
+    let st = m.body_states(&q, &[0.0; 9]);
+    let sole = &m.body().sole;
+    for foot in [3, 6] {
+        for x in [sole.heel_x_m, sole.toe_x_m] {
+            assert!(st[foot].point([x, sole.sole_y_m]).position[1].abs() < 1e-12);
+        }
+    }
+    // knee flexion moves the ankle backward (relative to a straight leg) and up
+    let mut qf = q.clone();
+    qf[4] = 0.5;
+    let ankle = m.body_states(&qf, &[0.0; 9])[2].origin.position;
+    let knee_ankle = m.body_states(&qf, &[0.0; 9])[3].origin.position;
+    assert!(
+        knee_ankle[0] < 0.0 && knee_ankle[1] > q[1] - 0.495 - 0.397,
+        "{ankle:?}"
+    );
+}
+
+#[test]
+fn passive_moments_push_back_into_range() {
+    let m = SevenSegment::paper_default();
+    let mut out = vec![0.0; 9];
+    let mut q = vec![0.0; 9];
+    q[4] = -0.1; // knee hyperextended
+    q[5] = 1.2; // ankle beyond 60 deg dorsiflexion
+    m.add_passive_forces(&q, &[0.0; 9], &mut out);
+    assert!(out[4] > 0.0 && out[5] < 0.0);
+    let want = 10_000.0 * 0.1f64.powi(2) + 0.1; // limit + linear stiffness
+    assert_relative_eq!(out[4], want, max_relative = 1e-12);
+    assert_eq!(out[0], 0.0);
+}
+
+#[test]
+fn bad_input_is_a_named_error() {
+    let mut b = BodyParams::paper_default();
+    b.thigh.mass_kg = -1.0;
+    let e = SevenSegment::new(b, PassiveJointParams::default(), 9.81).unwrap_err();
+    assert!(e.to_string().contains("thigh.mass_kg"), "{e}");
+    let mut b = BodyParams::paper_default();
+    b.shank.length_m = f64::NAN;
+    assert!(matches!(
+        SevenSegment::new(b, PassiveJointParams::default(), 9.81),
+        Err(SkeletonError::NotFinite { .. })
+    ));
+    let mut b = BodyParams::paper_default();
+    b.foot.inertia_kg_m2 = 0.0;
+    assert!(SevenSegment::new(b, PassiveJointParams::default(), 9.81).is_err());
+    let e = SevenSegment::paper_default()
+        .with_gravity(-1.0)
+        .unwrap_err();
+    assert!(e.to_string().contains("gravity_m_s2"));
+    assert!(SevenSegment::paper_default()
+        .with_gravity(f64::INFINITY)
+        .is_err());
+    let p = PassiveJointParams { knee_range_rad: [1.0, 0.5], ..Default::default() };
+    assert!(matches!(
+        SevenSegment::paper_default().with_passive(p),
+        Err(SkeletonError::BadRange { .. })
+    ));
+    let e = SevenSegment::paper_default()
+        .forward_dynamics(&[0.0; 3], &[0.0; 9], &[0.0; 9])
+        .unwrap_err();
+    assert!(matches!(e, SkeletonError::Dimension { field: "q", .. }));
+    let mut q = SevenSegment::paper_default().standing_pose();
+    q[2] = f64::NAN;
+    assert!(SevenSegment::paper_default()
+        .forward_dynamics(&q, &[0.0; 9], &[0.0; 9])
+        .is_err());
+}
