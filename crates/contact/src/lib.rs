@@ -1,1 +1,349 @@
+//! # contact: foot-ground contact models
+//!
+//! * [`ContactModel`]: a set of body-fixed contact points on a foot and the force law that acts
+//!   at each of them, written once, generic over the scalar type (values and exact derivatives).
+//! * [`SoleContact`]: the paper's sole, `N` spring-dampers uniformly spread from heel to toe
+//!   (default 10), normal force Eq. 29 and friction Eq. 30 **with physically correct signs**.
+//! * [`HeelToeContact`]: a two-point (heel, toe) Hunt-Crossley contact, the layout of gait2d;
+//!   a second, swappable [`ContactModel`].
+//!
+//! ## Conventions
+//! The ground is the line `y = 0`; `y` is up, `x` forward. A point's penetration is
+//! `d = max(0, -y)` (m). Forces (N) are those the ground exerts **on the foot**, in world axes:
+//! `f_y >= 0` pushes up, `f_x` opposes the horizontal slip velocity `v_x` of the point.
+//! Contact points are given in the foot frame (origin at the ankle, `x` forward, `y` up when the
+//! foot is flat), in metres.
+//!
+//! ```
+//! use contact::{ContactModel, SoleContact, SoleContactParams};
+//! let sole = SoleContact::new(SoleContactParams::paper(-0.065, 0.196, -0.076)).unwrap();
+//! assert_eq!(sole.points().len(), 10);
+//! // a point 5 mm below ground, sliding forward at 0.1 m/s, not moving vertically
+//! let f = sole.point_force(0, [0.0, -0.005], [0.1, 0.0]);
+//! assert!((f[1] - 5e7 * 0.005f64.powi(3)).abs() < 1e-9); // Eq. 29 at zero rate
+//! assert!(f[0] < 0.0);                                    // friction opposes slip
+//! ```
 
+use num_dual::DualNum;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// The scalar type all physics is written over: `f64` or any `num-dual` dual number.
+pub trait Scalar: DualNum<Primitive = f64> + Copy {}
+impl<T: DualNum<Primitive = f64> + Copy> Scalar for T {}
+
+/// Invalid contact data; names the field and value.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ContactError {
+    /// A field that must be finite is not.
+    #[error("{field} must be finite, got {value}")]
+    NotFinite {
+        /// Field name.
+        field: &'static str,
+        /// Value given.
+        value: f64,
+    },
+    /// A field that must be > 0 is not.
+    #[error("{field} must be > 0, got {value}")]
+    NotPositive {
+        /// Field name.
+        field: &'static str,
+        /// Value given.
+        value: f64,
+    },
+    /// A field that must be >= 0 is negative.
+    #[error("{field} must be >= 0, got {value}")]
+    Negative {
+        /// Field name.
+        field: &'static str,
+        /// Value given.
+        value: f64,
+    },
+    /// Fewer than one contact point.
+    #[error("n_points must be at least 1, got {0}")]
+    NoPoints(usize),
+    /// Heel not behind the toe.
+    #[error("heel_x_m ({heel}) must be behind toe_x_m ({toe})")]
+    HeelToe {
+        /// Heel x.
+        heel: f64,
+        /// Toe x.
+        toe: f64,
+    },
+}
+
+fn finite(field: &'static str, value: f64) -> Result<(), ContactError> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(ContactError::NotFinite { field, value })
+    }
+}
+fn positive(field: &'static str, value: f64) -> Result<(), ContactError> {
+    finite(field, value)?;
+    if value > 0.0 {
+        Ok(())
+    } else {
+        Err(ContactError::NotPositive { field, value })
+    }
+}
+fn non_negative(field: &'static str, value: f64) -> Result<(), ContactError> {
+    finite(field, value)?;
+    if value >= 0.0 {
+        Ok(())
+    } else {
+        Err(ContactError::Negative { field, value })
+    }
+}
+
+/// Contact between one foot and the ground, as forces at body-fixed points.
+pub trait ContactModel {
+    /// Name, e.g. `"sole-10"`.
+    fn name(&self) -> &str;
+    /// Contact points in the foot frame (m).
+    fn points(&self) -> &[[f64; 2]];
+    /// Force (N) of the ground on the foot at point `index`, given that point's world position
+    /// (m) and velocity (m/s).
+    fn point_force<D: Scalar>(&self, index: usize, position: [D; 2], velocity: [D; 2]) -> [D; 2];
+}
+
+/// `max(0, z)`, exact for `z >= eps` and continued below by the exponential tail
+/// `eps exp(z/eps - 1)` (same value and slope at `eps`, positive, tending to 0); keeps the damping
+/// factor from pulling a fast-separating foot into the ground while staying differentiable.
+fn smooth_positive<D: Scalar>(z: D, eps: f64) -> D {
+    if z.re() >= eps {
+        z
+    } else {
+        (z / eps - 1.0).exp() * eps
+    }
+}
+
+/// Friction of Eq. 30, `f_x = -mu f_y (1 - e^(-v/vc)) / (1 + e^(-v/vc)) = -mu f_y tanh(v / (2 vc))`.
+/// The leading minus is the physical sign: friction opposes slip (model-notes section 1).
+fn friction<D: Scalar>(fy: D, vx: D, mu: f64, vc: f64) -> D {
+    -(fy * mu * (vx / (2.0 * vc)).tanh())
+}
+
+/// Parameters of the paper's sole contact (Eq. 29-30).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SoleContactParams {
+    /// Number of spring-dampers, uniformly spread from heel to toe (paper: 10).
+    pub n_points: usize,
+    /// Heel `x` in the foot frame (m).
+    pub heel_x_m: f64,
+    /// Toe `x` in the foot frame (m).
+    pub toe_x_m: f64,
+    /// Sole `y` in the foot frame (m), minus the ankle height.
+    pub sole_y_m: f64,
+    /// Stiffness `a` (N/m^3), paper 5.0e7.
+    pub stiffness_n_per_m3: f64,
+    /// Damping `b` (s/m), paper 1.0.
+    pub damping_s_per_m: f64,
+    /// Friction coefficient `mu`, paper 1.
+    pub friction_coefficient: f64,
+    /// Friction velocity scale `v_c` (m/s), paper 0.05.
+    pub slip_velocity_m_s: f64,
+}
+
+impl SoleContactParams {
+    /// The paper's values with the given sole geometry.
+    pub fn paper(heel_x_m: f64, toe_x_m: f64, sole_y_m: f64) -> Self {
+        Self {
+            n_points: 10,
+            heel_x_m,
+            toe_x_m,
+            sole_y_m,
+            stiffness_n_per_m3: 5.0e7,
+            damping_s_per_m: 1.0,
+            friction_coefficient: 1.0,
+            slip_velocity_m_s: 0.05,
+        }
+    }
+}
+
+/// The paper's sole: `N` points uniformly spread from heel to toe at the sole, each with
+///
+/// * normal force (Eq. 29, sign corrected): `f_y = a d^3 max(0, 1 - b y')`, where `d = max(0, -y)`
+///   is the penetration and `y'` the point's vertical velocity, so that damping resists
+///   compression (`y' < 0` raises the force) and never pulls (the `max` is smoothed below 0.01, exact above);
+///   `d^3` makes the force twice continuously differentiable at touch-down;
+/// * friction (Eq. 30, sign corrected): `f_x = -mu f_y tanh(v_x / (2 v_c))`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SoleContact {
+    p: SoleContactParams,
+    points: Vec<[f64; 2]>,
+    name: String,
+}
+
+impl SoleContact {
+    /// Validates: at least one point, heel behind toe, finite geometry, stiffness > 0, damping,
+    /// friction >= 0, slip velocity > 0.
+    pub fn new(p: SoleContactParams) -> Result<Self, ContactError> {
+        if p.n_points < 1 {
+            return Err(ContactError::NoPoints(p.n_points));
+        }
+        finite("heel_x_m", p.heel_x_m)?;
+        finite("toe_x_m", p.toe_x_m)?;
+        finite("sole_y_m", p.sole_y_m)?;
+        if p.heel_x_m >= p.toe_x_m {
+            return Err(ContactError::HeelToe {
+                heel: p.heel_x_m,
+                toe: p.toe_x_m,
+            });
+        }
+        positive("stiffness_n_per_m3", p.stiffness_n_per_m3)?;
+        non_negative("damping_s_per_m", p.damping_s_per_m)?;
+        non_negative("friction_coefficient", p.friction_coefficient)?;
+        positive("slip_velocity_m_s", p.slip_velocity_m_s)?;
+        let n = p.n_points;
+        let points = (0..n)
+            .map(|i| {
+                let s = if n == 1 {
+                    0.5
+                } else {
+                    i as f64 / (n - 1) as f64
+                };
+                [p.heel_x_m + s * (p.toe_x_m - p.heel_x_m), p.sole_y_m]
+            })
+            .collect();
+        Ok(Self {
+            name: format!("sole-{n}"),
+            p,
+            points,
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &SoleContactParams {
+        &self.p
+    }
+}
+
+impl ContactModel for SoleContact {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn points(&self) -> &[[f64; 2]] {
+        &self.points
+    }
+    fn point_force<D: Scalar>(&self, _index: usize, position: [D; 2], velocity: [D; 2]) -> [D; 2] {
+        let y = position[1];
+        if y.re() >= 0.0 {
+            return [D::from(0.0); 2];
+        }
+        let d = -y;
+        let damping = smooth_positive(-(velocity[1] * self.p.damping_s_per_m) + 1.0, 0.01);
+        let fy = d * d * d * self.p.stiffness_n_per_m3 * damping;
+        let fx = friction(
+            fy,
+            velocity[0],
+            self.p.friction_coefficient,
+            self.p.slip_velocity_m_s,
+        );
+        [fx, fy]
+    }
+}
+
+/// Parameters of the two-point heel/toe contact.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HeelToeParams {
+    /// Heel point in the foot frame (m).
+    pub heel_m: [f64; 2],
+    /// Toe point in the foot frame (m).
+    pub toe_m: [f64; 2],
+    /// Stiffness `k` (N/m^n); default 2.0e5 (about 1 cm penetration per point in standing).
+    pub stiffness: f64,
+    /// Penetration exponent `n`; default 1.5 (Hertz).
+    pub exponent: f64,
+    /// Hunt-Crossley damping `c = 3/2 alpha` (s/m); default 0.85 (gait2d's b).
+    pub damping_s_per_m: f64,
+    /// Friction coefficient; default 1.
+    pub friction_coefficient: f64,
+    /// Friction velocity scale (m/s); default 0.05.
+    pub slip_velocity_m_s: f64,
+}
+
+impl HeelToeParams {
+    /// Defaults with heel and toe points at the given sole geometry.
+    pub fn new(heel_x_m: f64, toe_x_m: f64, sole_y_m: f64) -> Self {
+        Self {
+            heel_m: [heel_x_m, sole_y_m],
+            toe_m: [toe_x_m, sole_y_m],
+            stiffness: 2.0e5,
+            exponent: 1.5,
+            damping_s_per_m: 0.85,
+            friction_coefficient: 1.0,
+            slip_velocity_m_s: 0.05,
+        }
+    }
+}
+
+/// Two contact points, heel and toe (the layout of gait2d, model-notes section 1), each with a
+/// Hunt-Crossley normal force (Hunt & Crossley 1975, J Appl Mech 42:440):
+/// `f_y = k d^n max(0, 1 + c d')` with `d = max(0, -y)`, `d' = -y'`, and the friction of Eq. 30.
+/// With `n > 1` the force is continuously differentiable at touch-down.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeelToeContact {
+    p: HeelToeParams,
+    points: [[f64; 2]; 2],
+}
+
+impl HeelToeContact {
+    /// Validates the parameters (exponent must be >= 1).
+    pub fn new(p: HeelToeParams) -> Result<Self, ContactError> {
+        for (f, v) in [
+            ("heel_m[0]", p.heel_m[0]),
+            ("heel_m[1]", p.heel_m[1]),
+            ("toe_m[0]", p.toe_m[0]),
+            ("toe_m[1]", p.toe_m[1]),
+        ] {
+            finite(f, v)?;
+        }
+        if p.heel_m[0] >= p.toe_m[0] {
+            return Err(ContactError::HeelToe {
+                heel: p.heel_m[0],
+                toe: p.toe_m[0],
+            });
+        }
+        positive("stiffness", p.stiffness)?;
+        positive("exponent", p.exponent)?;
+        if p.exponent < 1.0 {
+            return Err(ContactError::NotPositive {
+                field: "exponent - 1",
+                value: p.exponent - 1.0,
+            });
+        }
+        non_negative("damping_s_per_m", p.damping_s_per_m)?;
+        non_negative("friction_coefficient", p.friction_coefficient)?;
+        positive("slip_velocity_m_s", p.slip_velocity_m_s)?;
+        Ok(Self {
+            points: [p.heel_m, p.toe_m],
+            p,
+        })
+    }
+}
+
+impl ContactModel for HeelToeContact {
+    fn name(&self) -> &str {
+        "heel-toe"
+    }
+    fn points(&self) -> &[[f64; 2]] {
+        &self.points
+    }
+    fn point_force<D: Scalar>(&self, _index: usize, position: [D; 2], velocity: [D; 2]) -> [D; 2] {
+        let y = position[1];
+        if y.re() >= 0.0 {
+            return [D::from(0.0); 2];
+        }
+        let d = -y;
+        let damping = smooth_positive(-(velocity[1] * self.p.damping_s_per_m) + 1.0, 0.01);
+        let fy = d.powf(self.p.exponent) * self.p.stiffness * damping;
+        let fx = friction(
+            fy,
+            velocity[0],
+            self.p.friction_coefficient,
+            self.p.slip_velocity_m_s,
+        );
+        [fx, fy]
+    }
+}

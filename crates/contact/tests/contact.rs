@@ -1,0 +1,215 @@
+//! Contact tests: no force above ground, monotone stiffness, energy loss in a drop, friction sign
+//! and oddness, exact derivatives, bad input. Each runs on both models.
+
+use contact::{
+    ContactError, ContactModel, HeelToeContact, HeelToeParams, SoleContact, SoleContactParams,
+};
+use num_dual::Dual64;
+use proptest::prelude::*;
+
+const HEEL: f64 = -0.065;
+const TOE: f64 = 0.196;
+const SOLE: f64 = -0.076;
+
+fn sole() -> SoleContact {
+    SoleContact::new(SoleContactParams::paper(HEEL, TOE, SOLE)).unwrap()
+}
+fn heel_toe() -> HeelToeContact {
+    HeelToeContact::new(HeelToeParams::new(HEEL, TOE, SOLE)).unwrap()
+}
+
+/// Drops a flat, non-rotating foot of mass `m` from height `h0` (lowest point above ground) and
+/// returns the apex height after the first rebound (semi-implicit Euler, fine step).
+fn rebound_height<C: ContactModel>(c: &C, m: f64, h0: f64) -> f64 {
+    let g = 9.81;
+    let (mut y, mut v, dt) = (h0, 0.0f64, 1e-6);
+    let mut touched = false;
+    loop {
+        let f: f64 = (0..c.points().len())
+            .map(|i| c.point_force(i, [0.0, y], [0.0, v])[1])
+            .sum();
+        v += dt * (f / m - g);
+        y += dt * v;
+        if y < 0.0 {
+            touched = true;
+        }
+        if touched && v <= 0.0 && y > 0.0 {
+            return y;
+        }
+        assert!(y > -0.2, "fell through the ground");
+    }
+}
+
+fn check_models(f: impl Fn(&dyn Fn(usize, [f64; 2], [f64; 2]) -> [f64; 2], usize)) {
+    let s = sole();
+    let h = heel_toe();
+    f(&|i, p, v| s.point_force(i, p, v), s.points().len());
+    f(&|i, p, v| h.point_force(i, p, v), h.points().len());
+}
+
+#[test]
+fn sole_points_uniform_heel_to_toe() {
+    let s = sole();
+    let p = s.points();
+    assert_eq!(p.len(), 10);
+    assert_eq!(p[0], [HEEL, SOLE]);
+    assert!((p[9][0] - TOE).abs() < 1e-15);
+    for w in p.windows(2) {
+        assert!(((w[1][0] - w[0][0]) - (TOE - HEEL) / 9.0).abs() < 1e-15);
+    }
+    let one = SoleContact::new(SoleContactParams {
+        n_points: 1,
+        ..SoleContactParams::paper(HEEL, TOE, SOLE)
+    })
+    .unwrap();
+    assert_eq!(one.points()[0][0], 0.5 * (HEEL + TOE));
+}
+
+#[test]
+fn paper_normal_force_closed_form() {
+    // Eq. 29 with the damping resisting compression: f = a d^3 (1 - b y')
+    let s = sole();
+    let d: f64 = 0.008;
+    let f0 = s.point_force(0, [0.0, -d], [0.0, 0.0])[1];
+    assert!((f0 - 5e7 * d.powi(3)).abs() < 1e-9);
+    let compressing = s.point_force(0, [0.0, -d], [0.0, -0.3])[1];
+    assert!((compressing - 5e7 * d.powi(3) * 1.3).abs() < 1e-6 * compressing);
+    let separating = s.point_force(0, [0.0, -d], [0.0, 0.3])[1];
+    assert!((separating - 5e7 * d.powi(3) * 0.7).abs() < 1e-6 * separating);
+    // never pulls, even separating fast
+    assert!(s.point_force(0, [0.0, -d], [0.0, 5.0])[1] >= 0.0);
+}
+
+proptest! {
+    #[test]
+    fn no_force_above_ground(y in 0.0f64..1.0, vx in -3.0f64..3.0, vy in -3.0f64..3.0) {
+        check_models(|f, n| for i in 0..n {
+            assert_eq!(f(i, [0.1, y], [vx, vy]), [0.0, 0.0]);
+        });
+    }
+
+    #[test]
+    fn normal_force_increases_with_depth(d1 in 1e-5f64..0.03, extra in 1e-6f64..0.01, vy in -1.0f64..0.9) {
+        check_models(|f, _| {
+            let a = f(0, [0.0, -d1], [0.0, vy])[1];
+            let b = f(0, [0.0, -d1 - extra], [0.0, vy])[1];
+            assert!(b > a && a > 0.0);
+        });
+    }
+
+    #[test]
+    fn friction_opposes_slip_and_is_odd(d in 1e-4f64..0.02, vx in 1e-4f64..3.0, vy in -0.5f64..0.5) {
+        check_models(|f, _| {
+            let fwd = f(0, [0.0, -d], [vx, vy]);
+            let back = f(0, [0.0, -d], [-vx, vy]);
+            assert!(fwd[0] < 0.0 && back[0] > 0.0);
+            assert!((fwd[0] + back[0]).abs() <= 1e-12 * fwd[0].abs());
+            assert!(fwd[0].abs() <= fwd[1]); // |f_x| <= mu f_y with mu = 1
+            assert_eq!(f(0, [0.0, -d], [0.0, vy])[0], 0.0);
+        });
+    }
+
+    /// Dual-number derivatives equal central differences (relative 1e-6).
+    #[test]
+    fn dual_derivatives_match_fd(d in 1e-3f64..0.02, vx in -1.0f64..1.0, vy in -0.8f64..0.8) {
+        check_models_dual(d, vx, vy);
+    }
+}
+
+fn check_models_dual(d: f64, vx: f64, vy: f64) {
+    fn run<C: ContactModel>(c: &C, d: f64, vx: f64, vy: f64) {
+        let x0 = [0.0, -d, vx, vy];
+        for k in 1..4 {
+            let mut xd = x0.map(Dual64::from);
+            xd[k] = Dual64::new(x0[k], 1.0);
+            let fdual = c.point_force(0, [xd[0], xd[1]], [xd[2], xd[3]]);
+            let h = 1e-7;
+            let (mut xp, mut xm) = (x0, x0);
+            xp[k] += h;
+            xm[k] -= h;
+            let fp = c.point_force(0, [xp[0], xp[1]], [xp[2], xp[3]]);
+            let fm = c.point_force(0, [xm[0], xm[1]], [xm[2], xm[3]]);
+            for comp in 0..2 {
+                let fd = (fp[comp] - fm[comp]) / (2.0 * h);
+                let du = fdual[comp].eps;
+                let scale = du.abs().max(fd.abs()).max(1e-3);
+                assert!(
+                    (du - fd).abs() <= 1e-6 * scale + 1e-15 * fp[comp].abs() / h,
+                    "{} comp {comp} wrt {k}: {du} vs {fd}",
+                    c.name()
+                );
+            }
+        }
+    }
+    run(&sole(), d, vx, vy);
+    run(&heel_toe(), d, vx, vy);
+}
+
+#[test]
+fn damping_removes_energy_in_a_drop() {
+    let m = 1.05; // the paper's foot
+    for h0 in [0.02, 0.05] {
+        let r = rebound_height(&sole(), m, h0);
+        assert!(r < 0.9 * h0, "sole rebound {r} from {h0}");
+        let r2 = rebound_height(&heel_toe(), m, h0);
+        assert!(r2 < 0.9 * h0, "heel-toe rebound {r2} from {h0}");
+    }
+    // without damping the spring returns (almost) all the energy: the loss above is the damping's
+    let undamped = SoleContact::new(SoleContactParams {
+        damping_s_per_m: 0.0,
+        ..SoleContactParams::paper(HEEL, TOE, SOLE)
+    })
+    .unwrap();
+    let r = rebound_height(&undamped, m, 0.05);
+    assert!((r - 0.05).abs() < 1e-3 * 0.05, "undamped rebound {r}");
+}
+
+#[test]
+fn bad_input_is_a_named_error() {
+    let p = SoleContactParams::paper(HEEL, TOE, SOLE);
+    assert_eq!(
+        SoleContact::new(SoleContactParams {
+            n_points: 0,
+            ..p.clone()
+        })
+        .unwrap_err(),
+        ContactError::NoPoints(0)
+    );
+    let e = SoleContact::new(SoleContactParams {
+        stiffness_n_per_m3: -1.0,
+        ..p.clone()
+    })
+    .unwrap_err();
+    assert!(e.to_string().contains("stiffness_n_per_m3") && e.to_string().contains("-1"));
+    assert!(SoleContact::new(SoleContactParams {
+        sole_y_m: f64::NAN,
+        ..p.clone()
+    })
+    .is_err());
+    assert!(SoleContact::new(SoleContactParams {
+        heel_x_m: 0.3,
+        ..p.clone()
+    })
+    .is_err());
+    assert!(SoleContact::new(SoleContactParams {
+        slip_velocity_m_s: 0.0,
+        ..p.clone()
+    })
+    .is_err());
+    assert!(SoleContact::new(SoleContactParams {
+        damping_s_per_m: -0.1,
+        ..p
+    })
+    .is_err());
+    let h = HeelToeParams::new(HEEL, TOE, SOLE);
+    assert!(HeelToeContact::new(HeelToeParams {
+        exponent: 0.5,
+        ..h.clone()
+    })
+    .is_err());
+    assert!(HeelToeContact::new(HeelToeParams {
+        stiffness: f64::INFINITY,
+        ..h
+    })
+    .is_err());
+}
