@@ -22,7 +22,7 @@ enum Command {
         #[arg(long)]
         json: bool,
         /// Gravity: `earth` (9.81), `moon` (1.62), `mars` (3.71) or a number in m/s^2.
-        #[arg(long, default_value = "earth")]
+        #[arg(long, default_value = "earth", allow_hyphen_values = true)]
         gravity: String,
     },
 }
