@@ -1,0 +1,264 @@
+//! Model-side traits: dynamics, costs and constraints, all written once generic over the scalar.
+//!
+//! Every generic method takes `D: DualNum<Primitive = f64> + Copy`; the transcription evaluates
+//! it with `f64` for values, `DualSVec64<8>` chunks for Jacobians and `HyperDualSVec64<8, 8>`
+//! chunk pairs for exact Hessians. Units are the model's own; the transcription only assumes that
+//! time is in seconds (or whatever unit the duration bounds use).
+
+use num_dual::DualNum;
+
+pub use crate::nlp::Bounds;
+
+/// Implicit dynamics `f(x, xdot, u, p) = 0` with `n_states` residual rows.
+pub trait Dynamics {
+    /// Number of states.
+    fn n_states(&self) -> usize;
+    /// Number of controls.
+    fn n_controls(&self) -> usize;
+    /// Number of static parameters (constant over the trajectory, optimised).
+    fn n_parameters(&self) -> usize {
+        0
+    }
+    /// State names (used in row labels).
+    fn state_names(&self) -> Vec<String>;
+    /// Control names.
+    fn control_names(&self) -> Vec<String>;
+    /// Parameter names.
+    fn parameter_names(&self) -> Vec<String> {
+        (0..self.n_parameters()).map(|i| format!("p{i}")).collect()
+    }
+    /// State bounds (applied at every node; may be all infinite).
+    fn state_bounds(&self) -> Bounds;
+    /// Control bounds (applied at every node).
+    fn control_bounds(&self) -> Bounds;
+    /// Parameter bounds (default unbounded).
+    fn parameter_bounds(&self) -> Bounds {
+        Bounds::unbounded(self.n_parameters())
+    }
+    /// Names of the residual rows (default: "residual of <state name>").
+    fn residual_names(&self) -> Vec<String> {
+        self.state_names()
+            .iter()
+            .map(|s| format!("residual of {s}"))
+            .collect()
+    }
+    /// The residual `f(x, xdot, u, p)` into `out` (length `n_states`). Must be finite for finite
+    /// input.
+    fn residual<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        x: &[D],
+        xdot: &[D],
+        u: &[D],
+        p: &[D],
+        out: &mut [D],
+    );
+    /// Structural nonzeros `(row, col)` of `d residual / d [x | xdot | u | p]` (columns in that
+    /// order); `None` means dense.
+    fn sparsity(&self) -> Option<Vec<(usize, usize)>> {
+        None
+    }
+}
+
+impl<T: Dynamics> Dynamics for &T {
+    fn n_states(&self) -> usize {
+        (**self).n_states()
+    }
+    fn n_controls(&self) -> usize {
+        (**self).n_controls()
+    }
+    fn n_parameters(&self) -> usize {
+        (**self).n_parameters()
+    }
+    fn state_names(&self) -> Vec<String> {
+        (**self).state_names()
+    }
+    fn control_names(&self) -> Vec<String> {
+        (**self).control_names()
+    }
+    fn parameter_names(&self) -> Vec<String> {
+        (**self).parameter_names()
+    }
+    fn state_bounds(&self) -> Bounds {
+        (**self).state_bounds()
+    }
+    fn control_bounds(&self) -> Bounds {
+        (**self).control_bounds()
+    }
+    fn parameter_bounds(&self) -> Bounds {
+        (**self).parameter_bounds()
+    }
+    fn residual_names(&self) -> Vec<String> {
+        (**self).residual_names()
+    }
+    fn residual<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        x: &[D],
+        xdot: &[D],
+        u: &[D],
+        p: &[D],
+        out: &mut [D],
+    ) {
+        (**self).residual(x, xdot, u, p, out)
+    }
+    fn sparsity(&self) -> Option<Vec<(usize, usize)>> {
+        (**self).sparsity()
+    }
+}
+
+/// Explicit dynamics `xdot = g(x, u, p)`; wrap in [`Explicit`] to use it as [`Dynamics`].
+pub trait ExplicitDynamics {
+    /// Number of states.
+    fn n_states(&self) -> usize;
+    /// Number of controls.
+    fn n_controls(&self) -> usize;
+    /// Number of parameters.
+    fn n_parameters(&self) -> usize {
+        0
+    }
+    /// State names.
+    fn state_names(&self) -> Vec<String>;
+    /// Control names.
+    fn control_names(&self) -> Vec<String>;
+    /// Parameter names.
+    fn parameter_names(&self) -> Vec<String> {
+        (0..self.n_parameters()).map(|i| format!("p{i}")).collect()
+    }
+    /// State bounds.
+    fn state_bounds(&self) -> Bounds {
+        Bounds::unbounded(self.n_states())
+    }
+    /// Control bounds.
+    fn control_bounds(&self) -> Bounds {
+        Bounds::unbounded(self.n_controls())
+    }
+    /// Parameter bounds.
+    fn parameter_bounds(&self) -> Bounds {
+        Bounds::unbounded(self.n_parameters())
+    }
+    /// `xdot = g(x, u, p)` into `out` (length `n_states`).
+    fn rhs<D: DualNum<Primitive = f64> + Copy>(&self, x: &[D], u: &[D], p: &[D], out: &mut [D]);
+    /// Structural nonzeros of `d g / d [x | u | p]`; `None` = dense.
+    fn sparsity(&self) -> Option<Vec<(usize, usize)>> {
+        None
+    }
+}
+
+/// Adapter: explicit dynamics as the implicit residual `xdot - g(x, u, p) = 0`.
+#[derive(Clone, Debug)]
+pub struct Explicit<E>(pub E);
+
+impl<E: ExplicitDynamics> Dynamics for Explicit<E> {
+    fn n_states(&self) -> usize {
+        self.0.n_states()
+    }
+    fn n_controls(&self) -> usize {
+        self.0.n_controls()
+    }
+    fn n_parameters(&self) -> usize {
+        self.0.n_parameters()
+    }
+    fn state_names(&self) -> Vec<String> {
+        self.0.state_names()
+    }
+    fn control_names(&self) -> Vec<String> {
+        self.0.control_names()
+    }
+    fn parameter_names(&self) -> Vec<String> {
+        self.0.parameter_names()
+    }
+    fn state_bounds(&self) -> Bounds {
+        self.0.state_bounds()
+    }
+    fn control_bounds(&self) -> Bounds {
+        self.0.control_bounds()
+    }
+    fn parameter_bounds(&self) -> Bounds {
+        self.0.parameter_bounds()
+    }
+    fn residual_names(&self) -> Vec<String> {
+        self.0
+            .state_names()
+            .iter()
+            .map(|s| format!("d/dt {s}"))
+            .collect()
+    }
+    fn residual<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        x: &[D],
+        xdot: &[D],
+        u: &[D],
+        p: &[D],
+        out: &mut [D],
+    ) {
+        self.0.rhs(x, u, p, out);
+        for (o, xd) in out.iter_mut().zip(xdot) {
+            *o = *xd - *o;
+        }
+    }
+    fn sparsity(&self) -> Option<Vec<(usize, usize)>> {
+        let n = self.0.n_states();
+        let s = self.0.sparsity()?;
+        // Columns of g are [x | u | p]; residual columns are [x | xdot | u | p].
+        let mut out: Vec<(usize, usize)> = s
+            .into_iter()
+            .map(|(r, c)| (r, if c < n { c } else { c + n }))
+            .collect();
+        out.extend((0..n).map(|i| (i, n + i)));
+        Some(out)
+    }
+}
+
+/// A running cost `L(x, u, p)` integrated over time with the scheme's quadrature.
+pub trait RunningCost {
+    /// The integrand.
+    fn eval<D: DualNum<Primitive = f64> + Copy>(&self, x: &[D], u: &[D], p: &[D]) -> D;
+}
+
+/// An endpoint (Mayer) cost `phi(x_0, x_N, p, T)`.
+pub trait EndpointCost {
+    /// The cost; `duration` is `T`.
+    fn eval<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        x0: &[D],
+        xn: &[D],
+        p: &[D],
+        duration: D,
+    ) -> D;
+}
+
+/// A path constraint `lower <= g(x_k, u_k, p) <= upper` imposed at every node.
+pub trait PathConstraint {
+    /// Number of rows.
+    fn n_rows(&self) -> usize;
+    /// Row names (default `path[i]`).
+    fn row_names(&self) -> Vec<String> {
+        (0..self.n_rows()).map(|i| format!("path[{i}]")).collect()
+    }
+    /// Bounds of the rows.
+    fn bounds(&self) -> Bounds;
+    /// `g(x, u, p)` into `out`.
+    fn eval<D: DualNum<Primitive = f64> + Copy>(&self, x: &[D], u: &[D], p: &[D], out: &mut [D]);
+}
+
+/// An endpoint constraint `lower <= e(x_0, x_N, p, T) <= upper`.
+pub trait EndpointConstraint {
+    /// Number of rows.
+    fn n_rows(&self) -> usize;
+    /// Row names (default `endpoint[i]`).
+    fn row_names(&self) -> Vec<String> {
+        (0..self.n_rows())
+            .map(|i| format!("endpoint[{i}]"))
+            .collect()
+    }
+    /// Bounds of the rows.
+    fn bounds(&self) -> Bounds;
+    /// `e(x_0, x_N, p, T)` into `out`.
+    fn eval<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        x0: &[D],
+        xn: &[D],
+        p: &[D],
+        duration: D,
+        out: &mut [D],
+    );
+}

@@ -1,0 +1,281 @@
+//! Sparse symmetric indefinite linear algebra for the KKT systems of the interior-point method.
+//!
+//! The matrix pattern is analysed once (AMD ordering, supernodal symbolic factorisation); every
+//! iteration only refactorises numerically with faer's supernodal intranode Bunch-Kaufman
+//! `LBL^T` (see `/work/shared/research/rust-deps.md` section 3 for the measured behaviour). The
+//! inertia is read off the block-diagonal factor `B`, as required by the inertia-correcting
+//! interior-point method (Wachter & Biegler 2006, Section 3.1).
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::lblt::factor::LbltParams;
+use faer::perm::PermRef;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, supernodal::SupernodalLdltRef, CholeskySymbolicParams,
+    IntranodeLbltRef, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
+};
+use faer::sparse::linalg::SupernodalThreshold;
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+use faer::{Conj, MatMut, Par, Side, Spec};
+
+/// Inertia of a symmetric matrix: numbers of positive, negative and zero eigenvalues.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct Inertia {
+    /// Number of positive eigenvalues.
+    pub positive: usize,
+    /// Number of negative eigenvalues.
+    pub negative: usize,
+    /// Number of zero (or numerically zero / non-finite) pivots.
+    pub zero: usize,
+}
+
+/// A symmetric sparse matrix stored as its lower triangle in CSC form, with a factorisation.
+pub(crate) struct SymmetricKkt {
+    dim: usize,
+    symbolic_a: SymbolicSparseColMat<usize>,
+    /// Values of the lower triangle, in CSC order.
+    pub values: Vec<f64>,
+    symbolic: SymbolicCholesky<usize>,
+    l_values: Vec<f64>,
+    subdiag: Vec<f64>,
+    perm_fwd: Vec<usize>,
+    perm_inv: Vec<usize>,
+    factor_mem: MemBuffer,
+    solve_mem: MemBuffer,
+    factorised: bool,
+}
+
+impl SymmetricKkt {
+    /// Builds the pattern from `(row, col)` entries (either triangle, duplicates allowed; they are
+    /// summed). Returns the matrix and, for every input entry, its slot in `values`.
+    /// The diagonal is always included.
+    pub fn new(dim: usize, entries: &[(usize, usize)]) -> Result<(Self, Vec<usize>), String> {
+        let mut cols: Vec<Vec<usize>> = vec![Vec::new(); dim];
+        for (i, col) in cols.iter_mut().enumerate() {
+            col.push(i);
+        }
+        for &(r, c) in entries {
+            let (r, c) = if r >= c { (r, c) } else { (c, r) };
+            cols[c].push(r);
+        }
+        let mut col_ptr = Vec::with_capacity(dim + 1);
+        let mut row_idx = Vec::new();
+        col_ptr.push(0);
+        for col in cols.iter_mut() {
+            col.sort_unstable();
+            col.dedup();
+            row_idx.extend_from_slice(col);
+            col_ptr.push(row_idx.len());
+        }
+        let slots = entries
+            .iter()
+            .map(|&(r, c)| {
+                let (r, c) = if r >= c { (r, c) } else { (c, r) };
+                let s = &row_idx[col_ptr[c]..col_ptr[c + 1]];
+                col_ptr[c] + s.binary_search(&r).expect("entry present")
+            })
+            .collect();
+        let nnz = row_idx.len();
+        let symbolic_a = SymbolicSparseColMat::new_checked(dim, dim, col_ptr, None, row_idx);
+        let symbolic = factorize_symbolic_cholesky(
+            symbolic_a.as_ref(),
+            Side::Lower,
+            SymmetricOrdering::Amd,
+            CholeskySymbolicParams {
+                // Forced: the simplicial path would silently run an unpivoted LDL^T (rust-deps.md §3).
+                supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+                ..Default::default()
+            },
+        )
+        .map_err(|e| format!("symbolic factorisation failed: {e:?}"))?;
+        let factor_req = symbolic.factorize_numeric_intranode_lblt_scratch::<f64>(
+            Par::Seq,
+            Spec::<LbltParams, f64>::default(),
+        );
+        let solve_req = symbolic.solve_in_place_scratch::<f64>(1, Par::Seq);
+        let l_len = symbolic.len_val();
+        Ok((
+            Self {
+                dim,
+                symbolic_a,
+                values: vec![0.0; nnz],
+                symbolic,
+                l_values: vec![0.0; l_len],
+                subdiag: vec![0.0; dim],
+                perm_fwd: vec![0; dim],
+                perm_inv: vec![0; dim],
+                factor_mem: MemBuffer::new(factor_req),
+                solve_mem: MemBuffer::new(solve_req),
+                factorised: false,
+            },
+            slots,
+        ))
+    }
+
+    /// Dimension of the matrix.
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
+    /// Number of stored nonzeros of the lower triangle.
+    pub fn nnz(&self) -> usize {
+        self.values.len()
+    }
+
+    /// Number of stored nonzeros of the factor `L`.
+    pub fn nnz_factor(&self) -> usize {
+        self.l_values.len()
+    }
+
+    /// Slot of the diagonal entry `i` in `values`.
+    pub fn diag_slot(&self, i: usize) -> usize {
+        // The diagonal is the first row index of column i (rows are sorted, lower triangle).
+        self.symbolic_a.col_ptr()[i]
+    }
+
+    /// Numeric factorisation of the current `values`; returns the inertia.
+    pub fn factorize(&mut self) -> Inertia {
+        let a = SparseColMatRef::new(self.symbolic_a.as_ref(), &self.values);
+        let _ = self.symbolic.factorize_numeric_intranode_lblt(
+            &mut self.l_values,
+            &mut self.subdiag,
+            &mut self.perm_fwd,
+            &mut self.perm_inv,
+            a,
+            Side::Lower,
+            Par::Seq,
+            MemStack::new(&mut self.factor_mem),
+            Spec::<LbltParams, f64>::default(),
+        );
+        self.factorised = true;
+        self.inertia()
+    }
+
+    /// Inertia from the block-diagonal factor: 1x1 pivots by sign, 2x2 pivots (nonzero
+    /// sub-diagonal) by the sign of the determinant (Sylvester's law of inertia).
+    fn inertia(&self) -> Inertia {
+        let mut diag = vec![0.0; self.dim];
+        match self.symbolic.raw() {
+            SymbolicCholeskyRaw::Supernodal(s) => {
+                let l = SupernodalLdltRef::new(s, &self.l_values);
+                for k in 0..s.n_supernodes() {
+                    let sn = l.supernode(k);
+                    let start = sn.start();
+                    let v = sn.val();
+                    for j in 0..v.ncols() {
+                        diag[start + j] = v[(j, j)];
+                    }
+                }
+            }
+            SymbolicCholeskyRaw::Simplicial(s) => {
+                // faer keeps the simplicial path for matrices without off-diagonal coupling
+                // (e.g. a diagonal matrix) even when supernodal is forced; there the unpivoted
+                // LDL^T is exact and D is stored on the diagonal of each column.
+                let (cp, ri) = (s.col_ptr(), s.row_idx());
+                for (j, d) in diag.iter_mut().enumerate() {
+                    for p in cp[j]..cp[j + 1] {
+                        if ri[p] == j {
+                            *d = self.l_values[p];
+                        }
+                    }
+                }
+            }
+        }
+        let mut inertia = Inertia::default();
+        let mut j = 0;
+        while j < self.dim {
+            let s = self.subdiag[j];
+            if s != 0.0 && j + 1 < self.dim {
+                let (a, c) = (diag[j], diag[j + 1]);
+                let det = a * c - s * s;
+                if !det.is_finite() || det == 0.0 {
+                    inertia.zero += 2;
+                } else if det < 0.0 {
+                    inertia.positive += 1;
+                    inertia.negative += 1;
+                } else if a + c > 0.0 {
+                    inertia.positive += 2;
+                } else {
+                    inertia.negative += 2;
+                }
+                j += 2;
+            } else {
+                let d = diag[j];
+                if !d.is_finite() || d.abs() < 1e-300 {
+                    inertia.zero += 1;
+                } else if d > 0.0 {
+                    inertia.positive += 1;
+                } else {
+                    inertia.negative += 1;
+                }
+                j += 1;
+            }
+        }
+        inertia
+    }
+
+    /// Solves `A x = rhs` in place with the current factorisation.
+    pub fn solve_in_place(&mut self, rhs: &mut [f64]) {
+        debug_assert!(self.factorised);
+        let perm = PermRef::new_checked(&self.perm_fwd, &self.perm_inv, self.dim);
+        let f = IntranodeLbltRef::new(&self.symbolic, &self.l_values, &self.subdiag, perm);
+        let n = self.dim;
+        let rhs_mat = MatMut::from_column_major_slice_mut(rhs, n, 1);
+        f.solve_in_place_with_conj(
+            Conj::No,
+            rhs_mat,
+            Par::Seq,
+            MemStack::new(&mut self.solve_mem),
+        );
+    }
+
+    /// `y = A x` using the stored lower triangle.
+    pub fn multiply(&self, x: &[f64], y: &mut [f64]) {
+        y.iter_mut().for_each(|v| *v = 0.0);
+        let cp = self.symbolic_a.col_ptr();
+        let ri = self.symbolic_a.row_idx();
+        for c in 0..self.dim {
+            for p in cp[c]..cp[c + 1] {
+                let r = ri[p];
+                let v = self.values[p];
+                y[r] += v * x[c];
+                if r != c {
+                    y[c] += v * x[r];
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn saddle_point_inertia_and_solve() {
+        // [2 0 1; 0 -3 1; 1 1 0]: inertia computed independently by hand below.
+        let entries = [(0, 0), (1, 1), (2, 0), (2, 1), (2, 2)];
+        let (mut k, slots) = SymmetricKkt::new(3, &entries).unwrap();
+        let vals = [2.0, -3.0, 1.0, 1.0, 0.0];
+        for (s, v) in slots.iter().zip(vals) {
+            k.values[*s] += v;
+        }
+        let inertia = k.factorize();
+        // Leading principal minors 1, 2, -6, 1 change sign twice (Sylvester/Jacobi rule):
+        // two negative eigenvalues, one positive.
+        assert_eq!(
+            inertia,
+            Inertia {
+                positive: 1,
+                negative: 2,
+                zero: 0
+            }
+        );
+        let x_true = [1.0, -2.0, 0.5];
+        let mut b = [0.0; 3];
+        k.multiply(&x_true, &mut b);
+        k.solve_in_place(&mut b);
+        for i in 0..3 {
+            assert!((b[i] - x_true[i]).abs() < 1e-12);
+        }
+    }
+}

@@ -1,0 +1,240 @@
+//! Derivatives of the transcribed NLP against central finite differences.
+#![allow(clippy::needless_range_loop)]
+use collocation::*;
+use num_dual::DualNum;
+
+struct Cart;
+impl Dynamics for Cart {
+    fn n_states(&self) -> usize {
+        3
+    }
+    fn n_controls(&self) -> usize {
+        2
+    }
+    fn n_parameters(&self) -> usize {
+        1
+    }
+    fn state_names(&self) -> Vec<String> {
+        vec!["a".into(), "b".into(), "c".into()]
+    }
+    fn control_names(&self) -> Vec<String> {
+        vec!["u".into(), "v".into()]
+    }
+    fn state_bounds(&self) -> Bounds {
+        Bounds::unbounded(3)
+    }
+    fn control_bounds(&self) -> Bounds {
+        Bounds::unbounded(2)
+    }
+    fn residual<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        x: &[D],
+        xd: &[D],
+        u: &[D],
+        p: &[D],
+        out: &mut [D],
+    ) {
+        out[0] = xd[0] * (x[1] * x[1] + 1.0) - x[2].sin() * u[0];
+        out[1] = xd[1] - x[0] * x[2] * p[0] + u[1].exp();
+        out[2] = xd[2] * x[0].cos() + (xd[1] * u[0]).tanh() - p[0] * p[0];
+    }
+    fn sparsity(&self) -> Option<Vec<(usize, usize)>> {
+        // columns [x0 x1 x2 | xd0 xd1 xd2 | u0 u1 | p0]
+        Some(vec![
+            (0, 1),
+            (0, 2),
+            (0, 3),
+            (0, 6),
+            (1, 0),
+            (1, 2),
+            (1, 4),
+            (1, 7),
+            (1, 8),
+            (2, 0),
+            (2, 5),
+            (2, 4),
+            (2, 6),
+            (2, 8),
+        ])
+    }
+}
+struct Cost;
+impl RunningCost for Cost {
+    fn eval<D: DualNum<Primitive = f64> + Copy>(&self, x: &[D], u: &[D], p: &[D]) -> D {
+        u[0] * u[0] * x[1] + (u[1] * x[0]).sin() + p[0] * x[2]
+    }
+}
+struct Path;
+impl PathConstraint for Path {
+    fn n_rows(&self) -> usize {
+        1
+    }
+    fn bounds(&self) -> Bounds {
+        Bounds::uniform(1, -1.0, 1.0)
+    }
+    fn eval<D: DualNum<Primitive = f64> + Copy>(&self, x: &[D], u: &[D], _p: &[D], out: &mut [D]) {
+        out[0] = x[0] * u[1] + x[2] * x[2];
+    }
+}
+struct End;
+impl EndpointConstraint for End {
+    fn n_rows(&self) -> usize {
+        1
+    }
+    fn bounds(&self) -> Bounds {
+        Bounds::uniform(1, 0.0, 0.0)
+    }
+    fn eval<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        a: &[D],
+        b: &[D],
+        p: &[D],
+        t: D,
+        out: &mut [D],
+    ) {
+        out[0] = a[0] * b[1] - t * p[0];
+    }
+}
+struct EndCost;
+impl EndpointCost for EndCost {
+    fn eval<D: DualNum<Primitive = f64> + Copy>(&self, a: &[D], b: &[D], _p: &[D], t: D) -> D {
+        (b[2] - a[1]).powi(2) * t
+    }
+}
+
+fn check<S: Transcription>(scheme: S, averaged: bool) {
+    let n = 4;
+    let ocp = Ocp::new(Cart, scheme, n)
+        .with_duration(Duration::Free {
+            lower: 0.5,
+            upper: 2.0,
+        })
+        .add_running_cost(0.7, Cost)
+        .with_time_averaged_running_cost(averaged)
+        .add_path_constraint(Path)
+        .add_endpoint_constraint(End)
+        .add_endpoint_cost(1.3, EndCost)
+        .add_linear_endpoint_constraint(
+            LinearEndpointConstraint::periodic(3).with_shift(0, 0.2, 0.5),
+        );
+    let nlp = ocp.transcribe().unwrap();
+    let nv = nlp.n_variables();
+    let nc = nlp.n_constraints();
+    // A deterministic "random" point.
+    let x: Vec<f64> = (0..nv)
+        .map(|i| 0.3 + 0.5 * ((i as f64) * 1.7).sin())
+        .collect();
+    let lam: Vec<f64> = (0..nc)
+        .map(|j| 0.4 * ((j as f64) * 0.9 + 0.3).cos())
+        .collect();
+    let sigma = 0.8;
+    let eps = 1e-6;
+    // Gradient.
+    let mut g = vec![0.0; nv];
+    nlp.gradient(&x, &mut g);
+    for i in 0..nv {
+        let (mut xp, mut xm) = (x.clone(), x.clone());
+        xp[i] += eps;
+        xm[i] -= eps;
+        let fd = (nlp.objective(&xp) - nlp.objective(&xm)) / (2.0 * eps);
+        assert!(
+            (fd - g[i]).abs() < 1e-6 * (1.0 + fd.abs()),
+            "grad {i}: {fd} vs {}",
+            g[i]
+        );
+    }
+    // Jacobian (dense comparison, including structural zeros).
+    let js = nlp.jacobian_structure();
+    let mut jv = vec![0.0; js.len()];
+    nlp.jacobian_values(&x, &mut jv);
+    let mut jd = vec![vec![0.0; nv]; nc];
+    for (k, &(r, c)) in js.iter().enumerate() {
+        jd[r][c] += jv[k];
+    }
+    for i in 0..nv {
+        let (mut xp, mut xm) = (x.clone(), x.clone());
+        xp[i] += eps;
+        xm[i] -= eps;
+        let (mut cp, mut cm) = (vec![0.0; nc], vec![0.0; nc]);
+        nlp.constraints(&xp, &mut cp);
+        nlp.constraints(&xm, &mut cm);
+        for r in 0..nc {
+            let fd = (cp[r] - cm[r]) / (2.0 * eps);
+            assert!(
+                (fd - jd[r][i]).abs() < 1e-6 * (1.0 + fd.abs()),
+                "J[{r}][{i}] ({}): {fd} vs {}",
+                nlp.constraint_names()[r],
+                jd[r][i]
+            );
+        }
+    }
+    // Hessian of the Lagrangian vs differences of its gradient.
+    let hs = nlp.hessian_structure().unwrap();
+    let mut hv = vec![0.0; hs.len()];
+    nlp.hessian_values(&x, sigma, &lam, &mut hv);
+    let mut hd = vec![vec![0.0; nv]; nv];
+    for (k, &(r, c)) in hs.iter().enumerate() {
+        hd[r][c] += hv[k];
+        if r != c {
+            hd[c][r] += hv[k];
+        }
+    }
+    let lag_grad = |x: &[f64]| {
+        let mut g = vec![0.0; nv];
+        nlp.gradient(x, &mut g);
+        g.iter_mut().for_each(|v| *v *= sigma);
+        let mut jv = vec![0.0; js.len()];
+        nlp.jacobian_values(x, &mut jv);
+        for (k, &(r, c)) in js.iter().enumerate() {
+            g[c] += jv[k] * lam[r];
+        }
+        g
+    };
+    for i in 0..nv {
+        let (mut xp, mut xm) = (x.clone(), x.clone());
+        xp[i] += eps;
+        xm[i] -= eps;
+        let (gp, gm) = (lag_grad(&xp), lag_grad(&xm));
+        for j in 0..nv {
+            let fd = (gp[j] - gm[j]) / (2.0 * eps);
+            assert!(
+                (fd - hd[j][i]).abs() < 2e-5 * (1.0 + fd.abs()),
+                "H[{j}][{i}]: {fd} vs {}",
+                hd[j][i]
+            );
+        }
+    }
+    // Element gradients sum to the Lagrangian gradient minus the (constant) linear rows.
+    let elements = nlp.elements().unwrap();
+    let mut out: Vec<Vec<f64>> = elements.iter().map(|e| vec![0.0; e.len()]).collect();
+    nlp.element_gradients(&x, sigma, &lam, &mut out);
+    let mut total = vec![0.0; nv];
+    for (e, g) in elements.iter().zip(&out) {
+        for (q, &v) in e.iter().enumerate() {
+            total[v] += g[q];
+        }
+    }
+    let full = lag_grad(&x);
+    let mut linear_part = vec![0.0; nv];
+    for (k, &(r, c)) in js.iter().enumerate() {
+        if nlp.constraint_names()[r].starts_with("periodicity") {
+            linear_part[c] += jv[k] * lam[r];
+        }
+    }
+    for i in 0..nv {
+        assert!(
+            (total[i] + linear_part[i] - full[i]).abs() < 1e-10 * (1.0 + full[i].abs()),
+            "element gradient {i}"
+        );
+    }
+}
+
+#[test]
+fn backward_euler_derivatives_match_finite_differences() {
+    check(BackwardEuler, false);
+}
+
+#[test]
+fn midpoint_derivatives_match_finite_differences() {
+    check(Midpoint, true);
+}
