@@ -5,7 +5,9 @@
 //! and, with `collocation`, predicts gait. See `README.md` and `docs/`.
 //!
 //! * [`model`]: the composed gait model ([`model::GaitModel`], [`model::paper_model`]).
+//! * [`gait`]: the gait model as a `collocation::Dynamics`.
 //! * [`report`]: the model description printed by `gaitpred model`.
 
+pub mod gait;
 pub mod model;
 pub mod report;

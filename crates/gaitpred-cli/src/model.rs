@@ -223,6 +223,11 @@ impl<M: Muscle, P: MusclePath, C: ContactModel> GaitModel<M, P, C> {
         }
     }
 
+    /// Names of the skeleton's generalised coordinates.
+    pub fn skeleton_coordinate_names(&self) -> Vec<String> {
+        self.skeleton.coordinate_names()
+    }
+
     /// State names in order: coordinates, `<coordinate>_speed`, `lce_<muscle>`, `act_<muscle>`.
     pub fn state_names(&self) -> Vec<String> {
         let coords = self.skeleton.coordinate_names();
