@@ -299,7 +299,10 @@ fn bad_input_is_a_named_error() {
     assert!(SevenSegment::paper_default()
         .with_gravity(f64::INFINITY)
         .is_err());
-    let p = PassiveJointParams { knee_range_rad: [1.0, 0.5], ..Default::default() };
+    let p = PassiveJointParams {
+        knee_range_rad: [1.0, 0.5],
+        ..Default::default()
+    };
     assert!(matches!(
         SevenSegment::paper_default().with_passive(p),
         Err(SkeletonError::BadRange { .. })
