@@ -124,6 +124,26 @@ fn friction<D: Scalar>(fy: D, vx: D, mu: f64, vc: f64) -> D {
     -(fy * mu * (vx / (2.0 * vc)).tanh())
 }
 
+/// The force law shared by both models: with penetration `d = -y > 0`, normal force
+/// `elastic(d) * max(0, 1 - b y')` (damping resists compression, never pulls) and the friction of
+/// Eq. 30; no force at or above the ground.
+fn damped_point_force<D: Scalar>(
+    position: [D; 2],
+    velocity: [D; 2],
+    elastic: impl Fn(D) -> D,
+    damping_s_per_m: f64,
+    mu: f64,
+    vc: f64,
+) -> [D; 2] {
+    let y = position[1];
+    if y.re() >= 0.0 {
+        return [D::from(0.0); 2];
+    }
+    let damping = smooth_positive(-(velocity[1] * damping_s_per_m) + 1.0, 0.01);
+    let fy = elastic(-y) * damping;
+    [friction(fy, velocity[0], mu, vc), fy]
+}
+
 /// Parameters of the paper's sole contact (Eq. 29-30).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SoleContactParams {
@@ -227,20 +247,15 @@ impl ContactModel for SoleContact {
         &self.points
     }
     fn point_force<D: Scalar>(&self, _index: usize, position: [D; 2], velocity: [D; 2]) -> [D; 2] {
-        let y = position[1];
-        if y.re() >= 0.0 {
-            return [D::from(0.0); 2];
-        }
-        let d = -y;
-        let damping = smooth_positive(-(velocity[1] * self.p.damping_s_per_m) + 1.0, 0.01);
-        let fy = d * d * d * self.p.stiffness_n_per_m3 * damping;
-        let fx = friction(
-            fy,
-            velocity[0],
-            self.p.friction_coefficient,
-            self.p.slip_velocity_m_s,
-        );
-        [fx, fy]
+        let p = &self.p;
+        damped_point_force(
+            position,
+            velocity,
+            |d| d * d * d * p.stiffness_n_per_m3,
+            p.damping_s_per_m,
+            p.friction_coefficient,
+            p.slip_velocity_m_s,
+        )
     }
 }
 
@@ -331,19 +346,14 @@ impl ContactModel for HeelToeContact {
         &self.points
     }
     fn point_force<D: Scalar>(&self, _index: usize, position: [D; 2], velocity: [D; 2]) -> [D; 2] {
-        let y = position[1];
-        if y.re() >= 0.0 {
-            return [D::from(0.0); 2];
-        }
-        let d = -y;
-        let damping = smooth_positive(-(velocity[1] * self.p.damping_s_per_m) + 1.0, 0.01);
-        let fy = d.powf(self.p.exponent) * self.p.stiffness * damping;
-        let fx = friction(
-            fy,
-            velocity[0],
-            self.p.friction_coefficient,
-            self.p.slip_velocity_m_s,
-        );
-        [fx, fy]
+        let p = &self.p;
+        damped_point_force(
+            position,
+            velocity,
+            |d| d.powf(p.exponent) * p.stiffness,
+            p.damping_s_per_m,
+            p.friction_coefficient,
+            p.slip_velocity_m_s,
+        )
     }
 }
