@@ -134,7 +134,11 @@ impl<M: Muscle, P: MusclePath, C: ContactModel> GaitModel<M, P, C> {
 
     /// Muscle forces (N) for state `x` and fibre velocities `lce_dot` (L_ceopt/s).
     pub fn muscle_forces<D: Scalar>(&self, x: &[D], lce_dot: &[D]) -> Vec<D> {
-        let lmt = self.muscle_lengths(&x[Q..Q + 9]);
+        self.forces_at_lengths(x, lce_dot, &self.muscle_lengths(&x[Q..Q + 9]))
+    }
+
+    /// Muscle forces (N) with the muscle-tendon lengths `lmt` (m) already computed.
+    fn forces_at_lengths<D: Scalar>(&self, x: &[D], lce_dot: &[D], lmt: &[D]) -> Vec<D> {
         (0..N_MUSCLES)
             .map(|i| {
                 self.muscle(i)
@@ -209,13 +213,19 @@ impl<M: Muscle, P: MusclePath, C: ContactModel> GaitModel<M, P, C> {
             out[i] = xdot[Q + i] - qd[i];
         }
         let lce_dot = &xdot[LCE..LCE + N_MUSCLES];
-        let f = self.muscle_forces(x, lce_dot);
+        let lmt = self.muscle_lengths(q);
+        let f: Vec<D> = (0..N_MUSCLES)
+            .map(|i| {
+                self.muscle(i)
+                    .muscle
+                    .force(x[LCE + i], lce_dot[i], lmt[i], x[ACT + i])
+            })
+            .collect();
         let mut applied = vec![D::from(0.0); 9];
         self.muscle_generalised_forces(q, &f, &mut applied);
         self.add_contact_generalised_forces(q, qd, &mut applied);
         self.skeleton
             .dynamics_residual(q, qd, &xdot[QD..QD + 9], &applied, &mut out[9..18]);
-        let lmt = self.muscle_lengths(q);
         for i in 0..N_MUSCLES {
             let m = &self.muscle(i).muscle;
             out[LCE + i] = m.contraction_residual(x[LCE + i], lce_dot[i], lmt[i], x[ACT + i]);

@@ -181,18 +181,33 @@ pub trait Skeleton {
         applied: &[D],
         out: &mut [D],
     ) {
-        let n = self.n_dof();
-        let mut m = vec![D::from(0.0); n * n];
-        self.mass_matrix(q, &mut m);
-        self.bias_forces(q, qd, out);
-        let mut passive = vec![D::from(0.0); n];
-        self.add_passive_forces(q, qd, &mut passive);
-        for i in 0..n {
-            let mut acc = D::from(0.0);
-            for j in 0..n {
-                acc += m[i * n + j] * qdd[j];
+        // One kinematics pass: per body, the CM acceleration J q'' + J'q' and the angular
+        // acceleration a q'' give `sum_b J_b^T m_b (acc_b + g e_y) + a_b^T I_b (a_b q'')`,
+        // which is `D q'' + C q' + G` (Eq. 17) without forming D.
+        let g = self.gravity_m_s2();
+        for o in out.iter_mut() {
+            *o = D::from(0.0);
+        }
+        for (b, st) in self.body_states(q, qd).iter().enumerate() {
+            let (m, com, inertia) = self.body_inertia(b);
+            let p = st.point(com);
+            let mut ax = p.bias_acceleration[0];
+            let mut ay = p.bias_acceleration[1] + g;
+            let mut alpha = D::from(0.0);
+            for (k, &a) in qdd.iter().enumerate() {
+                ax += p.jacobian[0][k] * a;
+                ay += p.jacobian[1][k] * a;
+                alpha += a * st.angle_jacobian[k];
             }
-            out[i] += acc - passive[i] - applied[i];
+            let (fx, fy, torque) = (ax * m, ay * m, alpha * inertia);
+            for (i, o) in out.iter_mut().enumerate() {
+                *o += p.jacobian[0][i] * fx + p.jacobian[1][i] * fy + torque * st.angle_jacobian[i];
+            }
+        }
+        let mut passive = vec![D::from(0.0); self.n_dof()];
+        self.add_passive_forces(q, qd, &mut passive);
+        for ((o, p), f) in out.iter_mut().zip(&passive).zip(applied) {
+            *o -= *p + *f;
         }
     }
 
