@@ -317,3 +317,27 @@ fn bad_input_is_a_named_error() {
         .forward_dynamics(&q, &[0.0; 9], &[0.0; 9])
         .is_err());
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// The one-pass residual equals `D q'' + C q' + G - Q_passive - applied` assembled from the
+    /// separately tested mass matrix and bias forces.
+    #[test]
+    fn dynamics_residual_equals_assembled_equations((q, qd) in arb_state(),
+        qdd in proptest::collection::vec(-5.0f64..5.0, 9), tau in proptest::collection::vec(-50.0f64..50.0, 9)) {
+        let m = SevenSegment::paper_default();
+        let mut d = vec![0.0; 81];
+        m.mass_matrix(&q, &mut d);
+        let mut bias = vec![0.0; 9];
+        m.bias_forces(&q, &qd, &mut bias);
+        let mut passive = vec![0.0; 9];
+        m.add_passive_forces(&q, &qd, &mut passive);
+        let mut r = vec![0.0; 9];
+        m.dynamics_residual(&q, &qd, &qdd, &tau, &mut r);
+        for i in 0..9 {
+            let want: f64 = (0..9).map(|j| d[i * 9 + j] * qdd[j]).sum::<f64>() + bias[i] - passive[i] - tau[i];
+            prop_assert!((r[i] - want).abs() < 1e-9 * (1.0 + want.abs()), "row {i}: {} vs {want}", r[i]);
+        }
+    }
+}
