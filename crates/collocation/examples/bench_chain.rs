@@ -85,6 +85,9 @@ impl RunningCost for Effort {
     fn eval<D: DualNum<Primitive = f64> + Copy>(&self, _x: &[D], u: &[D], _p: &[D]) -> D {
         u.iter().map(|v| *v * *v).sum()
     }
+    fn dependencies(&self) -> Option<Vec<usize>> {
+        Some((2 * NM..2 * NM + NU).collect())
+    }
 }
 
 fn main() {

@@ -57,6 +57,35 @@ pub trait Dynamics {
     fn sparsity(&self) -> Option<Vec<(usize, usize)>> {
         None
     }
+    /// Structural nonzeros `(row, col)`, `row >= col`, of the Hessian of the contracted residual
+    /// `mu^T f(z)` with respect to `z = [x | xdot | u | p]`, for any multipliers `mu`. Entries may
+    /// repeat (their values are summed). `None` (default): derived from [`Dynamics::sparsity`]
+    /// (two columns can interact only if some row depends on both), or dense.
+    ///
+    /// A tight pattern is the main lever on the cost of exact Hessians: the transcription only
+    /// evaluates second derivatives between variables that can interact.
+    fn hessian_sparsity(&self) -> Option<Vec<(usize, usize)>> {
+        None
+    }
+    /// Optionally computes the Hessian of `mu^T f(x, xdot, u, p)` with respect to
+    /// `z = [x | xdot | u | p]` itself, writing the values of the entries of
+    /// [`Dynamics::hessian_sparsity`] (in that order) into `values`, and returns `true`.
+    ///
+    /// The default returns `false`, and the transcription computes the Hessian from
+    /// [`Dynamics::residual`] with hyper-dual numbers over the pattern. Override it when the
+    /// model's structure allows a cheaper evaluation (e.g. separate hyper-dual passes over
+    /// independent sub-models), still through the same generic-scalar physics code.
+    fn lagrangian_hessian(
+        &self,
+        _x: &[f64],
+        _xdot: &[f64],
+        _u: &[f64],
+        _p: &[f64],
+        _mu: &[f64],
+        _values: &mut [f64],
+    ) -> bool {
+        false
+    }
 }
 
 impl<T: Dynamics> Dynamics for &T {
@@ -102,6 +131,20 @@ impl<T: Dynamics> Dynamics for &T {
     }
     fn sparsity(&self) -> Option<Vec<(usize, usize)>> {
         (**self).sparsity()
+    }
+    fn hessian_sparsity(&self) -> Option<Vec<(usize, usize)>> {
+        (**self).hessian_sparsity()
+    }
+    fn lagrangian_hessian(
+        &self,
+        x: &[f64],
+        xdot: &[f64],
+        u: &[f64],
+        p: &[f64],
+        mu: &[f64],
+        values: &mut [f64],
+    ) -> bool {
+        (**self).lagrangian_hessian(x, xdot, u, p, mu, values)
     }
 }
 
@@ -212,6 +255,11 @@ impl<E: ExplicitDynamics> Dynamics for Explicit<E> {
 pub trait RunningCost {
     /// The integrand.
     fn eval<D: DualNum<Primitive = f64> + Copy>(&self, x: &[D], u: &[D], p: &[D]) -> D;
+    /// Indices into the concatenation `[x | u | p]` of the inputs the cost depends on; `None`
+    /// (default) means all. Used to keep the exact Hessian sparse.
+    fn dependencies(&self) -> Option<Vec<usize>> {
+        None
+    }
 }
 
 /// An endpoint (Mayer) cost `phi(x_0, x_N, p, T)`.
@@ -238,6 +286,10 @@ pub trait PathConstraint {
     fn bounds(&self) -> Bounds;
     /// `g(x, u, p)` into `out`.
     fn eval<D: DualNum<Primitive = f64> + Copy>(&self, x: &[D], u: &[D], p: &[D], out: &mut [D]);
+    /// Indices into `[x | u | p]` the rows depend on; `None` (default) means all.
+    fn dependencies(&self) -> Option<Vec<usize>> {
+        None
+    }
 }
 
 /// An endpoint constraint `lower <= e(x_0, x_N, p, T) <= upper`.

@@ -29,11 +29,15 @@ type D2 = HyperDualSVec64<CH, CH>;
 // Type erasure of the user's generic cost/constraint traits for the three scalar types used.
 
 trait ErasedRunning {
+    fn deps(&self) -> Option<Vec<usize>>;
     fn f0(&self, x: &[f64], u: &[f64], p: &[f64]) -> f64;
     fn f1(&self, x: &[D1], u: &[D1], p: &[D1]) -> D1;
     fn f2(&self, x: &[D2], u: &[D2], p: &[D2]) -> D2;
 }
 impl<T: RunningCost> ErasedRunning for T {
+    fn deps(&self) -> Option<Vec<usize>> {
+        self.dependencies()
+    }
     fn f0(&self, x: &[f64], u: &[f64], p: &[f64]) -> f64 {
         self.eval(x, u, p)
     }
@@ -61,6 +65,7 @@ impl<T: EndpointCost> ErasedEndCost for T {
     }
 }
 trait ErasedPath {
+    fn deps(&self) -> Option<Vec<usize>>;
     fn n_rows(&self) -> usize;
     fn row_names(&self) -> Vec<String>;
     fn bounds(&self) -> Bounds;
@@ -69,6 +74,9 @@ trait ErasedPath {
     fn f2(&self, x: &[D2], u: &[D2], p: &[D2], o: &mut [D2]);
 }
 impl<T: PathConstraint> ErasedPath for T {
+    fn deps(&self) -> Option<Vec<usize>> {
+        self.dependencies()
+    }
     fn n_rows(&self) -> usize {
         PathConstraint::n_rows(self)
     }
@@ -190,6 +198,11 @@ pub trait Transcription {
     /// Which of `[x_prev, u_prev, x, u, p]` (as block indices 0..5) a residual column of
     /// `[x | xdot | u | p]` (block 0..4) influences.
     fn column_blocks(&self, residual_block: usize) -> &'static [usize];
+    /// Where [`Transcription::defect`] evaluates the residual, as coefficients `[a, b, c, d]`:
+    /// `x = a x_k + b x_{k-1}`, `u = c u_k + d u_{k-1}`, always with `xdot = (x_k - x_{k-1})/h`
+    /// and the parameters `p`. The exact Hessian applies the chain rule through this map, so it
+    /// must match `defect` (the derivative tests check that it does).
+    fn stencil(&self) -> [f64; 4];
 }
 
 /// Backward Euler: `f(x_k, (x_k - x_{k-1})/h, u_k, p) = 0` for `k = 1..N` (van den Bogert et al.
@@ -237,6 +250,9 @@ impl Transcription for BackwardEuler {
             2 => &[3],
             _ => &[4],
         }
+    }
+    fn stencil(&self) -> [f64; 4] {
+        [1.0, 0.0, 1.0, 0.0]
     }
 }
 
@@ -291,6 +307,9 @@ impl Transcription for Midpoint {
             2 => &[1, 3],
             _ => &[4],
         }
+    }
+    fn stencil(&self) -> [f64; 4] {
+        [0.5, 0.5, 0.5, 0.5]
     }
 }
 
@@ -586,6 +605,45 @@ impl OcpSolution {
 // ---------------------------------------------------------------------------------------------
 // The transcribed NLP.
 
+/// The vertices that appear in the symmetric pattern `entries` (of an `n x n` matrix), in
+/// reverse Cuthill-McKee order (Cuthill & McKee 1969; George 1971): breadth-first from a
+/// vertex of least degree, neighbours by increasing degree, reversed. Interacting variables end
+/// up close together, so that few 8-chunk pairs of the ordered list hold entries.
+fn cuthill_mckee(n: usize, entries: &[(usize, usize)]) -> Vec<usize> {
+    let mut adj = vec![std::collections::BTreeSet::new(); n];
+    let mut present = vec![false; n];
+    for &(a, b) in entries {
+        present[a] = true;
+        present[b] = true;
+        if a != b {
+            adj[a].insert(b);
+            adj[b].insert(a);
+        }
+    }
+    let deg: Vec<usize> = adj.iter().map(|s| s.len()).collect();
+    let mut seen = vec![false; n];
+    let mut order = Vec::new();
+    loop {
+        let start = (0..n)
+            .filter(|&v| present[v] && !seen[v])
+            .min_by_key(|&v| (deg[v], v));
+        let Some(start) = start else { break };
+        let mut queue = std::collections::VecDeque::from([start]);
+        seen[start] = true;
+        while let Some(v) = queue.pop_front() {
+            order.push(v);
+            let mut nb: Vec<usize> = adj[v].iter().copied().filter(|&w| !seen[w]).collect();
+            nb.sort_by_key(|&w| (deg[w], w));
+            for w in nb {
+                seen[w] = true;
+                queue.push_back(w);
+            }
+        }
+    }
+    order.reverse();
+    order
+}
+
 struct Element {
     /// Global variable index of each local input.
     vars: Vec<usize>,
@@ -595,6 +653,18 @@ struct Element {
     jac: Vec<(usize, usize, usize)>,
     /// Node index, or `None` for the endpoint element.
     node: Option<usize>,
+    /// Local offsets of `[x_prev, u_prev, x, u, p]` (`usize::MAX` if absent).
+    blk: [usize; 5],
+    /// Local index of the duration `T`.
+    t_local: usize,
+    /// Structural nonzeros `(a, b)`, `a >= b`, of the element's Lagrangian Hessian, local indices.
+    hess: Vec<(usize, usize)>,
+    /// Local inputs of the part evaluated by generic hyper-dual passes: the path constraints and
+    /// running cost of a node (its defect is handled by the model Hessian and the chain rule), or
+    /// all inputs of the endpoint element.
+    node_active: Vec<usize>,
+    /// Defect Jacobian entries on the current and previous state: `(row, state, previous?, nz)`.
+    defect_state_jac: Vec<(usize, usize, bool, usize)>,
 }
 
 struct Cache {
@@ -622,6 +692,16 @@ pub struct TranscribedOcp<'a, M: Dynamics, S: Transcription> {
     x0: Vec<f64>,
     quad: Vec<f64>,
     cache: RefCell<Option<Cache>>,
+    /// Hessian pattern of `mu^T f(z)`, `z = [x | xdot | u | p]`, as given or derived.
+    model_pattern: Vec<(usize, usize)>,
+    /// Whether each pattern entry is the first of its kind (repeats get no value when the
+    /// Hessian is computed generically).
+    model_first: Vec<bool>,
+    /// The `z` indices that appear in the pattern, and the pairs of 8-chunks of them that hold
+    /// pattern entries (evaluated by hyper-dual passes in the generic case).
+    model_active: Vec<usize>,
+    model_pairs: Vec<(usize, usize)>,
+    stencil: [f64; 4],
 }
 
 impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
@@ -723,6 +803,85 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
                 .collect(),
         };
         let prev_u = ocp.scheme.uses_previous_control();
+        let stencil = ocp.scheme.stencil();
+        let nz = 2 * n + m + np;
+        // Hessian pattern of mu^T f(z).
+        let model_pattern: Vec<(usize, usize)> = match model.hessian_sparsity() {
+            Some(h) => {
+                for &(r, c) in &h {
+                    if r >= nz || c >= nz {
+                        return Err(CollocationError::InvalidStructure {
+                            field: "Dynamics::hessian_sparsity".into(),
+                            reason: format!("entry ({r}, {c}) outside {nz} x {nz}"),
+                        });
+                    }
+                }
+                h.into_iter().map(|(r, c)| (r.max(c), r.min(c))).collect()
+            }
+            None => {
+                let mut by_row = vec![Vec::new(); n];
+                for &(r, c) in &res_sp {
+                    by_row[r].push(c);
+                }
+                let mut set = std::collections::BTreeSet::new();
+                for cols in &by_row {
+                    for &a in cols {
+                        for &b in cols {
+                            if a >= b {
+                                set.insert((a, b));
+                            }
+                        }
+                    }
+                }
+                set.into_iter().collect()
+            }
+        };
+        let mut seen = std::collections::HashSet::new();
+        let model_first: Vec<bool> = model_pattern.iter().map(|e| seen.insert(*e)).collect();
+        let model_active = cuthill_mckee(nz, &model_pattern);
+        let mut chunk_of = vec![usize::MAX; nz];
+        for (q, &a) in model_active.iter().enumerate() {
+            chunk_of[a] = q / CH;
+        }
+        let model_pairs: Vec<(usize, usize)> = {
+            let set: std::collections::BTreeSet<(usize, usize)> = model_pattern
+                .iter()
+                .map(|&(a, b)| {
+                    let (ca, cb) = (chunk_of[a], chunk_of[b]);
+                    (ca.max(cb), ca.min(cb))
+                })
+                .collect();
+            set.into_iter().collect()
+        };
+        let quad = ocp.scheme.quadrature_weights(nn);
+        let mut path_deps = Vec::new();
+        for (q, pc) in ocp.path.iter().enumerate() {
+            let d = match pc.deps() {
+                Some(d) => d,
+                None => (0..n + m + np).collect(),
+            };
+            if let Some(&bad) = d.iter().find(|&&i| i >= n + m + np) {
+                return Err(CollocationError::InvalidStructure {
+                    field: format!("path constraint {q} dependencies"),
+                    reason: format!("index {bad} outside [x | u | p] of length {}", n + m + np),
+                });
+            }
+            path_deps.push(d);
+        }
+        let mut running_deps = std::collections::BTreeSet::new();
+        for (q, (_, c)) in ocp.running.iter().enumerate() {
+            let d = match c.deps() {
+                Some(d) => d,
+                None => (0..n + m + np).collect(),
+            };
+            if let Some(&bad) = d.iter().find(|&&i| i >= n + m + np) {
+                return Err(CollocationError::InvalidStructure {
+                    field: format!("running cost {q} dependencies"),
+                    reason: format!("index {bad} outside [x | u | p] of length {}", n + m + np),
+                });
+            }
+            running_deps.extend(d);
+        }
         let mut elements = Vec::new();
         let mut jac_structure = Vec::new();
         let mut cbounds = Bounds {
@@ -791,14 +950,20 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
                 }
                 local_out = n;
             }
+            let to_local = |d: usize| {
+                if d < n {
+                    blk[2] + d
+                } else if d < n + m {
+                    blk[3] + d - n
+                } else {
+                    blk[4] + d - n - m
+                }
+            };
             for (q, p) in ocp.path.iter().enumerate() {
                 let names = p.row_names();
                 for r in 0..p.n_rows() {
-                    for lc in (blk[2]..blk[2] + n)
-                        .chain(blk[3]..blk[3] + m)
-                        .chain(blk[4]..blk[4] + np)
-                    {
-                        jac.push((local_out, lc, usize::MAX));
+                    for &d in &path_deps[q] {
+                        jac.push((local_out, to_local(d), usize::MAX));
                     }
                     rows.push(cbounds.lower.len());
                     cbounds.lower.push(path_bounds[q].lower[r]);
@@ -818,11 +983,83 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
                 e.2 = jac_structure.len();
                 jac_structure.push((rows[e.0], vars[e.1]));
             }
+            // Hessian structure: the defect through the chain rule, then the node part.
+            let mut node_set = std::collections::BTreeSet::new();
+            for d in path_deps.iter().flatten() {
+                node_set.insert(to_local(*d));
+            }
+            if quad[k] != 0.0 && !ocp.running.is_empty() {
+                node_set.extend(running_deps.iter().map(|&d| to_local(d)));
+                if !ocp.time_averaged {
+                    node_set.insert(t_local);
+                }
+            }
+            let node_active: Vec<usize> = node_set.into_iter().collect();
+            let mut hs = std::collections::BTreeSet::new();
+            let mut defect_state_jac = Vec::new();
+            if k >= 1 {
+                let jp = |a: usize| -> Vec<usize> {
+                    let mut v = Vec::new();
+                    if a < n {
+                        if stencil[0] != 0.0 {
+                            v.push(blk[2] + a);
+                        }
+                        if stencil[1] != 0.0 {
+                            v.push(blk[0] + a);
+                        }
+                    } else if a < 2 * n {
+                        v.extend([blk[2] + a - n, blk[0] + a - n, t_local]);
+                    } else if a < 2 * n + m {
+                        if stencil[2] != 0.0 {
+                            v.push(blk[3] + a - 2 * n);
+                        }
+                        if stencil[3] != 0.0 && blk[1] != usize::MAX {
+                            v.push(blk[1] + a - 2 * n);
+                        }
+                    } else {
+                        v.push(blk[4] + a - 2 * n - m);
+                    }
+                    v
+                };
+                for &(a, b) in &model_pattern {
+                    for &al in &jp(a) {
+                        for &be in &jp(b) {
+                            hs.insert((al.max(be), al.min(be)));
+                        }
+                    }
+                }
+                for i in 0..n {
+                    hs.insert((t_local, blk[2] + i));
+                    hs.insert((t_local, blk[0] + i));
+                }
+                hs.insert((t_local, t_local));
+                for &(r, lc, nzi) in &jac {
+                    if r < n {
+                        if lc >= blk[2] && lc < blk[2] + n {
+                            defect_state_jac.push((r, lc - blk[2], false, nzi));
+                        } else if lc >= blk[0] && lc < blk[0] + n {
+                            defect_state_jac.push((r, lc - blk[0], true, nzi));
+                        }
+                    }
+                }
+            }
+            for &a in &node_active {
+                for &b in &node_active {
+                    if a >= b {
+                        hs.insert((a, b));
+                    }
+                }
+            }
             elements.push(Element {
                 vars,
                 rows,
                 jac,
                 node: Some(k),
+                blk,
+                t_local,
+                hess: hs.into_iter().collect(),
+                node_active,
+                defect_state_jac,
             });
         }
         // Endpoint rows: linear first, then general.
@@ -896,11 +1133,17 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
                 e.2 = jac_structure.len();
                 jac_structure.push((rows[e.0], vars[e.1]));
             }
+            let ni = vars.len();
             elements.push(Element {
                 vars,
                 rows,
                 jac,
                 node: None,
+                blk: [usize::MAX; 5],
+                t_local: ni - 1,
+                hess: (0..ni).flat_map(|a| (0..=a).map(move |b| (a, b))).collect(),
+                node_active: (0..ni).collect(),
+                defect_state_jac: Vec::new(),
             });
         }
         let n_rows = cbounds.lower.len();
@@ -967,8 +1210,13 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
             row_names,
             var_names,
             x0,
-            quad: ocp.scheme.quadrature_weights(nn),
+            quad,
             cache: RefCell::new(None),
+            model_pattern,
+            model_first,
+            model_active,
+            model_pairs,
+            stencil,
         })
     }
 
@@ -1018,7 +1266,8 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
     }
 
     /// Evaluates element `e` at local inputs `z`: constraint outputs then the cost (last).
-    fn eval_element<D: Ad>(&self, e: &Element, z: &[D], out: &mut [D]) {
+    /// With `defect == false` the defect rows are left untouched (the Hessian's node part).
+    fn eval_element<D: Ad>(&self, e: &Element, z: &[D], out: &mut [D], defect: bool) {
         let (n, m, np) = (self.n, self.m, self.np);
         let ocp = self.ocp;
         let t = z[z.len() - 1];
@@ -1043,9 +1292,11 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
                 let u = &z[off + n..off + n + m];
                 let p = &z[off + n + m..off + n + m + np];
                 if k >= 1 {
-                    let h = t * (1.0 / ocp.n_intervals as f64);
-                    ocp.scheme
-                        .defect(&ocp.model, xp, up, x, u, p, h, &mut out[0..n]);
+                    if defect {
+                        let h = t * (1.0 / ocp.n_intervals as f64);
+                        ocp.scheme
+                            .defect(&ocp.model, xp, up, x, u, p, h, &mut out[0..n]);
+                    }
                     o = n;
                 }
                 for pc in &ocp.path {
@@ -1108,7 +1359,7 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
                         *zq = zq.derivative(q - c0);
                     }
                 }
-                self.eval_element(e, &z, &mut out);
+                self.eval_element(e, &z, &mut out, true);
                 if let Some(d) = out[no - 1].eps.0.as_ref() {
                     for q in c0..c1 {
                         grad[e.vars[q]] += d[q - c0];
@@ -1131,6 +1382,69 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
             grad,
             jac,
         });
+    }
+
+    /// Values of the Hessian of `mu^T f(z)` at the model pattern entries: from the model if it
+    /// provides them, else by hyper-dual passes over the chunk pairs holding entries.
+    fn model_hessian(&self, z: &[f64], mu: &[f64], hz: &mut [f64], dense: &mut [f64]) {
+        let (n, m, np) = (self.n, self.m, self.np);
+        let model = &self.ocp.model;
+        let (zx, rest) = z.split_at(n);
+        let (zv, rest) = rest.split_at(n);
+        let (zu, zp) = rest.split_at(m);
+        if model.lagrangian_hessian(zx, zv, zu, zp, mu, hz) {
+            return;
+        }
+        let nz = z.len();
+        let act = &self.model_active;
+        let mut zz: Vec<D2> = z.iter().map(|&v| D2::from(v)).collect();
+        let mut out = vec![D2::from(0.0); n];
+        for &(ca, cb) in &self.model_pairs {
+            let (a0, a1) = (ca * CH, (ca * CH + CH).min(act.len()));
+            let (b0, b1) = (cb * CH, (cb * CH + CH).min(act.len()));
+            for (q, zq) in zz.iter_mut().enumerate() {
+                *zq = D2::from(z[q]);
+            }
+            for q in a0..a1 {
+                zz[act[q]] = zz[act[q]].derivative1(q - a0);
+            }
+            for q in b0..b1 {
+                zz[act[q]] = zz[act[q]].derivative2(q - b0);
+            }
+            let (x, rest) = zz.split_at(n);
+            let (v, rest) = rest.split_at(n);
+            let (u, p) = rest.split_at(m);
+            model.residual(x, v, u, &p[..np], &mut out);
+            let mut sum = D2::from(0.0);
+            for (o, &w) in out.iter().zip(mu) {
+                if w != 0.0 {
+                    sum += *o * w;
+                }
+            }
+            if let Some(d) = sum.eps1eps2.0.as_ref() {
+                for ia in a0..a1 {
+                    for ib in b0..b1 {
+                        let v = d[(ia - a0, ib - b0)];
+                        dense[act[ia] * nz + act[ib]] = v;
+                        dense[act[ib] * nz + act[ia]] = v;
+                    }
+                }
+            } else {
+                for ia in a0..a1 {
+                    for ib in b0..b1 {
+                        dense[act[ia] * nz + act[ib]] = 0.0;
+                        dense[act[ib] * nz + act[ia]] = 0.0;
+                    }
+                }
+            }
+        }
+        for (q, &(a, b)) in self.model_pattern.iter().enumerate() {
+            hz[q] = if self.model_first[q] {
+                dense[a * nz + b]
+            } else {
+                0.0
+            };
+        }
     }
 
     /// Local Lagrangian weights of element `e`: multiplier per output, `sigma` for the cost.
@@ -1162,7 +1476,7 @@ impl<M: Dynamics, S: Transcription> Nlp for TranscribedOcp<'_, M, S> {
         for e in &self.elements {
             let z: Vec<f64> = e.vars.iter().map(|&v| x[v]).collect();
             let mut out = vec![0.0; e.rows.len() + 1];
-            self.eval_element(e, &z, &mut out);
+            self.eval_element(e, &z, &mut out, true);
             f += out[e.rows.len()];
         }
         f
@@ -1175,7 +1489,7 @@ impl<M: Dynamics, S: Transcription> Nlp for TranscribedOcp<'_, M, S> {
         for e in &self.elements {
             let z: Vec<f64> = e.vars.iter().map(|&v| x[v]).collect();
             let mut out = vec![0.0; e.rows.len() + 1];
-            self.eval_element(e, &z, &mut out);
+            self.eval_element(e, &z, &mut out, true);
             for (q, &r) in e.rows.iter().enumerate() {
                 c[r] = out[q];
             }
@@ -1194,59 +1508,179 @@ impl<M: Dynamics, S: Transcription> Nlp for TranscribedOcp<'_, M, S> {
     fn hessian_structure(&self) -> Option<Vec<(usize, usize)>> {
         let mut s = Vec::new();
         for e in &self.elements {
-            for a in 0..e.vars.len() {
-                for b in 0..=a {
-                    s.push((e.vars[a], e.vars[b]));
-                }
-            }
+            s.extend(e.hess.iter().map(|&(a, b)| (e.vars[a], e.vars[b])));
         }
         Some(s)
     }
-    /// Exact Hessian: per element, `HyperDualSVec64<8, 8>` passes over all pairs of input chunks.
+    /// Exact Hessian, element by element. A node's defect `f(z(w))` goes through the chain rule
+    /// `J^T H_z J + sum_i (d mu^T f / d z_i) d^2 z_i / dw^2` from the Hessian `H_z` of
+    /// `mu^T f` with respect to the model's own inputs `z = [x | xdot | u | p]` (given by
+    /// [`Dynamics::lagrangian_hessian`] or computed by `HyperDualSVec64<8, 8>` passes over the
+    /// 8-chunk pairs of [`Dynamics::hessian_sparsity`] that hold entries); the map `z(w)` of the
+    /// scheme ([`Transcription::stencil`]) is linear except for `xdot = (x_k - x_{k-1}) N / T`.
+    /// Path constraints, running cost and endpoint terms get hyper-dual passes over the inputs
+    /// they depend on.
     fn hessian_values(&self, x: &[f64], sigma: f64, lambda: &[f64], values: &mut [f64]) {
+        self.derivatives(x);
+        let cache = self.cache.borrow();
+        let jac = &cache.as_ref().expect("cache").jac;
+        let (n, m, np) = (self.n, self.m, self.np);
+        let nz = 2 * n + m + np;
+        let nn = self.ocp.n_intervals as f64;
+        let [sa, sb, sc, sd] = self.stencil;
+        let mut hz = vec![0.0; self.model_pattern.len()];
+        let mut dense_z = vec![0.0; nz * nz];
         let mut pos = 0;
         for e in &self.elements {
             let ni = e.vars.len();
             let w = self.weights(e, sigma, lambda);
             let mut h = vec![0.0; ni * ni];
-            let mut out = vec![D2::from(0.0); w.len()];
-            let mut z: Vec<D2> = vec![D2::from(0.0); ni];
-            for a0 in (0..ni).step_by(CH) {
-                let a1 = (a0 + CH).min(ni);
-                for b0 in (0..=a0).step_by(CH) {
-                    let b1 = (b0 + CH).min(ni);
-                    for q in 0..ni {
-                        let mut v = D2::from(x[e.vars[q]]);
-                        if q >= a0 && q < a1 {
-                            v = v.derivative1(q - a0);
-                        }
-                        if q >= b0 && q < b1 {
-                            v = v.derivative2(q - b0);
-                        }
-                        z[q] = v;
+            let xl: Vec<f64> = e.vars.iter().map(|&v| x[v]).collect();
+            if let Some(k) = e.node {
+                if k >= 1 {
+                    let b = e.blk;
+                    let t = xl[e.t_local];
+                    let hstep = t / nn;
+                    let mu = &w[0..n];
+                    // Model point z.
+                    let mut z = vec![0.0; nz];
+                    for i in 0..n {
+                        let (xc, xp) = (xl[b[2] + i], xl[b[0] + i]);
+                        z[i] = sa * xc + sb * xp;
+                        z[n + i] = (xc - xp) / hstep;
                     }
-                    self.eval_element(e, &z, &mut out);
-                    let mut s = D2::from(0.0);
-                    for (o, &wq) in out.iter().zip(&w) {
-                        if wq != 0.0 {
-                            s += *o * wq;
+                    for i in 0..m {
+                        let up = if b[1] != usize::MAX {
+                            xl[b[1] + i]
+                        } else {
+                            0.0
+                        };
+                        z[2 * n + i] = sc * xl[b[3] + i] + sd * up;
+                    }
+                    z[2 * n + m..].copy_from_slice(&xl[b[4]..b[4] + np]);
+                    self.model_hessian(&z, mu, &mut hz, &mut dense_z);
+                    // Chain rule: columns of J = dz/dw.
+                    let jc = |a: usize| -> ([(usize, f64); 3], usize) {
+                        let mut v = [(0, 0.0); 3];
+                        let mut c = 0;
+                        let mut push = |i: usize, f: f64| {
+                            if f != 0.0 {
+                                v[c] = (i, f);
+                                c += 1;
+                            }
+                        };
+                        if a < n {
+                            push(b[2] + a, sa);
+                            push(b[0] + a, sb);
+                        } else if a < 2 * n {
+                            let i = a - n;
+                            push(b[2] + i, 1.0 / hstep);
+                            push(b[0] + i, -1.0 / hstep);
+                            push(e.t_local, -z[a] / t);
+                        } else if a < 2 * n + m {
+                            let i = a - 2 * n;
+                            push(b[3] + i, sc);
+                            if b[1] != usize::MAX {
+                                push(b[1] + i, sd);
+                            }
+                        } else {
+                            push(b[4] + a - 2 * n - m, 1.0);
+                        }
+                        (v, c)
+                    };
+                    for (q, &(ra, rb)) in self.model_pattern.iter().enumerate() {
+                        let val = hz[q];
+                        if val == 0.0 {
+                            continue;
+                        }
+                        let (ja, ca) = jc(ra);
+                        let (jb, cb) = jc(rb);
+                        for &(al, fa) in &ja[..ca] {
+                            for &(be, fb) in &jb[..cb] {
+                                let c = val * fa * fb;
+                                h[al * ni + be] += c;
+                                if ra != rb {
+                                    h[be * ni + al] += c;
+                                }
+                            }
                         }
                     }
-                    if let Some(d) = s.eps1eps2.0.as_ref() {
-                        for i in a0..a1 {
-                            for j in b0..b1 {
-                                h[i * ni + j] = d[(i - a0, j - b0)];
-                                h[j * ni + i] = d[(i - a0, j - b0)];
+                    // Curvature of xdot(w): needs g_v = d mu^T f / d xdot, recovered from the
+                    // defect Jacobian: J_x = a f_x + f_v / h, J_xp = b f_x - f_v / h.
+                    let mut jx = vec![0.0; n];
+                    let mut jxp = vec![0.0; n];
+                    for &(r, i, prev, nzi) in &e.defect_state_jac {
+                        if prev {
+                            jxp[i] += mu[r] * jac[nzi];
+                        } else {
+                            jx[i] += mu[r] * jac[nzi];
+                        }
+                    }
+                    let mut tt = 0.0;
+                    for i in 0..n {
+                        let gv = hstep * (sb * jx[i] - sa * jxp[i]) / (sa + sb);
+                        let cx = -gv / (hstep * t);
+                        let (ic, ip) = (b[2] + i, b[0] + i);
+                        h[ic * ni + e.t_local] += cx;
+                        h[e.t_local * ni + ic] += cx;
+                        h[ip * ni + e.t_local] -= cx;
+                        h[e.t_local * ni + ip] -= cx;
+                        tt += 2.0 * gv * z[n + i] / (t * t);
+                    }
+                    h[e.t_local * ni + e.t_local] += tt;
+                }
+            }
+            // Node part (path, running cost) or endpoint element: hyper-dual passes.
+            if !e.node_active.is_empty() {
+                let mut wn = w.clone();
+                if matches!(e.node, Some(k) if k >= 1) {
+                    wn[0..n].iter_mut().for_each(|v| *v = 0.0);
+                }
+                let act = &e.node_active;
+                let na = act.len();
+                let mut out = vec![D2::from(0.0); wn.len()];
+                let mut zz: Vec<D2> = xl.iter().map(|&v| D2::from(v)).collect();
+                for a0 in (0..na).step_by(CH) {
+                    let a1 = (a0 + CH).min(na);
+                    for b0 in (0..=a0).step_by(CH) {
+                        let b1 = (b0 + CH).min(na);
+                        for (q, zq) in zz.iter_mut().enumerate() {
+                            *zq = D2::from(xl[q]);
+                        }
+                        for (qa, &li) in act.iter().enumerate().take(a1).skip(a0) {
+                            zz[li] = zz[li].derivative1(qa - a0);
+                        }
+                        for (qb, &li) in act.iter().enumerate().take(b1).skip(b0) {
+                            zz[li] = zz[li].derivative2(qb - b0);
+                        }
+                        self.eval_element(e, &zz, &mut out, false);
+                        let mut sum = D2::from(0.0);
+                        for (o, &wq) in out.iter().zip(&wn) {
+                            if wq != 0.0 {
+                                sum += *o * wq;
+                            }
+                        }
+                        if let Some(d) = sum.eps1eps2.0.as_ref() {
+                            for ia in a0..a1 {
+                                for ib in b0..b1 {
+                                    if ib > ia && b0 == a0 {
+                                        continue;
+                                    }
+                                    let (la, lb) = (act[ia], act[ib]);
+                                    let v = d[(ia - a0, ib - b0)];
+                                    h[la * ni + lb] += v;
+                                    if la != lb {
+                                        h[lb * ni + la] += v;
+                                    }
+                                }
                             }
                         }
                     }
                 }
             }
-            for a in 0..ni {
-                for b in 0..=a {
-                    values[pos] = h[a * ni + b];
-                    pos += 1;
-                }
+            for &(a, b) in &e.hess {
+                values[pos] = h[a * ni + b];
+                pos += 1;
             }
         }
     }
@@ -1267,7 +1701,7 @@ impl<M: Dynamics, S: Transcription> Nlp for TranscribedOcp<'_, M, S> {
                         z[q] = z[q].derivative(q - c0);
                     }
                 }
-                self.eval_element(e, &z, &mut o);
+                self.eval_element(e, &z, &mut o, true);
                 let mut s = D1::from(0.0);
                 for (oq, &wq) in o.iter().zip(&w) {
                     if wq != 0.0 {
