@@ -2,11 +2,36 @@
 //! section 3.2 transcribes. The bounds below are generous boxes that keep the optimiser in the
 //! region where the model is meaningful; they are not meant to be active at a walking solution.
 
-use crate::model::{GaitModel, N_MUSCLES, N_STATES};
+use crate::model::{GaitModel, ACT, LCE, N_MUSCLES, N_STATES, QD};
 use collocation::{Bounds, Dynamics};
 use contact::ContactModel;
-use musculo_core::{Muscle, MusclePath};
-use num_dual::DualNum;
+use lowlimb_dyn::Skeleton;
+use musculo_core::{Muscle, MusclePath, Scalar};
+use num_dual::{DualNum, HyperDualSVec64};
+
+/// Offsets in the model input `z = [x | xdot | u]` (no parameters).
+const ZQDOT: usize = N_STATES;
+const ZQDD: usize = N_STATES + QD;
+const ZLCED: usize = N_STATES + LCE;
+const ZACTD: usize = N_STATES + ACT;
+const ZU: usize = 2 * N_STATES;
+
+/// The `z` indices of a muscle's inputs: fibre length, its rate, activation and the three angles
+/// of its leg (in this order).
+fn muscle_inputs(i: usize) -> [usize; 6] {
+    let o = if i < N_MUSCLES / 2 { 3 } else { 6 };
+    [LCE + i, ZLCED + i, ACT + i, o, o + 1, o + 2]
+}
+
+/// The `z` indices of an activation row's inputs: activation, its rate, excitation.
+fn activation_inputs(i: usize) -> [usize; 3] {
+    [ACT + i, ZACTD + i, ZU + i]
+}
+
+/// Pairs `(A, B)` of 9-blocks of `z` in the mechanical part (skeleton, passive joints, contact)
+/// that can have second derivatives: the equations of motion are linear in `q''` with a
+/// coefficient `D(q)`, so `(q'', q'')` and `(q'', q')` vanish.
+const MECH_PAIRS: [(usize, usize); 4] = [(0, 0), (QD, 0), (QD, QD), (ZQDD, 0)];
 
 /// State bounds (lower, upper) per coordinate: m, rad.
 const Q_BOUNDS: [(f64, f64); 9] = [
@@ -98,4 +123,169 @@ impl<M: Muscle, P: MusclePath, C: ContactModel> Dynamics for GaitModel<M, P, C> 
     ) {
         GaitModel::residual(self, x, xdot, u, out)
     }
+    /// Rows 0-8 read `q'` and `v`; rows 9-17 all of `q`, `v`, `v'` and the muscles of the
+    /// row's leg (the trunk rows none); a muscle's contraction row its fibre length, rate,
+    /// activation and leg angles; an activation row its activation, rate and excitation.
+    fn sparsity(&self) -> Option<Vec<(usize, usize)>> {
+        let mut s = Vec::new();
+        for j in 0..9 {
+            s.push((j, ZQDOT + j));
+            s.push((j, QD + j));
+        }
+        for r in 9..18 {
+            for c in (0..18).chain(ZQDD..ZQDD + 9) {
+                s.push((r, c));
+            }
+        }
+        for i in 0..N_MUSCLES {
+            let inputs = muscle_inputs(i);
+            let leg_rows = if i < N_MUSCLES / 2 { 12..15 } else { 15..18 };
+            for r in leg_rows {
+                s.extend(inputs[..3].iter().map(|&c| (r, c)));
+            }
+            s.extend(inputs.iter().map(|&c| (LCE + i, c)));
+            s.extend(activation_inputs(i).iter().map(|&c| (ACT + i, c)));
+        }
+        Some(s)
+    }
+    /// The mechanical block (`q`, `v`, `v'`, without the vanishing `v'`-`v'` and `v'`-`v`
+    /// pairs), then per muscle the 6 x 6 triangle of [`muscle_inputs`], then per activation
+    /// row the 3 x 3 triangle of [`activation_inputs`]; entries repeat across blocks and sum.
+    fn hessian_sparsity(&self) -> Option<Vec<(usize, usize)>> {
+        let mut s = Vec::new();
+        for (a, b) in MECH_PAIRS {
+            for i in 0..9 {
+                for j in 0..9 {
+                    if a != b || j <= i {
+                        s.push((a + i, b + j));
+                    }
+                }
+            }
+        }
+        for i in 0..N_MUSCLES {
+            let v = muscle_inputs(i);
+            for p in 0..6 {
+                for q in 0..=p {
+                    s.push((v[p].max(v[q]), v[p].min(v[q])));
+                }
+            }
+        }
+        for i in 0..N_MUSCLES {
+            let v = activation_inputs(i);
+            for p in 0..3 {
+                for q in 0..=p {
+                    s.push((v[p].max(v[q]), v[p].min(v[q])));
+                }
+            }
+        }
+        Some(s)
+    }
+    /// Separate hyper-dual passes over the independent parts of the model, in the order of
+    /// [`Dynamics::hessian_sparsity`]: four 9 x 9 passes of the skeleton and contact, one 6 x 6
+    /// pass per muscle (contraction row plus its moments in the equations of motion), one
+    /// 3 x 3 pass per activation row. The residual is linear in the muscle forces, so these
+    /// parts add up to the Hessian of the whole residual; the gaitpred tests check this against
+    /// a dense hyper-dual Hessian of [`GaitModel::residual`].
+    fn lagrangian_hessian(
+        &self,
+        x: &[f64],
+        xdot: &[f64],
+        u: &[f64],
+        _p: &[f64],
+        mu: &[f64],
+        values: &mut [f64],
+    ) -> bool {
+        let mut z = Vec::with_capacity(ZU + N_MUSCLES);
+        z.extend_from_slice(x);
+        z.extend_from_slice(xdot);
+        z.extend_from_slice(u);
+        let mut pos = 0;
+        type H9 = HyperDualSVec64<9, 9>;
+        for (a, b) in MECH_PAIRS {
+            let mut zz: Vec<H9> = z[..ZQDD + 9].iter().map(|&v| H9::from(v)).collect();
+            for i in 0..9 {
+                zz[a + i] = zz[a + i].derivative1(i);
+                zz[b + i] = zz[b + i].derivative2(i);
+            }
+            let f = self.mechanical_lagrangian(&zz[0..9], &zz[QD..QD + 9], &zz[ZQDD..], mu);
+            for i in 0..9 {
+                for j in 0..9 {
+                    if a != b || j <= i {
+                        values[pos] = f.eps1eps2.0.as_ref().map_or(0.0, |d| d[(i, j)]);
+                        pos += 1;
+                    }
+                }
+            }
+        }
+        type H6 = HyperDualSVec64<6, 6>;
+        for i in 0..N_MUSCLES {
+            let v = muscle_inputs(i);
+            let w: Vec<H6> = (0..6)
+                .map(|k| H6::from(z[v[k]]).derivative1(k).derivative2(k))
+                .collect();
+            let f = self.muscle_lagrangian(i, w[0], w[1], w[2], [w[3], w[4], w[5]], mu);
+            for p in 0..6 {
+                for q in 0..=p {
+                    values[pos] = f.eps1eps2.0.as_ref().map_or(0.0, |d| d[(p, q)]);
+                    pos += 1;
+                }
+            }
+        }
+        type H3 = HyperDualSVec64<3, 3>;
+        for i in 0..N_MUSCLES {
+            let v = activation_inputs(i);
+            let w: Vec<H3> = (0..3)
+                .map(|k| H3::from(z[v[k]]).derivative1(k).derivative2(k))
+                .collect();
+            let f = self.muscle(i).muscle.activation_residual(w[0], w[1], w[2]) * mu[ACT + i];
+            for p in 0..3 {
+                for q in 0..=p {
+                    values[pos] = f.eps1eps2.0.as_ref().map_or(0.0, |d| d[(p, q)]);
+                    pos += 1;
+                }
+            }
+        }
+        true
+    }
 }
+
+impl<M: Muscle, P: MusclePath, C: ContactModel> GaitModel<M, P, C> {
+    /// `sum_j mu_{9+j} (D v' + C v + G - Q_passive - Q_contact)_j`: the equations of motion
+    /// without the muscles.
+    fn mechanical_lagrangian<D: Scalar>(&self, q: &[D], v: &[D], vd: &[D], mu: &[f64]) -> D {
+        let states = self.skeleton.body_states(q, v);
+        let mut applied = vec![D::from(0.0); 9];
+        self.add_contact_forces_with_states(&states, &mut applied);
+        let mut out = vec![D::from(0.0); 9];
+        self.skeleton
+            .dynamics_residual_with_states(&states, q, v, vd, &applied, &mut out);
+        out.iter()
+            .zip(&mu[QD..QD + 9])
+            .fold(D::from(0.0), |s, (o, &m)| s + *o * m)
+    }
+
+    /// Muscle `i`'s share: its contraction row and its moments in the equations of motion,
+    /// `mu_c c_i - sum_j mu_{9+j} r_ij F_i`.
+    fn muscle_lagrangian<D: Scalar>(
+        &self,
+        i: usize,
+        lce: D,
+        lce_dot: D,
+        act: D,
+        angles: [D; 3],
+        mu: &[f64],
+    ) -> D {
+        let pm = self.muscle(i);
+        let lmt = pm.path.length(&angles);
+        let f = pm.muscle.force(lce, lce_dot, lmt, act);
+        let mut arms = [D::from(0.0); 3];
+        pm.path.moment_arms(&angles, &mut arms);
+        let o = if i < N_MUSCLES / 2 { 3 } else { 6 };
+        let mut s = pm.muscle.contraction_residual(lce, lce_dot, lmt, act) * mu[LCE + i];
+        for j in 0..3 {
+            s -= arms[j] * f * mu[QD + o + j];
+        }
+        s
+    }
+}
+

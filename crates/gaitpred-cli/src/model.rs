@@ -188,6 +188,15 @@ impl<M: Muscle, P: MusclePath, C: ContactModel> GaitModel<M, P, C> {
     /// Generalised contact forces `sum_k J_k^T f_k` (paper Eq. 22, `E'(q) F_ext`), added to `out`.
     pub fn add_contact_generalised_forces<D: Scalar>(&self, q: &[D], qd: &[D], out: &mut [D]) {
         let st = self.skeleton.body_states(q, qd);
+        self.add_contact_forces_with_states(&st, out);
+    }
+
+    /// [`GaitModel::add_contact_generalised_forces`] from precomputed body states.
+    pub(crate) fn add_contact_forces_with_states<D: Scalar>(
+        &self,
+        st: &[lowlimb_dyn::BodyState<D>],
+        out: &mut [D],
+    ) {
         for b in [Body::FootR, Body::FootL] {
             let foot = &st[b as usize];
             for (k, &local) in self.contact.points().iter().enumerate() {
@@ -223,9 +232,16 @@ impl<M: Muscle, P: MusclePath, C: ContactModel> GaitModel<M, P, C> {
             .collect();
         let mut applied = vec![D::from(0.0); 9];
         self.muscle_generalised_forces(q, &f, &mut applied);
-        self.add_contact_generalised_forces(q, qd, &mut applied);
-        self.skeleton
-            .dynamics_residual(q, qd, &xdot[QD..QD + 9], &applied, &mut out[9..18]);
+        let states = self.skeleton.body_states(q, qd);
+        self.add_contact_forces_with_states(&states, &mut applied);
+        self.skeleton.dynamics_residual_with_states(
+            &states,
+            q,
+            qd,
+            &xdot[QD..QD + 9],
+            &applied,
+            &mut out[9..18],
+        );
         for i in 0..N_MUSCLES {
             let m = &self.muscle(i).muscle;
             out[LCE + i] = m.contraction_residual(x[LCE + i], lce_dot[i], lmt[i], x[ACT + i]);

@@ -181,6 +181,21 @@ pub trait Skeleton {
         applied: &[D],
         out: &mut [D],
     ) {
+        let states = self.body_states(q, qd);
+        self.dynamics_residual_with_states(&states, q, qd, qdd, applied, out)
+    }
+
+    /// [`Skeleton::dynamics_residual`] with the body states of `(q, q')` already computed (so
+    /// that a caller who also needs them, e.g. for contact forces, computes them once).
+    fn dynamics_residual_with_states<D: Scalar>(
+        &self,
+        states: &[BodyState<D>],
+        q: &[D],
+        qd: &[D],
+        qdd: &[D],
+        applied: &[D],
+        out: &mut [D],
+    ) {
         // One kinematics pass: per body, the CM acceleration J q'' + J'q' and the angular
         // acceleration a q'' give `sum_b J_b^T m_b (acc_b + g e_y) + a_b^T I_b (a_b q'')`,
         // which is `D q'' + C q' + G` (Eq. 17) without forming D.
@@ -188,7 +203,7 @@ pub trait Skeleton {
         for o in out.iter_mut() {
             *o = D::from(0.0);
         }
-        for (b, st) in self.body_states(q, qd).iter().enumerate() {
+        for (b, st) in states.iter().enumerate() {
             let (m, com, inertia) = self.body_inertia(b);
             let p = st.point(com);
             let mut ax = p.bias_acceleration[0];
