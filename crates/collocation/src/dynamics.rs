@@ -67,6 +67,14 @@ pub trait Dynamics {
     fn hessian_sparsity(&self) -> Option<Vec<(usize, usize)>> {
         None
     }
+    /// Index sets of `z` whose dense blocks together cover [`Dynamics::hessian_sparsity`],
+    /// ideally the model's natural terms (e.g. the skeleton, each muscle). Used by the
+    /// convexified Hessian ([`crate::Ocp::with_convexified_hessian`]): each pattern entry is
+    /// assigned to the first block holding both its indices and each block is made positive
+    /// semidefinite on its own. `None` (default): one block over all variables of the pattern.
+    fn hessian_blocks(&self) -> Option<Vec<Vec<usize>>> {
+        None
+    }
     /// Optionally computes the Hessian of `mu^T f(x, xdot, u, p)` with respect to
     /// `z = [x | xdot | u | p]` itself, writing the values of the entries of
     /// [`Dynamics::hessian_sparsity`] (in that order) into `values`, and returns `true`.
@@ -134,6 +142,9 @@ impl<T: Dynamics> Dynamics for &T {
     }
     fn hessian_sparsity(&self) -> Option<Vec<(usize, usize)>> {
         (**self).hessian_sparsity()
+    }
+    fn hessian_blocks(&self) -> Option<Vec<Vec<usize>>> {
+        (**self).hessian_blocks()
     }
     fn lagrangian_hessian(
         &self,

@@ -80,6 +80,10 @@ pub struct IpmSettings {
     pub max_refinement_steps: usize,
     /// Print one line per iteration to stderr. Default false.
     pub print: bool,
+    /// When the exact Hessian gives a KKT matrix of wrong inertia (and the constraints are not
+    /// rank deficient), first retry with [`Nlp::convexified_hessian_values`] if the problem
+    /// provides it, before the `delta_w` shifts of WB Algorithm IC. Default true.
+    pub convexified_fallback: bool,
 }
 
 impl Default for IpmSettings {
@@ -105,6 +109,7 @@ impl Default for IpmSettings {
             kkt_dual_regularization: 1e-9,
             max_refinement_steps: 5,
             print: false,
+            convexified_fallback: true,
         }
     }
 }
@@ -256,6 +261,10 @@ struct Ipm<'a> {
     kkt_diag_slots: Vec<usize>,
     timings: SolveTimings,
     delta_w_last: f64,
+    /// Point and multipliers of the last exact Hessian (for the convexified fallback).
+    hess_point: Option<(Vec<f64>, Vec<f64>)>,
+    /// Iterations that used the convexified Hessian.
+    convexified_steps: usize,
 }
 
 struct Point {
@@ -519,6 +528,8 @@ impl<'a> Ipm<'a> {
             kkt_diag_slots,
             timings,
             delta_w_last: 0.0,
+            hess_point: None,
+            convexified_steps: 0,
         })
     }
 
@@ -639,6 +650,7 @@ impl<'a> Ipm<'a> {
         match &mut self.hess {
             Hess::Exact { buf, .. } => {
                 self.nlp.hessian_values(&x, sf, &lam_full, buf);
+                self.hess_point = Some((x, lam_full));
             }
             Hess::Bfgs {
                 qn,
@@ -820,9 +832,27 @@ impl<'a> Ipm<'a> {
             |i: Inertia, nw: usize, m: usize| i.positive == nw && i.negative == m && i.zero == 0;
         // IC-1
         self.assemble(jac, sigma, 0.0, 0.0, 1.0);
-        let i = self.factorize();
+        let mut i = self.factorize();
         if want(i, self.nw, self.m) {
             return Some((0.0, 0.0));
+        }
+        // Convexified fallback (before any shift), if the problem provides one.
+        if i.zero == 0 && self.st.convexified_fallback {
+            if let (Some((x, lam)), Hess::Exact { buf, .. }) =
+                (self.hess_point.take(), &mut self.hess)
+            {
+                let t = Instant::now();
+                let ok = self.nlp.convexified_hessian_values(&x, self.sf, &lam, buf);
+                self.timings.evaluation_s += t.elapsed().as_secs_f64();
+                if ok {
+                    self.convexified_steps += 1;
+                    self.assemble(jac, sigma, 0.0, 0.0, 1.0);
+                    i = self.factorize();
+                    if want(i, self.nw, self.m) {
+                        return Some((0.0, 0.0));
+                    }
+                }
+            }
         }
         // IC-2
         let delta_c = if i.zero > 0 {

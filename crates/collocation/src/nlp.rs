@@ -109,6 +109,19 @@ pub trait Nlp {
     /// Values of `sigma * Hess f + sum_j lambda_j Hess c_j` in the order of
     /// [`Nlp::hessian_structure`]. Only called if that returned `Some`.
     fn hessian_values(&self, _x: &[f64], _sigma: f64, _lambda: &[f64], _values: &mut [f64]) {}
+    /// A positive-semidefinite modification of the Lagrangian Hessian, in the order of
+    /// [`Nlp::hessian_structure`], for solvers to use where the exact Hessian is not positive
+    /// definite on the null space of the constraints. Returns `false` (default) if not
+    /// provided.
+    fn convexified_hessian_values(
+        &self,
+        _x: &[f64],
+        _sigma: f64,
+        _lambda: &[f64],
+        _values: &mut [f64],
+    ) -> bool {
+        false
+    }
     /// Partial separability for the structured quasi-Newton method: the Lagrangian is
     /// `sum_e L_e(x[I_e])`; returns the index sets `I_e`. `None`: one element over all variables.
     fn elements(&self) -> Option<Vec<Vec<usize>>> {

@@ -470,6 +470,7 @@ pub struct Ocp<M: Dynamics, S: Transcription = BackwardEuler> {
     linear: Vec<LinearEndpointConstraint>,
     node_state_bounds: Vec<(usize, Bounds)>,
     guess: Option<Guess>,
+    convexify: bool,
 }
 
 impl<M: Dynamics, S: Transcription> Ocp<M, S> {
@@ -489,7 +490,20 @@ impl<M: Dynamics, S: Transcription> Ocp<M, S> {
             linear: Vec::new(),
             node_state_bounds: Vec::new(),
             guess: None,
+            convexify: false,
         }
+    }
+    /// Convexified exact Hessian (default false): every block of the model's Hessian
+    /// ([`Dynamics::hessian_blocks`]) and every node's path/cost block is replaced by its
+    /// "mirror" `V |Lambda| V^T` (the modification `MIRROR` of acados; Verschueren et al. 2021,
+    /// Section 5.3), and the curvature of `xdot = (x_k - x_{k-1}) N / T` in `T` is dropped
+    /// except for its nonnegative `T`-`T` part. The Lagrangian Hessian is then positive
+    /// semidefinite, so the interior-point method needs no inertia correction, at the price of
+    /// losing second-order accuracy where the true curvature is negative. Helps problems whose
+    /// exact Hessian is strongly indefinite far from the solution (contact-rich gait).
+    pub fn with_convexified_hessian(mut self, on: bool) -> Self {
+        self.convexify = on;
+        self
     }
     /// Sets the duration (default `Fixed(1.0)`).
     pub fn with_duration(mut self, duration: Duration) -> Self {
@@ -605,6 +619,28 @@ impl OcpSolution {
 // ---------------------------------------------------------------------------------------------
 // The transcribed NLP.
 
+/// `V |Lambda| V^T` of a symmetric matrix (the "mirror" modification: eigenvalues replaced by
+/// their absolute values), positive semidefinite with the magnitudes of the curvature kept.
+fn mirror_psd(m: nalgebra::DMatrix<f64>) -> nalgebra::DMatrix<f64> {
+    let n = m.nrows();
+    if n == 1 {
+        return m.abs();
+    }
+    if m.iter().all(|v| *v == 0.0) {
+        return m;
+    }
+    let eig = m.symmetric_eigen();
+    let v = &eig.eigenvectors;
+    let mut d = v.clone();
+    for j in 0..n {
+        let l = eig.eigenvalues[j].abs();
+        for i in 0..n {
+            d[(i, j)] *= l;
+        }
+    }
+    d * v.transpose()
+}
+
 /// The vertices that appear in the symmetric pattern `entries` (of an `n x n` matrix), in
 /// reverse Cuthill-McKee order (Cuthill & McKee 1969; George 1971): breadth-first from a
 /// vertex of least degree, neighbours by increasing degree, reversed. Interacting variables end
@@ -702,6 +738,11 @@ pub struct TranscribedOcp<'a, M: Dynamics, S: Transcription> {
     model_active: Vec<usize>,
     model_pairs: Vec<(usize, usize)>,
     stencil: [f64; 4],
+    /// Blocks of the model Hessian (z indices) and, per pattern entry, `(block, i, j)`.
+    blocks: Vec<Vec<usize>>,
+    entry_block: Vec<(usize, usize, usize)>,
+    /// Convexified Hessian ([`Ocp::with_convexified_hessian`]).
+    convexify: bool,
 }
 
 impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
@@ -838,6 +879,39 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
         };
         let mut seen = std::collections::HashSet::new();
         let model_first: Vec<bool> = model_pattern.iter().map(|e| seen.insert(*e)).collect();
+        let blocks: Vec<Vec<usize>> = match model.hessian_blocks() {
+            Some(b) => b,
+            None => {
+                let set: std::collections::BTreeSet<usize> =
+                    model_pattern.iter().flat_map(|&(a, b)| [a, b]).collect();
+                vec![set.into_iter().collect()]
+            }
+        };
+        let mut entry_block = Vec::with_capacity(model_pattern.len());
+        for &(a, b) in &model_pattern {
+            let found = blocks.iter().enumerate().find_map(|(q, set)| {
+                let i = set.iter().position(|&v| v == a)?;
+                let j = set.iter().position(|&v| v == b)?;
+                Some((q, i, j))
+            });
+            match found {
+                Some(f) => entry_block.push(f),
+                None => {
+                    return Err(CollocationError::InvalidStructure {
+                        field: "Dynamics::hessian_blocks".into(),
+                        reason: format!("pattern entry ({a}, {b}) lies in no block"),
+                    })
+                }
+            }
+        }
+        for set in &blocks {
+            if let Some(&bad) = set.iter().find(|&&v| v >= nz) {
+                return Err(CollocationError::InvalidStructure {
+                    field: "Dynamics::hessian_blocks".into(),
+                    reason: format!("index {bad} outside z of length {nz}"),
+                });
+            }
+        }
         let model_active = cuthill_mckee(nz, &model_pattern);
         let mut chunk_of = vec![usize::MAX; nz];
         for (q, &a) in model_active.iter().enumerate() {
@@ -1021,12 +1095,24 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
                     }
                     v
                 };
-                for &(a, b) in &model_pattern {
+                let mut scatter = |a: usize, b: usize| {
                     for &al in &jp(a) {
                         for &be in &jp(b) {
                             hs.insert((al.max(be), al.min(be)));
                         }
                     }
+                };
+                // Union of the exact pattern and the convexified blocks, so that both Hessians
+                // share one structure.
+                for set in &blocks {
+                    for (i, &a) in set.iter().enumerate() {
+                        for &b in &set[..=i] {
+                            scatter(a, b);
+                        }
+                    }
+                }
+                for &(a, b) in &model_pattern {
+                    scatter(a, b);
                 }
                 for i in 0..n {
                     hs.insert((t_local, blk[2] + i));
@@ -1217,6 +1303,9 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
             model_active,
             model_pairs,
             stencil,
+            blocks,
+            entry_block,
+            convexify: ocp.convexify,
         })
     }
 
@@ -1447,6 +1536,212 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
         }
     }
 
+    /// Exact (or, with `cvx`, convexified) Lagrangian Hessian values; see
+    /// [`Nlp::hessian_values`] of this type.
+    fn hessian_impl(&self, x: &[f64], sigma: f64, lambda: &[f64], values: &mut [f64], cvx: bool) {
+        self.derivatives(x);
+
+        let cache = self.cache.borrow();
+        let jac = &cache.as_ref().expect("cache").jac;
+        let (n, m, np) = (self.n, self.m, self.np);
+        let nz = 2 * n + m + np;
+        let nn = self.ocp.n_intervals as f64;
+        let [sa, sb, sc, sd] = self.stencil;
+        let mut hz = vec![0.0; self.model_pattern.len()];
+        let mut dense_z = vec![0.0; nz * nz];
+        let mut pos = 0;
+        for e in &self.elements {
+            let ni = e.vars.len();
+            let w = self.weights(e, sigma, lambda);
+            let mut h = vec![0.0; ni * ni];
+            let xl: Vec<f64> = e.vars.iter().map(|&v| x[v]).collect();
+            if let Some(k) = e.node {
+                if k >= 1 {
+                    let b = e.blk;
+                    let t = xl[e.t_local];
+                    let hstep = t / nn;
+                    let mu = &w[0..n];
+                    // Model point z.
+                    let mut z = vec![0.0; nz];
+                    for i in 0..n {
+                        let (xc, xp) = (xl[b[2] + i], xl[b[0] + i]);
+                        z[i] = sa * xc + sb * xp;
+                        z[n + i] = (xc - xp) / hstep;
+                    }
+                    for i in 0..m {
+                        let up = if b[1] != usize::MAX {
+                            xl[b[1] + i]
+                        } else {
+                            0.0
+                        };
+                        z[2 * n + i] = sc * xl[b[3] + i] + sd * up;
+                    }
+                    z[2 * n + m..].copy_from_slice(&xl[b[4]..b[4] + np]);
+                    self.model_hessian(&z, mu, &mut hz, &mut dense_z);
+                    // Chain rule: columns of J = dz/dw.
+                    let jc = |a: usize| -> ([(usize, f64); 3], usize) {
+                        let mut v = [(0, 0.0); 3];
+                        let mut c = 0;
+                        let mut push = |i: usize, f: f64| {
+                            if f != 0.0 {
+                                v[c] = (i, f);
+                                c += 1;
+                            }
+                        };
+                        if a < n {
+                            push(b[2] + a, sa);
+                            push(b[0] + a, sb);
+                        } else if a < 2 * n {
+                            let i = a - n;
+                            push(b[2] + i, 1.0 / hstep);
+                            push(b[0] + i, -1.0 / hstep);
+                            push(e.t_local, -z[a] / t);
+                        } else if a < 2 * n + m {
+                            let i = a - 2 * n;
+                            push(b[3] + i, sc);
+                            if b[1] != usize::MAX {
+                                push(b[1] + i, sd);
+                            }
+                        } else {
+                            push(b[4] + a - 2 * n - m, 1.0);
+                        }
+                        (v, c)
+                    };
+                    let mut add = |ra: usize, rb: usize, val: f64| {
+                        if val == 0.0 {
+                            return;
+                        }
+                        let (ja, ca) = jc(ra);
+                        let (jb, cb) = jc(rb);
+                        for &(al, fa) in &ja[..ca] {
+                            for &(be, fb) in &jb[..cb] {
+                                let c = val * fa * fb;
+                                h[al * ni + be] += c;
+                                if ra != rb {
+                                    h[be * ni + al] += c;
+                                }
+                            }
+                        }
+                    };
+                    if cvx {
+                        let mut mats: Vec<nalgebra::DMatrix<f64>> = self
+                            .blocks
+                            .iter()
+                            .map(|s| nalgebra::DMatrix::zeros(s.len(), s.len()))
+                            .collect();
+                        for (q, &(bq, i, j)) in self.entry_block.iter().enumerate() {
+                            mats[bq][(i, j)] += hz[q];
+                            if i != j {
+                                mats[bq][(j, i)] += hz[q];
+                            }
+                        }
+                        for (set, mat) in self.blocks.iter().zip(mats) {
+                            let mp = mirror_psd(mat);
+                            for (i, &a) in set.iter().enumerate() {
+                                for (j, &b) in set.iter().enumerate().take(i + 1) {
+                                    add(a.max(b), a.min(b), mp[(i, j)]);
+                                }
+                            }
+                        }
+                    } else {
+                        for (q, &(ra, rb)) in self.model_pattern.iter().enumerate() {
+                            add(ra, rb, hz[q]);
+                        }
+                    }
+                    // Curvature of xdot(w): needs g_v = d mu^T f / d xdot, recovered from the
+                    // defect Jacobian: J_x = a f_x + f_v / h, J_xp = b f_x - f_v / h.
+                    let mut jx = vec![0.0; n];
+                    let mut jxp = vec![0.0; n];
+                    for &(r, i, prev, nzi) in &e.defect_state_jac {
+                        if prev {
+                            jxp[i] += mu[r] * jac[nzi];
+                        } else {
+                            jx[i] += mu[r] * jac[nzi];
+                        }
+                    }
+                    let mut tt = 0.0;
+                    for i in 0..n {
+                        let gv = hstep * (sb * jx[i] - sa * jxp[i]) / (sa + sb);
+                        tt += 2.0 * gv * z[n + i] / (t * t);
+                        if cvx {
+                            continue;
+                        }
+                        let cx = -gv / (hstep * t);
+                        let (ic, ip) = (b[2] + i, b[0] + i);
+                        h[ic * ni + e.t_local] += cx;
+                        h[e.t_local * ni + ic] += cx;
+                        h[ip * ni + e.t_local] -= cx;
+                        h[e.t_local * ni + ip] -= cx;
+                    }
+                    if cvx {
+                        tt = tt.max(0.0);
+                    }
+                    h[e.t_local * ni + e.t_local] += tt;
+                }
+            }
+            // Node part (path, running cost) or endpoint element: hyper-dual passes.
+            if !e.node_active.is_empty() {
+                let mut wn = w.clone();
+                if matches!(e.node, Some(k) if k >= 1) {
+                    wn[0..n].iter_mut().for_each(|v| *v = 0.0);
+                }
+                let act = &e.node_active;
+                let na = act.len();
+                let mut hn = nalgebra::DMatrix::<f64>::zeros(na, na);
+                let mut out = vec![D2::from(0.0); wn.len()];
+                let mut zz: Vec<D2> = xl.iter().map(|&v| D2::from(v)).collect();
+                for a0 in (0..na).step_by(CH) {
+                    let a1 = (a0 + CH).min(na);
+                    for b0 in (0..=a0).step_by(CH) {
+                        let b1 = (b0 + CH).min(na);
+                        for (q, zq) in zz.iter_mut().enumerate() {
+                            *zq = D2::from(xl[q]);
+                        }
+                        for (qa, &li) in act.iter().enumerate().take(a1).skip(a0) {
+                            zz[li] = zz[li].derivative1(qa - a0);
+                        }
+                        for (qb, &li) in act.iter().enumerate().take(b1).skip(b0) {
+                            zz[li] = zz[li].derivative2(qb - b0);
+                        }
+                        self.eval_element(e, &zz, &mut out, false);
+                        let mut sum = D2::from(0.0);
+                        for (o, &wq) in out.iter().zip(&wn) {
+                            if wq != 0.0 {
+                                sum += *o * wq;
+                            }
+                        }
+                        if let Some(d) = sum.eps1eps2.0.as_ref() {
+                            for ia in a0..a1 {
+                                for ib in b0..b1 {
+                                    if ib > ia && b0 == a0 {
+                                        continue;
+                                    }
+                                    let v = d[(ia - a0, ib - b0)];
+                                    hn[(ia, ib)] += v;
+                                    if ia != ib {
+                                        hn[(ib, ia)] += v;
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+                if cvx {
+                    hn = mirror_psd(hn);
+                }
+                for ia in 0..na {
+                    for ib in 0..na {
+                        h[act[ia] * ni + act[ib]] += hn[(ia, ib)];
+                    }
+                }
+            }
+            for &(a, b) in &e.hess {
+                values[pos] = h[a * ni + b];
+                pos += 1;
+            }
+        }
+    }
+
     /// Local Lagrangian weights of element `e`: multiplier per output, `sigma` for the cost.
     fn weights(&self, e: &Element, sigma: f64, lambda: &[f64]) -> Vec<f64> {
         let mut w: Vec<f64> = e.rows.iter().map(|&r| lambda[r]).collect();
@@ -1521,168 +1816,18 @@ impl<M: Dynamics, S: Transcription> Nlp for TranscribedOcp<'_, M, S> {
     /// Path constraints, running cost and endpoint terms get hyper-dual passes over the inputs
     /// they depend on.
     fn hessian_values(&self, x: &[f64], sigma: f64, lambda: &[f64], values: &mut [f64]) {
-        self.derivatives(x);
-        let cache = self.cache.borrow();
-        let jac = &cache.as_ref().expect("cache").jac;
-        let (n, m, np) = (self.n, self.m, self.np);
-        let nz = 2 * n + m + np;
-        let nn = self.ocp.n_intervals as f64;
-        let [sa, sb, sc, sd] = self.stencil;
-        let mut hz = vec![0.0; self.model_pattern.len()];
-        let mut dense_z = vec![0.0; nz * nz];
-        let mut pos = 0;
-        for e in &self.elements {
-            let ni = e.vars.len();
-            let w = self.weights(e, sigma, lambda);
-            let mut h = vec![0.0; ni * ni];
-            let xl: Vec<f64> = e.vars.iter().map(|&v| x[v]).collect();
-            if let Some(k) = e.node {
-                if k >= 1 {
-                    let b = e.blk;
-                    let t = xl[e.t_local];
-                    let hstep = t / nn;
-                    let mu = &w[0..n];
-                    // Model point z.
-                    let mut z = vec![0.0; nz];
-                    for i in 0..n {
-                        let (xc, xp) = (xl[b[2] + i], xl[b[0] + i]);
-                        z[i] = sa * xc + sb * xp;
-                        z[n + i] = (xc - xp) / hstep;
-                    }
-                    for i in 0..m {
-                        let up = if b[1] != usize::MAX {
-                            xl[b[1] + i]
-                        } else {
-                            0.0
-                        };
-                        z[2 * n + i] = sc * xl[b[3] + i] + sd * up;
-                    }
-                    z[2 * n + m..].copy_from_slice(&xl[b[4]..b[4] + np]);
-                    self.model_hessian(&z, mu, &mut hz, &mut dense_z);
-                    // Chain rule: columns of J = dz/dw.
-                    let jc = |a: usize| -> ([(usize, f64); 3], usize) {
-                        let mut v = [(0, 0.0); 3];
-                        let mut c = 0;
-                        let mut push = |i: usize, f: f64| {
-                            if f != 0.0 {
-                                v[c] = (i, f);
-                                c += 1;
-                            }
-                        };
-                        if a < n {
-                            push(b[2] + a, sa);
-                            push(b[0] + a, sb);
-                        } else if a < 2 * n {
-                            let i = a - n;
-                            push(b[2] + i, 1.0 / hstep);
-                            push(b[0] + i, -1.0 / hstep);
-                            push(e.t_local, -z[a] / t);
-                        } else if a < 2 * n + m {
-                            let i = a - 2 * n;
-                            push(b[3] + i, sc);
-                            if b[1] != usize::MAX {
-                                push(b[1] + i, sd);
-                            }
-                        } else {
-                            push(b[4] + a - 2 * n - m, 1.0);
-                        }
-                        (v, c)
-                    };
-                    for (q, &(ra, rb)) in self.model_pattern.iter().enumerate() {
-                        let val = hz[q];
-                        if val == 0.0 {
-                            continue;
-                        }
-                        let (ja, ca) = jc(ra);
-                        let (jb, cb) = jc(rb);
-                        for &(al, fa) in &ja[..ca] {
-                            for &(be, fb) in &jb[..cb] {
-                                let c = val * fa * fb;
-                                h[al * ni + be] += c;
-                                if ra != rb {
-                                    h[be * ni + al] += c;
-                                }
-                            }
-                        }
-                    }
-                    // Curvature of xdot(w): needs g_v = d mu^T f / d xdot, recovered from the
-                    // defect Jacobian: J_x = a f_x + f_v / h, J_xp = b f_x - f_v / h.
-                    let mut jx = vec![0.0; n];
-                    let mut jxp = vec![0.0; n];
-                    for &(r, i, prev, nzi) in &e.defect_state_jac {
-                        if prev {
-                            jxp[i] += mu[r] * jac[nzi];
-                        } else {
-                            jx[i] += mu[r] * jac[nzi];
-                        }
-                    }
-                    let mut tt = 0.0;
-                    for i in 0..n {
-                        let gv = hstep * (sb * jx[i] - sa * jxp[i]) / (sa + sb);
-                        let cx = -gv / (hstep * t);
-                        let (ic, ip) = (b[2] + i, b[0] + i);
-                        h[ic * ni + e.t_local] += cx;
-                        h[e.t_local * ni + ic] += cx;
-                        h[ip * ni + e.t_local] -= cx;
-                        h[e.t_local * ni + ip] -= cx;
-                        tt += 2.0 * gv * z[n + i] / (t * t);
-                    }
-                    h[e.t_local * ni + e.t_local] += tt;
-                }
-            }
-            // Node part (path, running cost) or endpoint element: hyper-dual passes.
-            if !e.node_active.is_empty() {
-                let mut wn = w.clone();
-                if matches!(e.node, Some(k) if k >= 1) {
-                    wn[0..n].iter_mut().for_each(|v| *v = 0.0);
-                }
-                let act = &e.node_active;
-                let na = act.len();
-                let mut out = vec![D2::from(0.0); wn.len()];
-                let mut zz: Vec<D2> = xl.iter().map(|&v| D2::from(v)).collect();
-                for a0 in (0..na).step_by(CH) {
-                    let a1 = (a0 + CH).min(na);
-                    for b0 in (0..=a0).step_by(CH) {
-                        let b1 = (b0 + CH).min(na);
-                        for (q, zq) in zz.iter_mut().enumerate() {
-                            *zq = D2::from(xl[q]);
-                        }
-                        for (qa, &li) in act.iter().enumerate().take(a1).skip(a0) {
-                            zz[li] = zz[li].derivative1(qa - a0);
-                        }
-                        for (qb, &li) in act.iter().enumerate().take(b1).skip(b0) {
-                            zz[li] = zz[li].derivative2(qb - b0);
-                        }
-                        self.eval_element(e, &zz, &mut out, false);
-                        let mut sum = D2::from(0.0);
-                        for (o, &wq) in out.iter().zip(&wn) {
-                            if wq != 0.0 {
-                                sum += *o * wq;
-                            }
-                        }
-                        if let Some(d) = sum.eps1eps2.0.as_ref() {
-                            for ia in a0..a1 {
-                                for ib in b0..b1 {
-                                    if ib > ia && b0 == a0 {
-                                        continue;
-                                    }
-                                    let (la, lb) = (act[ia], act[ib]);
-                                    let v = d[(ia - a0, ib - b0)];
-                                    h[la * ni + lb] += v;
-                                    if la != lb {
-                                        h[lb * ni + la] += v;
-                                    }
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-            for &(a, b) in &e.hess {
-                values[pos] = h[a * ni + b];
-                pos += 1;
-            }
-        }
+        self.hessian_impl(x, sigma, lambda, values, self.convexify);
+    }
+    /// The convexified Hessian of [`Ocp::with_convexified_hessian`].
+    fn convexified_hessian_values(
+        &self,
+        x: &[f64],
+        sigma: f64,
+        lambda: &[f64],
+        values: &mut [f64],
+    ) -> bool {
+        self.hessian_impl(x, sigma, lambda, values, true);
+        true
     }
     fn elements(&self) -> Option<Vec<Vec<usize>>> {
         Some(self.elements.iter().map(|e| e.vars.clone()).collect())

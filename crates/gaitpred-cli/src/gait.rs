@@ -180,6 +180,14 @@ impl<M: Muscle, P: MusclePath, C: ContactModel> Dynamics for GaitModel<M, P, C> 
         }
         Some(s)
     }
+    /// The skeleton with contact (`q`, `v`, `v'`), each muscle's 6 inputs, each activation
+    /// row's 3 inputs.
+    fn hessian_blocks(&self) -> Option<Vec<Vec<usize>>> {
+        let mut b = vec![(0..18).chain(ZQDD..ZQDD + 9).collect::<Vec<_>>()];
+        b.extend((0..N_MUSCLES).map(|i| muscle_inputs(i).to_vec()));
+        b.extend((0..N_MUSCLES).map(|i| activation_inputs(i).to_vec()));
+        Some(b)
+    }
     /// Separate hyper-dual passes over the independent parts of the model, in the order of
     /// [`Dynamics::hessian_sparsity`]: four 9 x 9 passes of the skeleton and contact, one 6 x 6
     /// pass per muscle (contraction row plus its moments in the equations of motion), one
@@ -288,4 +296,3 @@ impl<M: Muscle, P: MusclePath, C: ContactModel> GaitModel<M, P, C> {
         s
     }
 }
-

@@ -10,4 +10,5 @@
 
 pub mod gait;
 pub mod model;
+pub mod predict;
 pub mod report;

@@ -4,7 +4,6 @@
 
 use collocation::Dynamics;
 use gaitpred::model::{paper_model, ACT, LCE, N_MUSCLES, N_STATES, QD};
-use lowlimb_dyn::Skeleton;
 use num_dual::HyperDualSVec64;
 
 type H = HyperDualSVec64<8, 8>;
@@ -86,7 +85,10 @@ fn structured_hessian_equals_dense_hessian_of_the_residual() {
                     &zz[2 * N_STATES..],
                     &mut out,
                 );
-                let s = out.iter().zip(&mu).fold(H::from(0.0), |s, (o, &m)| s + *o * m);
+                let s = out
+                    .iter()
+                    .zip(&mu)
+                    .fold(H::from(0.0), |s, (o, &m)| s + *o * m);
                 let Some(d) = s.eps1eps2.0.as_ref() else {
                     continue;
                 };
@@ -108,7 +110,10 @@ fn structured_hessian_equals_dense_hessian_of_the_residual() {
                 }
             }
         }
-        assert!(scale > 1.0, "case {case}: Hessian unexpectedly small ({scale})");
+        assert!(
+            scale > 1.0,
+            "case {case}: Hessian unexpectedly small ({scale})"
+        );
         assert!(
             worst <= 1e-9 * scale,
             "case {case}: largest difference {worst} (scale {scale})"
