@@ -7,8 +7,13 @@
 //! * [`model`]: the composed gait model ([`model::GaitModel`], [`model::paper_model`]).
 //! * [`gait`]: the gait model as a `collocation::Dynamics`.
 //! * [`report`]: the model description printed by `gaitpred model`.
+//! * [`predict`]: the optimal-control problem of section 3.2 and its solution.
+//! * [`results`]: full cycle, derived quantities, summary, comparison with measured data, files.
+//! * [`figures`]: SVG and PNG figures.
 
+pub mod figures;
 pub mod gait;
 pub mod model;
 pub mod predict;
 pub mod report;
+pub mod results;

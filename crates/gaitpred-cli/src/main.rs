@@ -2,7 +2,9 @@
 
 use clap::{Parser, Subcommand};
 use gaitpred::model::paper_model;
+use gaitpred::predict::{guess_from_full_cycle, solve_half_cycle, PredictOptions, Progress};
 use gaitpred::report::ModelReport;
+use gaitpred::results::{read_trajectory, write_outputs};
 use std::process::ExitCode;
 
 /// Predict human gait from a muscle-driven model (Wang et al.; van den Bogert's gait2d).
@@ -25,6 +27,48 @@ enum Command {
         #[arg(long, default_value = "earth", allow_hyphen_values = true)]
         gravity: String,
     },
+    /// Predict a periodic, left/right-symmetric gait that minimises muscle effort (paper
+    /// section 3.2, Eq. 35) at a prescribed speed and gravity. Writes trajectory.csv,
+    /// summary.json and figures (SVG, PNG) into --out; see docs/outputs.md. The default run is
+    /// the paper's headline case: 1.1 m/s at lunar gravity, 100 nodes. Exit status 0 if the
+    /// solver converged (or stopped at acceptable tolerances), 2 if it failed (outputs of its
+    /// best iterate are still written), 1 on bad input.
+    Predict {
+        /// Average walking speed (m/s), in (0, 5].
+        #[arg(long, default_value_t = 1.1, allow_hyphen_values = true)]
+        speed: f64,
+        /// Gravity: `earth` (9.81), `moon` (1.62), `mars` (3.71) or a number in m/s^2.
+        #[arg(long, default_value = "moon", allow_hyphen_values = true)]
+        gravity: String,
+        /// Collocation intervals over the full gait cycle (even; a half cycle is solved).
+        #[arg(long, default_value_t = 100)]
+        nodes: usize,
+        /// Exponent of the activations in the objective (2 in the paper's Eq. 35).
+        #[arg(long, default_value_t = 2.0, allow_hyphen_values = true)]
+        exponent: f64,
+        /// Output directory (created if needed).
+        #[arg(long, default_value = "out/predict")]
+        out: std::path::PathBuf,
+        /// Initial guess: `builtin`, or a directory (or trajectory.csv) of a previous result to
+        /// warm-start from (it is interpolated to --nodes).
+        #[arg(long, default_value = "builtin")]
+        guess: String,
+        /// Solver tolerance on the scaled optimality error.
+        #[arg(long, default_value_t = 1e-4)]
+        tol: f64,
+        /// Solver tolerance on the constraint violation (N, N m, rad/s, 1/s).
+        #[arg(long, default_value_t = 1e-3)]
+        constr_tol: f64,
+        /// Iteration limit.
+        #[arg(long, default_value_t = 1000)]
+        max_iter: usize,
+        /// Do not draw figures.
+        #[arg(long)]
+        no_figures: bool,
+        /// No progress lines.
+        #[arg(long)]
+        quiet: bool,
+    },
 }
 
 /// Parses a gravity option: a named body or a finite, non-negative number (m/s^2).
@@ -42,7 +86,7 @@ fn parse_gravity(s: &str) -> Result<f64, String> {
     }
 }
 
-fn run(cli: Cli) -> Result<(), String> {
+fn run(cli: Cli) -> Result<ExitCode, String> {
     match cli.command {
         Command::Model { json, gravity } => {
             let g = parse_gravity(&gravity)?;
@@ -56,14 +100,71 @@ fn run(cli: Cli) -> Result<(), String> {
             } else {
                 print!("{}", report.to_text());
             }
-            Ok(())
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Predict {
+            speed,
+            gravity,
+            nodes,
+            exponent,
+            out,
+            guess,
+            tol,
+            constr_tol,
+            max_iter,
+            no_figures,
+            quiet,
+        } => {
+            let g = parse_gravity(&gravity)?;
+            let opts = PredictOptions {
+                speed_m_s: speed,
+                gravity_m_s2: g,
+                nodes,
+                exponent,
+                tolerance: tol,
+                constraint_tolerance: constr_tol,
+                max_iterations: max_iter,
+                ..PredictOptions::default()
+            };
+            opts.validate().map_err(|e| e.to_string())?;
+            let model = paper_model(g).map_err(|e| e.to_string())?;
+            let initial = if guess == "builtin" {
+                None
+            } else {
+                let mut p = std::path::PathBuf::from(&guess);
+                if p.is_dir() {
+                    p = p.join("trajectory.csv");
+                }
+                let tr = read_trajectory(&model, &p).map_err(|e| format!("--guess: {e}"))?;
+                let duration = tr.times[tr.times.len() - 1] - tr.times[0];
+                Some(
+                    guess_from_full_cycle(&tr.states, &tr.controls, duration)
+                        .map_err(|e| format!("--guess {}: {e}", p.display()))?,
+                )
+            };
+            if !quiet {
+                eprintln!(
+                    "predicting: {speed} m/s, g = {g} m/s^2, {nodes} nodes, exponent {exponent}, guess {guess}"
+                );
+            }
+            let mut progress = Progress { every: 10, quiet };
+            let half = solve_half_cycle(&model, &opts, initial, &mut progress)
+                .map_err(|e| e.to_string())?;
+            let summary = write_outputs(&model, &half, &out, !no_figures)?;
+            print!("{}", summary.to_text());
+            println!("outputs: {}", out.display());
+            Ok(if summary.status == "failed" {
+                ExitCode::from(2)
+            } else {
+                ExitCode::SUCCESS
+            })
         }
     }
 }
 
 fn main() -> ExitCode {
     match run(Cli::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::FAILURE

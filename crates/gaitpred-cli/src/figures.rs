@@ -1,0 +1,498 @@
+//! Figures as SVG and PNG (plotters): excitations (paper Fig. 3), muscle elongations (Fig. 6),
+//! joint angles of both legs (Figs. 7-9) with Winter's mean +- SD at Earth gravity, ground
+//! reaction forces, and a stick-figure strip. Each file is written completely or not at all.
+
+use crate::model::{GaitModel, ACT, N_MUSCLES};
+use crate::results::{angle_deg, muscle_short_names, write_atomic, Derived, FullCycle, Reference};
+use contact::ContactModel;
+use lowlimb_dyn::{Body, Skeleton};
+use musculo_core::{Muscle, MusclePath};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::Path;
+use std::sync::Once;
+
+static FONT: Once = Once::new();
+
+fn register_font() {
+    FONT.call_once(|| {
+        // DejaVu Sans (Bitstream Vera license, assets/DejaVuSans-LICENSE.txt), so that PNGs
+        // render text without system fonts.
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            include_bytes!("../assets/DejaVuSans.ttf"),
+        );
+    });
+}
+
+/// One curve.
+pub struct Series {
+    /// Legend label.
+    pub label: String,
+    /// Colour.
+    pub color: RGBColor,
+    /// Abscissa (cycle %).
+    pub x: Vec<f64>,
+    /// Ordinate.
+    pub y: Vec<f64>,
+    /// Dashed (drawn as points) instead of a solid line.
+    pub dashed: bool,
+}
+
+/// One panel with optional shaded band (e.g. measured mean +- SD).
+pub struct Panel {
+    /// Panel title.
+    pub title: String,
+    /// Y-axis label (with unit).
+    pub ylabel: String,
+    /// Curves.
+    pub series: Vec<Series>,
+    /// `(x, lower, upper)` band.
+    pub band: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>,
+}
+
+type DrawResult = Result<(), Box<dyn std::error::Error>>;
+
+fn draw_panels<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    panels: &[Panel],
+    cols: usize,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let root = root.titled(title, ("sans-serif", 22))?;
+    let rows = panels.len().div_ceil(cols);
+    let areas = root.split_evenly((rows, cols));
+    for (p, area) in panels.iter().zip(areas.iter()) {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for s in &p.series {
+            for &v in &s.y {
+                lo = lo.min(v);
+                hi = hi.max(v);
+            }
+        }
+        if let Some((_, l, u)) = &p.band {
+            for v in l.iter().chain(u) {
+                lo = lo.min(*v);
+                hi = hi.max(*v);
+            }
+        }
+        if !lo.is_finite() {
+            continue;
+        }
+        let pad = ((hi - lo) * 0.08).max(1e-3);
+        let mut chart = ChartBuilder::on(area)
+            .caption(&p.title, ("sans-serif", 15))
+            .margin(6)
+            .x_label_area_size(28)
+            .y_label_area_size(44)
+            .build_cartesian_2d(0.0..100.0, (lo - pad)..(hi + pad))?;
+        chart
+            .configure_mesh()
+            .x_desc("gait cycle (%)")
+            .y_desc(&p.ylabel)
+            .label_style(("sans-serif", 11))
+            .light_line_style(WHITE.mix(0.0))
+            .draw()?;
+        if let Some((x, l, u)) = &p.band {
+            let mut poly: Vec<(f64, f64)> = x.iter().copied().zip(u.iter().copied()).collect();
+            poly.extend(x.iter().copied().zip(l.iter().copied()).rev());
+            chart.draw_series(std::iter::once(Polygon::new(
+                poly,
+                RGBColor(160, 160, 160).mix(0.35).filled(),
+            )))?;
+        }
+        for s in &p.series {
+            let pts: Vec<(f64, f64)> = s.x.iter().copied().zip(s.y.iter().copied()).collect();
+            let style = ShapeStyle::from(&s.color).stroke_width(2);
+            if s.dashed {
+                let c = s.color;
+                chart
+                    .draw_series(
+                        pts.iter()
+                            .map(move |&(x, y)| Circle::new((x, y), 2, c.filled())),
+                    )?
+                    .label(&s.label)
+                    .legend(move |(x, y)| Circle::new((x + 8, y), 3, c.filled()));
+            } else {
+                let c = s.color;
+                chart
+                    .draw_series(LineSeries::new(pts, style))?
+                    .label(&s.label)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], c));
+            }
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 11))
+            .draw()?;
+    }
+    Ok(())
+}
+
+/// Renders the panels to `<dir>/<stem>.svg` and `<dir>/<stem>.png`.
+pub fn save_panels(
+    dir: &Path,
+    stem: &str,
+    title: &str,
+    panels: &[Panel],
+    cols: usize,
+) -> DrawResult {
+    register_font();
+    let rows = panels.len().div_ceil(cols) as u32;
+    let size = (420 * cols as u32, 300 * rows + 40);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        draw_panels(&root, title, panels, cols)?;
+        root.present()?;
+    }
+    write_atomic(&dir.join(format!("{stem}.svg")), svg.as_bytes())?;
+    let tmp = dir.join(format!("{stem}.tmp.png"));
+    {
+        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+        draw_panels(&root, title, panels, cols)?;
+        root.present()?;
+    }
+    std::fs::rename(&tmp, dir.join(format!("{stem}.png")))?;
+    Ok(())
+}
+
+const RIGHT: RGBColor = RGBColor(200, 30, 30);
+const LEFT: RGBColor = RGBColor(30, 70, 200);
+const OTHER: RGBColor = RGBColor(20, 140, 60);
+
+fn percent(c: &FullCycle) -> Vec<f64> {
+    let n = c.states.len() - 1;
+    (0..=n).map(|k| 100.0 * k as f64 / n as f64).collect()
+}
+
+fn measured_band(r: &Reference, col: &str) -> Option<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+    let m = r.column(&format!("{col}_mean"))?;
+    let s = r.column(&format!("{col}_sd"))?;
+    Some((
+        r.percent.clone(),
+        m.iter().zip(s).map(|(a, b)| a - b).collect(),
+        m.iter().zip(s).map(|(a, b)| a + b).collect(),
+    ))
+}
+
+/// All figures of a cycle into `dir`; `overlay` adds a second cycle (e.g. the prediction under
+/// a simulation) drawn as points. Returns the file stems written.
+pub fn save_all<M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<M, P, C>,
+    dir: &Path,
+    c: &FullCycle,
+    d: &Derived,
+    overlay: Option<(&str, &FullCycle, &Derived)>,
+) -> Result<Vec<String>, Box<dyn std::error::Error>> {
+    let pct = percent(c);
+    let names = muscle_short_names(model);
+    let earth = (model.skeleton.gravity_m_s2() - lowlimb_dyn::EARTH_GRAVITY).abs() < 0.05;
+    let reference = Reference::winter();
+    let g = model.skeleton.gravity_m_s2();
+    let mut written = Vec::new();
+    let ov_pct = overlay.map(|(_, oc, _)| percent(oc));
+
+    // Excitations and activations of the right leg (paper Fig. 3).
+    let panels: Vec<Panel> = (0..N_MUSCLES / 2)
+        .map(|i| {
+            let mut series = vec![
+                Series {
+                    label: "excitation".into(),
+                    color: RIGHT,
+                    x: pct.clone(),
+                    y: c.controls.iter().map(|u| u[i]).collect(),
+                    dashed: false,
+                },
+                Series {
+                    label: "activation".into(),
+                    color: OTHER,
+                    x: pct.clone(),
+                    y: c.states.iter().map(|x| x[ACT + i]).collect(),
+                    dashed: false,
+                },
+            ];
+            if let (Some((lab, oc, _)), Some(op)) = (overlay, &ov_pct) {
+                series.push(Series {
+                    label: format!("activation ({lab})"),
+                    color: LEFT,
+                    x: op.clone(),
+                    y: oc.states.iter().map(|x| x[ACT + i]).collect(),
+                    dashed: true,
+                });
+            }
+            Panel {
+                title: names[i].clone(),
+                ylabel: "excitation, activation (-)".into(),
+                series,
+                band: None,
+            }
+        })
+        .collect();
+    save_panels(
+        dir,
+        "excitations",
+        &format!("Right-leg excitations and activations, g = {g:.2} m/s^2"),
+        &panels,
+        4,
+    )?;
+    written.push("excitations".into());
+
+    // Elongations (paper Fig. 6).
+    let panels: Vec<Panel> = (0..N_MUSCLES / 2)
+        .map(|i| {
+            let mut series = vec![Series {
+                label: "right".into(),
+                color: RIGHT,
+                x: pct.clone(),
+                y: d.elongation_mm.iter().map(|e| e[i]).collect(),
+                dashed: false,
+            }];
+            if let (Some((lab, _, od)), Some(op)) = (overlay, &ov_pct) {
+                series.push(Series {
+                    label: lab.into(),
+                    color: LEFT,
+                    x: op.clone(),
+                    y: od.elongation_mm.iter().map(|e| e[i]).collect(),
+                    dashed: true,
+                });
+            }
+            Panel {
+                title: names[i].clone(),
+                ylabel: "elongation (mm)".into(),
+                series,
+                band: None,
+            }
+        })
+        .collect();
+    save_panels(
+        dir,
+        "elongations",
+        "Muscle-tendon elongation from standing, right leg",
+        &panels,
+        4,
+    )?;
+    written.push("elongations".into());
+
+    // Joint angles (Figs. 7-9).
+    let joints = [
+        ("hip flexion", 3, "hip_flexion_deg"),
+        ("knee flexion", 4, "knee_flexion_deg"),
+        ("ankle dorsiflexion", 5, "ankle_dorsiflexion_deg"),
+    ];
+    let panels: Vec<Panel> = joints
+        .iter()
+        .map(|&(title, j, col)| {
+            let mut series = vec![
+                Series {
+                    label: "right".into(),
+                    color: RIGHT,
+                    x: pct.clone(),
+                    y: angle_deg(c, j),
+                    dashed: false,
+                },
+                Series {
+                    label: "left".into(),
+                    color: LEFT,
+                    x: pct.clone(),
+                    y: angle_deg(c, j + 3),
+                    dashed: false,
+                },
+            ];
+            if let (Some((lab, oc, _)), Some(op)) = (overlay, &ov_pct) {
+                series.push(Series {
+                    label: format!("right ({lab})"),
+                    color: OTHER,
+                    x: op.clone(),
+                    y: angle_deg(oc, j),
+                    dashed: true,
+                });
+            }
+            Panel {
+                title: title.into(),
+                ylabel: "angle (deg)".into(),
+                series,
+                band: if earth {
+                    measured_band(&reference, col)
+                } else {
+                    None
+                },
+            }
+        })
+        .collect();
+    save_panels(
+        dir,
+        "joint_angles",
+        &if earth {
+            "Joint angles; grey: Winter's measured walking, mean +- SD (right side)".to_string()
+        } else {
+            format!("Joint angles, g = {g:.2} m/s^2")
+        },
+        &panels,
+        3,
+    )?;
+    written.push("joint_angles".into());
+
+    // Ground reaction forces.
+    let bw = d.body_weight_n;
+    let comps = [
+        ("vertical", 1, "grf_vertical_BW"),
+        ("fore-aft", 0, "grf_fore_aft_BW"),
+    ];
+    let panels: Vec<Panel> = comps
+        .iter()
+        .map(|&(title, comp, col)| {
+            let mut series = vec![
+                Series {
+                    label: "right".into(),
+                    color: RIGHT,
+                    x: pct.clone(),
+                    y: d.grf_n[0].iter().map(|f| f[comp] / bw).collect(),
+                    dashed: false,
+                },
+                Series {
+                    label: "left".into(),
+                    color: LEFT,
+                    x: pct.clone(),
+                    y: d.grf_n[1].iter().map(|f| f[comp] / bw).collect(),
+                    dashed: false,
+                },
+            ];
+            if let (Some((lab, _, od)), Some(op)) = (overlay, &ov_pct) {
+                series.push(Series {
+                    label: format!("right ({lab})"),
+                    color: OTHER,
+                    x: op.clone(),
+                    y: od.grf_n[0]
+                        .iter()
+                        .map(|f| f[comp] / od.body_weight_n)
+                        .collect(),
+                    dashed: true,
+                });
+            }
+            Panel {
+                title: format!("{title} ground reaction force"),
+                ylabel: "force (body weights)".into(),
+                series,
+                band: if earth {
+                    measured_band(&reference, col)
+                } else {
+                    None
+                },
+            }
+        })
+        .collect();
+    save_panels(
+        dir,
+        "grf",
+        &format!("Ground reaction forces in body weights at g = {g:.2} m/s^2"),
+        &panels,
+        2,
+    )?;
+    written.push("grf".into());
+
+    stick_figures(model, dir, c)?;
+    written.push("stick_figures".into());
+    Ok(written)
+}
+
+fn draw_sticks<DB: DrawingBackend, M: Muscle, P: MusclePath, C: ContactModel>(
+    root: &DrawingArea<DB, Shift>,
+    model: &GaitModel<M, P, C>,
+    c: &FullCycle,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let n = c.states.len() - 1;
+    let frames = 10;
+    let x_end = c.states[n][0] + 0.6;
+    let mut chart = ChartBuilder::on(root)
+        .caption(
+            format!(
+                "Stick figures every {:.0} % of the cycle (right leg red)",
+                100.0 / frames as f64
+            ),
+            ("sans-serif", 16),
+        )
+        .margin(10)
+        .x_label_area_size(28)
+        .y_label_area_size(40)
+        .build_cartesian_2d(-0.6..x_end, -0.1..1.9)?;
+    chart
+        .configure_mesh()
+        .x_desc("forward (m)")
+        .y_desc("up (m)")
+        .label_style(("sans-serif", 11))
+        .draw()?;
+    chart.draw_series(std::iter::once(PathElement::new(
+        vec![(-0.6, 0.0), (x_end, 0.0)],
+        BLACK,
+    )))?;
+    let zero = vec![0.0; 9];
+    let body = model.skeleton.body();
+    for f in 0..=frames {
+        let k = (f * n) / frames;
+        let q = &c.states[k][..9];
+        let st = model.skeleton.body_states(q, &zero);
+        let p = |b: Body, local: [f64; 2]| {
+            let pk = st[b as usize].point(local);
+            (pk.position[0], pk.position[1])
+        };
+        let hip = (q[0], q[1]);
+        let trunk_top = p(Body::Trunk, [0.0, body.trunk.length_m]);
+        chart.draw_series(std::iter::once(PathElement::new(
+            vec![hip, trunk_top],
+            ShapeStyle::from(&BLACK).stroke_width(2),
+        )))?;
+        for (thigh, shank, foot, color) in [
+            (Body::ThighL, Body::ShankL, Body::FootL, LEFT),
+            (Body::ThighR, Body::ShankR, Body::FootR, RIGHT),
+        ] {
+            let knee = p(thigh, [0.0, -body.thigh.length_m]);
+            let ankle = p(shank, [0.0, -body.shank.length_m]);
+            let heel = p(foot, [body.sole.heel_x_m, body.sole.sole_y_m]);
+            let toe = p(foot, [body.sole.toe_x_m, body.sole.sole_y_m]);
+            chart.draw_series(std::iter::once(PathElement::new(
+                vec![hip, knee, ankle, heel, toe, ankle],
+                ShapeStyle::from(&color).stroke_width(2),
+            )))?;
+        }
+    }
+    Ok(())
+}
+
+/// The stick-figure strip, `stick_figures.svg` and `.png`.
+pub fn stick_figures<M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<M, P, C>,
+    dir: &Path,
+    c: &FullCycle,
+) -> DrawResult {
+    register_font();
+    let n = c.states.len() - 1;
+    let width = ((c.states[n][0] + 1.2) * 500.0).clamp(600.0, 4000.0) as u32;
+    let size = (width, 560);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        draw_sticks(&root, model, c)?;
+        root.present()?;
+    }
+    write_atomic(&dir.join("stick_figures.svg"), svg.as_bytes())?;
+    let tmp = dir.join("stick_figures.tmp.png");
+    {
+        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+        draw_sticks(&root, model, c)?;
+        root.present()?;
+    }
+    std::fs::rename(&tmp, dir.join("stick_figures.png"))?;
+    Ok(())
+}

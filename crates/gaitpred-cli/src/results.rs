@@ -1,0 +1,808 @@
+//! From a solved half cycle to the full gait cycle and everything reported about it:
+//! joint angles, ground reaction forces, muscle forces and elongations, gait metrics, physics
+//! checks and the comparison with Winter's measured walking (docs/outputs.md).
+
+use crate::model::{GaitModel, ACT, LCE, N_MUSCLES, N_STATES, QD};
+use crate::predict::{mirror, mirror_muscle, status_word, HalfCycle};
+use collocation::SolveStatus;
+use contact::ContactModel;
+use lowlimb_dyn::Skeleton;
+use musculo_core::{Muscle, MusclePath};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::Path;
+
+/// Vertical force (fraction of body weight) above which a foot counts as in contact.
+pub const CONTACT_THRESHOLD_BW: f64 = 0.02;
+
+/// One full gait cycle on `N + 1` nodes (0 % .. 100 %), 0 % at right heel strike.
+#[derive(Clone, Debug)]
+pub struct FullCycle {
+    /// Cycle duration `T` (s).
+    pub duration_s: f64,
+    /// Node times (s).
+    pub times: Vec<f64>,
+    /// States per node.
+    pub states: Vec<Vec<f64>>,
+    /// Excitations per node (`u_k` acts on the interval ending at node `k`, backward Euler).
+    pub controls: Vec<Vec<f64>>,
+    /// Prescribed speed (m/s).
+    pub speed_m_s: f64,
+    /// Nodes the cycle was rotated by to start at right heel strike (0 if no strike found).
+    pub rotated_by: usize,
+}
+
+/// Builds the full cycle from the half cycle and its mirror image, then rotates it so that
+/// node 0 is a right heel strike (the first node at which the right foot's vertical force rises
+/// through [`CONTACT_THRESHOLD_BW`]).
+pub fn full_cycle<M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<M, P, C>,
+    half: &HalfCycle,
+) -> FullCycle {
+    let sol = &half.solution;
+    let v = half.options.speed_m_s;
+    let nh = sol.states.len() - 1;
+    let n = 2 * nh;
+    let th = sol.duration;
+    let shift = v * th;
+    let mut states = sol.states.clone();
+    let mut controls = sol.controls.clone();
+    let mirror_u =
+        |u: &[f64]| -> Vec<f64> { (0..N_MUSCLES).map(|i| u[mirror_muscle(i)]).collect() };
+    // u_0 is not used by backward Euler; report the periodic value u_N = mirror(u_{N/2}).
+    controls[0] = mirror_u(&sol.controls[nh]);
+    for k in 1..=nh {
+        states.push(mirror(&sol.states[k], shift));
+        controls.push(mirror_u(&sol.controls[k]));
+    }
+    let t = 2.0 * th;
+    let bw = model.skeleton.total_mass_kg() * model.skeleton.gravity_m_s2();
+    let vertical_r = |x: &[f64]| model.foot_forces(&x[..9], &x[QD..QD + 9])[0].total[1] / bw;
+    let mut strike = None;
+    for k in 0..n {
+        let prev = if k == 0 { n - 1 } else { k - 1 };
+        if vertical_r(&states[prev]) < CONTACT_THRESHOLD_BW
+            && vertical_r(&states[k]) >= CONTACT_THRESHOLD_BW
+        {
+            strike = Some(k);
+            break;
+        }
+    }
+    let r = strike.unwrap_or(0);
+    let (mut rs, mut rc) = (Vec::with_capacity(n + 1), Vec::with_capacity(n + 1));
+    for k in 0..=n {
+        let j = k + r;
+        let (mut x, u) = if j >= n {
+            let mut x = states[j - n].clone();
+            x[0] += v * t;
+            (x, controls[j - n].clone())
+        } else {
+            (states[j].clone(), controls[j].clone())
+        };
+        x[0] -= states[r][0];
+        rs.push(x);
+        rc.push(u);
+    }
+    FullCycle {
+        duration_s: t,
+        times: (0..=n).map(|k| t * k as f64 / n as f64).collect(),
+        states: rs,
+        controls: rc,
+        speed_m_s: v,
+        rotated_by: r,
+    }
+}
+
+/// Quantities derived at every node of a cycle.
+#[derive(Clone, Debug)]
+pub struct Derived {
+    /// Ground reaction force of each foot `[side][node] = [fore-aft, vertical]` (N); side 0 =
+    /// right.
+    pub grf_n: [Vec<[f64; 2]>; 2],
+    /// Muscle forces (N) per node and muscle.
+    pub muscle_force_n: Vec<Vec<f64>>,
+    /// Muscle-tendon length minus the standing length (mm) per node and muscle.
+    pub elongation_mm: Vec<Vec<f64>>,
+    /// Body weight at the simulated gravity (N).
+    pub body_weight_n: f64,
+}
+
+/// Evaluates forces and lengths along the cycle. Fibre velocities are the backward differences
+/// of the collocation (periodic at node 0).
+pub fn derive<M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<M, P, C>,
+    c: &FullCycle,
+) -> Derived {
+    let n = c.states.len() - 1;
+    let h = c.duration_s / n as f64;
+    let stand = model.muscle_lengths(&model.skeleton.standing_pose());
+    let mut grf = [Vec::new(), Vec::new()];
+    let mut force = Vec::new();
+    let mut elong = Vec::new();
+    for k in 0..=n {
+        let x = &c.states[k];
+        let prev = if k == 0 {
+            &c.states[n - 1]
+        } else {
+            &c.states[k - 1]
+        };
+        let ff = model.foot_forces(&x[..9], &x[QD..QD + 9]);
+        for s in 0..2 {
+            grf[s].push(ff[s].total);
+        }
+        let lce_dot: Vec<f64> = (0..N_MUSCLES)
+            .map(|i| (x[LCE + i] - prev[LCE + i]) / h)
+            .collect();
+        force.push(model.muscle_forces(x, &lce_dot));
+        let l = model.muscle_lengths(&x[..9]);
+        elong.push((0..N_MUSCLES).map(|i| 1000.0 * (l[i] - stand[i])).collect());
+    }
+    Derived {
+        grf_n: grf,
+        muscle_force_n: force,
+        elongation_mm: elong,
+        body_weight_n: model.skeleton.total_mass_kg() * model.skeleton.gravity_m_s2(),
+    }
+}
+
+/// Agreement of one predicted curve with a measured mean curve.
+#[derive(Clone, Debug, Serialize)]
+pub struct Agreement {
+    /// Pearson correlation over the cycle.
+    pub correlation: f64,
+    /// Root-mean-square difference (deg or body weights).
+    pub rms_difference: f64,
+    /// Unit of the RMS difference.
+    pub unit: &'static str,
+}
+
+/// The measured reference: Winter's normal-cadence ensemble (right side, 0 % = right heel
+/// strike, every 2 %).
+#[derive(Clone, Debug)]
+pub struct Reference {
+    /// Cycle percent of each row.
+    pub percent: Vec<f64>,
+    /// Columns by name (`hip_flexion_deg_mean`, ...).
+    pub columns: BTreeMap<String, Vec<f64>>,
+}
+
+impl Reference {
+    /// Parses the CSV (comment lines start with `#`).
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let mut lines = text
+            .lines()
+            .filter(|l| !l.trim_start().starts_with('#') && !l.trim().is_empty());
+        let header: Vec<String> = lines
+            .next()
+            .ok_or("reference: no header")?
+            .split(',')
+            .map(|s| s.trim().to_string())
+            .collect();
+        let mut cols: Vec<Vec<f64>> = vec![Vec::new(); header.len()];
+        for (r, l) in lines.enumerate() {
+            let vals: Vec<&str> = l.split(',').collect();
+            if vals.len() != header.len() {
+                return Err(format!(
+                    "reference row {}: {} fields, header has {}",
+                    r + 1,
+                    vals.len(),
+                    header.len()
+                ));
+            }
+            for (c, v) in vals.iter().enumerate() {
+                cols[c].push(
+                    v.trim().parse::<f64>().map_err(|e| {
+                        format!("reference row {} column {}: {e}", r + 1, header[c])
+                    })?,
+                );
+            }
+        }
+        let percent = cols[0].clone();
+        Ok(Self {
+            percent,
+            columns: header.into_iter().zip(cols).collect(),
+        })
+    }
+    /// The reference shipped with the project (Winter 2009 normal cadence, via BioMAC-Sim).
+    pub fn winter() -> Self {
+        Self::parse(include_str!("../assets/winter_normal_gait.csv")).expect("bundled reference")
+    }
+    /// A column.
+    pub fn column(&self, name: &str) -> Option<&Vec<f64>> {
+        self.columns.get(name)
+    }
+}
+
+/// Linear interpolation of `y(t)` (t increasing) at `t0`.
+pub fn interp(t: &[f64], y: &[f64], t0: f64) -> f64 {
+    if t0 <= t[0] {
+        return y[0];
+    }
+    for k in 1..t.len() {
+        if t0 <= t[k] {
+            let a = (t0 - t[k - 1]) / (t[k] - t[k - 1]);
+            return y[k - 1] + a * (y[k] - y[k - 1]);
+        }
+    }
+    y[y.len() - 1]
+}
+
+/// Pearson correlation and RMS difference of `a` and `b`.
+pub fn agreement(a: &[f64], b: &[f64], unit: &'static str) -> Agreement {
+    let n = a.len() as f64;
+    let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
+    let (mut sab, mut saa, mut sbb, mut sd) = (0.0, 0.0, 0.0, 0.0);
+    for (x, y) in a.iter().zip(b) {
+        sab += (x - ma) * (y - mb);
+        saa += (x - ma) * (x - ma);
+        sbb += (y - mb) * (y - mb);
+        sd += (x - y) * (x - y);
+    }
+    Agreement {
+        correlation: if saa > 0.0 && sbb > 0.0 {
+            sab / (saa * sbb).sqrt()
+        } else {
+            0.0
+        },
+        rms_difference: (sd / n).sqrt(),
+        unit,
+    }
+}
+
+/// Physics checks on a solution (docs/validation.md).
+#[derive(Clone, Debug, Serialize)]
+pub struct PhysicsChecks {
+    /// Stride-averaged total vertical GRF over body weight at the simulated gravity (1 ideally).
+    pub mean_vertical_grf_bw: f64,
+    /// Average horizontal speed of the hip over the cycle (m/s).
+    pub average_speed_m_s: f64,
+    /// Largest `|x_N - (x_0 + v T e_x)|` over all states of the full cycle.
+    pub periodicity_residual: f64,
+    /// Whether the mean vertical GRF is within 2 % of body weight.
+    pub grf_within_2_percent: bool,
+}
+
+/// The `summary.json` content.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    /// converged / acceptable / failed.
+    pub status: String,
+    /// Why the solver stopped (for a failure: the reason).
+    pub status_detail: String,
+    /// Solver iterations.
+    pub iterations: usize,
+    /// Objective (Eq. 35 with the chosen exponent).
+    pub objective: f64,
+    /// Wall-clock solve time (s).
+    pub solve_time_s: f64,
+    /// Prescribed speed (m/s).
+    pub speed_m_s: f64,
+    /// Gravity (m/s^2).
+    pub gravity_m_s2: f64,
+    /// Collocation intervals over the full cycle.
+    pub nodes: usize,
+    /// Objective exponent.
+    pub exponent: f64,
+    /// Cycle duration (s).
+    pub cycle_duration_s: f64,
+    /// Stride length `v T` (m).
+    pub stride_length_m: f64,
+    /// Steps per minute (two per cycle).
+    pub cadence_steps_min: f64,
+    /// Fraction of the cycle the right foot is on the ground.
+    pub duty_factor: f64,
+    /// Fraction of the cycle with both feet on the ground.
+    pub double_support_fraction: f64,
+    /// Fraction of the cycle with neither foot on the ground.
+    pub flight_fraction: f64,
+    /// walk, run or other (from the contact pattern; skipping cannot emerge from the imposed
+    /// left/right symmetry).
+    pub gait: String,
+    /// Peak vertical GRF of one foot (body weights at the simulated gravity).
+    pub peak_vertical_grf_bw: f64,
+    /// Peak vertical GRF of one foot (N).
+    pub peak_vertical_grf_n: f64,
+    /// Peak activation per muscle of the right leg (the left is its mirror).
+    pub peak_activation: BTreeMap<String, f64>,
+    /// Peak |elongation| per muscle of the right leg (mm).
+    pub peak_elongation_mm: BTreeMap<String, f64>,
+    /// Largest constraint violation (unscaled) and its row.
+    pub max_constraint_violation: f64,
+    /// Label of the most violated row.
+    pub max_violation_row: String,
+    /// Physics checks.
+    pub physics: PhysicsChecks,
+    /// Agreement with Winter's measured walking (Earth gravity only), right side, by curve.
+    pub winter_agreement: Option<BTreeMap<String, Agreement>>,
+}
+
+/// Right-leg muscle names for reports: psoas, glutei, ...
+pub fn muscle_short_names<M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<M, P, C>,
+) -> Vec<String> {
+    (0..N_MUSCLES / 2)
+        .map(|i| model.muscle(i).muscle.name().to_string())
+        .collect()
+}
+
+/// Contact fractions (right duty factor, double support, flight).
+fn contact_fractions(d: &Derived) -> (f64, f64, f64) {
+    let n = d.grf_n[0].len() - 1;
+    let on = |s: usize, k: usize| d.grf_n[s][k][1] / d.body_weight_n >= CONTACT_THRESHOLD_BW;
+    let (mut duty, mut ds, mut fl) = (0, 0, 0);
+    for k in 0..n {
+        let (r, l) = (on(0, k), on(1, k));
+        duty += r as usize;
+        ds += (r && l) as usize;
+        fl += (!r && !l) as usize;
+    }
+    let f = |c: usize| c as f64 / n as f64;
+    (f(duty), f(ds), f(fl))
+}
+
+/// Joint angle of coordinate `j` (3..9) in degrees along the cycle.
+pub fn angle_deg(c: &FullCycle, j: usize) -> Vec<f64> {
+    c.states.iter().map(|x| x[j].to_degrees()).collect()
+}
+
+/// The summary of a solved cycle.
+pub fn summarize<M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<M, P, C>,
+    half: &HalfCycle,
+    c: &FullCycle,
+    d: &Derived,
+) -> Summary {
+    let sol = &half.solution;
+    let o = &half.options;
+    let n = c.states.len() - 1;
+    let (duty, ds, fl) = contact_fractions(d);
+    let gait = if fl == 0.0 && ds > 0.0 {
+        "walk"
+    } else if fl > 0.0 && ds == 0.0 {
+        "run"
+    } else {
+        "other"
+    };
+    let mut peak_v: f64 = 0.0;
+    for s in 0..2 {
+        for f in &d.grf_n[s] {
+            peak_v = peak_v.max(f[1]);
+        }
+    }
+    let names = muscle_short_names(model);
+    let mut peak_act = BTreeMap::new();
+    let mut peak_el = BTreeMap::new();
+    for (i, name) in names.iter().enumerate() {
+        let a = c
+            .states
+            .iter()
+            .map(|x| x[ACT + i])
+            .fold(f64::NEG_INFINITY, f64::max);
+        peak_act.insert(name.clone(), a);
+        let e = d
+            .elongation_mm
+            .iter()
+            .map(|e| e[i].abs())
+            .fold(0.0, f64::max);
+        peak_el.insert(name.clone(), e);
+    }
+    // Physics checks: nodes 1..N carry the backward-Euler impulses of the cycle.
+    let mean_fy: f64 = (1..=n)
+        .map(|k| d.grf_n[0][k][1] + d.grf_n[1][k][1])
+        .sum::<f64>()
+        / n as f64;
+    let mean_bw = mean_fy / d.body_weight_n;
+    let avg_speed = (c.states[n][0] - c.states[0][0]) / c.duration_s;
+    let mut per: f64 = 0.0;
+    for i in 0..N_STATES {
+        let target = c.states[0][i]
+            + if i == 0 {
+                o.speed_m_s * c.duration_s
+            } else {
+                0.0
+            };
+        per = per.max((c.states[n][i] - target).abs());
+    }
+    let winter = if (model.skeleton.gravity_m_s2() - lowlimb_dyn::EARTH_GRAVITY).abs() < 0.05 {
+        Some(winter_agreement(c, d))
+    } else {
+        None
+    };
+    let (viol, row) = sol
+        .worst_violations
+        .first()
+        .map(|v| {
+            let dist = if v.value < v.lower {
+                v.lower - v.value
+            } else {
+                v.value - v.upper
+            };
+            (dist.max(0.0), v.label.clone())
+        })
+        .unwrap_or((0.0, String::new()));
+    Summary {
+        status: status_word(&sol.status).to_string(),
+        status_detail: status_detail(&sol.status),
+        iterations: sol.nlp.iterations,
+        objective: sol.objective,
+        solve_time_s: sol.nlp.timings.total_s,
+        speed_m_s: o.speed_m_s,
+        gravity_m_s2: o.gravity_m_s2,
+        nodes: o.nodes,
+        exponent: o.exponent,
+        cycle_duration_s: c.duration_s,
+        stride_length_m: o.speed_m_s * c.duration_s,
+        cadence_steps_min: 120.0 / c.duration_s,
+        duty_factor: duty,
+        double_support_fraction: ds,
+        flight_fraction: fl,
+        gait: gait.to_string(),
+        peak_vertical_grf_bw: peak_v / d.body_weight_n,
+        peak_vertical_grf_n: peak_v,
+        peak_activation: peak_act,
+        peak_elongation_mm: peak_el,
+        max_constraint_violation: viol,
+        max_violation_row: row,
+        physics: PhysicsChecks {
+            mean_vertical_grf_bw: mean_bw,
+            average_speed_m_s: avg_speed,
+            periodicity_residual: per,
+            grf_within_2_percent: (mean_bw - 1.0).abs() <= 0.02,
+        },
+        winter_agreement: winter,
+    }
+}
+
+/// Human-readable solver status.
+pub fn status_detail(s: &SolveStatus) -> String {
+    match s {
+        SolveStatus::Converged => "converged to the requested tolerances".into(),
+        SolveStatus::Acceptable => {
+            "stopped at the acceptable tolerances (10x the requested ones)".into()
+        }
+        SolveStatus::MaxIterations => {
+            "iteration limit reached; the best iterate is reported".into()
+        }
+        SolveStatus::LocallyInfeasible => {
+            "the solver converged to a point of locally minimal constraint violation \
+             (locally infeasible); the best iterate is reported"
+                .into()
+        }
+        SolveStatus::NumericalFailure { reason } => format!("numerical failure: {reason}"),
+    }
+}
+
+/// Correlation and RMS difference with Winter's means, right side.
+pub fn winter_agreement(c: &FullCycle, d: &Derived) -> BTreeMap<String, Agreement> {
+    let r = Reference::winter();
+    let pct: Vec<f64> = c.times.iter().map(|t| 100.0 * t / c.duration_s).collect();
+    let mut out = BTreeMap::new();
+    let curves: [(&str, &str, Vec<f64>, &'static str); 5] = [
+        (
+            "hip_flexion",
+            "hip_flexion_deg_mean",
+            angle_deg(c, 3),
+            "deg",
+        ),
+        (
+            "knee_flexion",
+            "knee_flexion_deg_mean",
+            angle_deg(c, 4),
+            "deg",
+        ),
+        (
+            "ankle_dorsiflexion",
+            "ankle_dorsiflexion_deg_mean",
+            angle_deg(c, 5),
+            "deg",
+        ),
+        (
+            "grf_fore_aft",
+            "grf_fore_aft_BW_mean",
+            d.grf_n[0].iter().map(|f| f[0] / d.body_weight_n).collect(),
+            "BW",
+        ),
+        (
+            "grf_vertical",
+            "grf_vertical_BW_mean",
+            d.grf_n[0].iter().map(|f| f[1] / d.body_weight_n).collect(),
+            "BW",
+        ),
+    ];
+    for (name, col, y, unit) in curves {
+        let Some(meas) = r.column(col) else { continue };
+        let pred: Vec<f64> = r.percent.iter().map(|&p| interp(&pct, &y, p)).collect();
+        out.insert(name.to_string(), agreement(&pred, meas, unit));
+    }
+    out
+}
+
+/// Writes `bytes` to `path` completely or not at all (temporary file, then rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let tmp = path.with_extension(format!(
+        "{}.tmp",
+        path.extension().and_then(|e| e.to_str()).unwrap_or("")
+    ));
+    {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, path)
+}
+
+/// The `trajectory.csv` text (docs/outputs.md lists the columns).
+pub fn trajectory_csv<M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<M, P, C>,
+    c: &FullCycle,
+    d: &Derived,
+) -> String {
+    let coords = model.skeleton_coordinate_names();
+    let names = muscle_short_names(model);
+    let mut head: Vec<String> = vec!["time_s".into(), "cycle_percent".into()];
+    head.extend(coords.iter().cloned());
+    head.extend(coords.iter().map(|c| format!("{c}_speed")));
+    for s in ["r", "l"] {
+        for j in ["hip_flexion", "knee_flexion", "ankle_dorsiflexion"] {
+            head.push(format!("{j}_{s}_deg"));
+        }
+    }
+    for s in ["r", "l"] {
+        head.push(format!("grf_vertical_{s}_bw"));
+        head.push(format!("grf_fore_aft_{s}_bw"));
+        head.push(format!("grf_vertical_{s}_n"));
+        head.push(format!("grf_fore_aft_{s}_n"));
+    }
+    for s in ["r", "l"] {
+        for m in &names {
+            head.push(format!("excitation_{m}_{s}"));
+            head.push(format!("activation_{m}_{s}"));
+            head.push(format!("force_{m}_{s}_n"));
+            head.push(format!("elongation_{m}_{s}_mm"));
+            head.push(format!("fiber_length_{m}_{s}"));
+        }
+    }
+    let mut out = head.join(",");
+    out.push('\n');
+    let n = c.states.len() - 1;
+    for k in 0..=n {
+        let x = &c.states[k];
+        let mut row: Vec<f64> = vec![c.times[k], 100.0 * k as f64 / n as f64];
+        row.extend_from_slice(&x[..18]);
+        for j in 3..9 {
+            row.push(x[j].to_degrees());
+        }
+        for s in 0..2 {
+            let f = d.grf_n[s][k];
+            row.push(f[1] / d.body_weight_n);
+            row.push(f[0] / d.body_weight_n);
+            row.push(f[1]);
+            row.push(f[0]);
+        }
+        for side in 0..2 {
+            for m in 0..N_MUSCLES / 2 {
+                let i = side * N_MUSCLES / 2 + m;
+                row.push(c.controls[k][i]);
+                row.push(x[ACT + i]);
+                row.push(d.muscle_force_n[k][i]);
+                row.push(d.elongation_mm[k][i]);
+                row.push(x[LCE + i]);
+            }
+        }
+        let cells: Vec<String> = row.iter().map(|v| format!("{v:.9e}")).collect();
+        out.push_str(&cells.join(","));
+        out.push('\n');
+    }
+    out
+}
+
+/// A trajectory read back from a `trajectory.csv`: states and excitations per row, duration.
+#[derive(Clone, Debug)]
+pub struct Trajectory {
+    /// Row times (s).
+    pub times: Vec<f64>,
+    /// States per row (50).
+    pub states: Vec<Vec<f64>>,
+    /// Excitations per row (16).
+    pub controls: Vec<Vec<f64>>,
+}
+
+/// Reads a `trajectory.csv` written by `gaitpred predict` (or any CSV with the same named
+/// columns: `time_s`, the coordinates and `<coordinate>_speed`, and per muscle
+/// `fiber_length_<m>_<s>`, `activation_<m>_<s>`, `excitation_<m>_<s>`). Errors name the file,
+/// row and column.
+pub fn read_trajectory<M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<M, P, C>,
+    path: &Path,
+) -> Result<Trajectory, String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut lines = text.lines().filter(|l| !l.trim().is_empty());
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or_else(|| format!("{}: empty file", path.display()))?
+        .split(',')
+        .map(|s| s.trim())
+        .collect();
+    let col = |name: &str| -> Result<usize, String> {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .ok_or_else(|| format!("{}: missing column '{name}'", path.display()))
+    };
+    let coords = model.skeleton_coordinate_names();
+    let names = muscle_short_names(model);
+    let t_col = col("time_s")?;
+    let mut state_cols = Vec::with_capacity(N_STATES);
+    for c in &coords {
+        state_cols.push(col(c)?);
+    }
+    for c in &coords {
+        state_cols.push(col(&format!("{c}_speed"))?);
+    }
+    let mut act_cols = Vec::new();
+    let mut exc_cols = Vec::new();
+    for s in ["r", "l"] {
+        for m in &names {
+            state_cols.push(col(&format!("fiber_length_{m}_{s}"))?);
+            act_cols.push(col(&format!("activation_{m}_{s}"))?);
+            exc_cols.push(col(&format!("excitation_{m}_{s}"))?);
+        }
+    }
+    // state order: q, qd, lce (16, r then l), act (16)
+    let lce_cols: Vec<usize> = state_cols.split_off(18);
+    state_cols.extend(lce_cols);
+    state_cols.extend(act_cols);
+    let mut tr = Trajectory {
+        times: Vec::new(),
+        states: Vec::new(),
+        controls: Vec::new(),
+    };
+    for (r, line) in lines.enumerate() {
+        let cells: Vec<&str> = line.split(',').collect();
+        if cells.len() != header.len() {
+            return Err(format!(
+                "{} row {}: {} fields, the header has {}",
+                path.display(),
+                r + 1,
+                cells.len(),
+                header.len()
+            ));
+        }
+        let get = |c: usize| -> Result<f64, String> {
+            let v: f64 = cells[c].trim().parse().map_err(|_| {
+                format!(
+                    "{} row {} column '{}': '{}' is not a number",
+                    path.display(),
+                    r + 1,
+                    header[c],
+                    cells[c].trim()
+                )
+            })?;
+            if !v.is_finite() {
+                return Err(format!(
+                    "{} row {} column '{}': non-finite value {v}",
+                    path.display(),
+                    r + 1,
+                    header[c]
+                ));
+            }
+            Ok(v)
+        };
+        tr.times.push(get(t_col)?);
+        tr.states.push(
+            state_cols
+                .iter()
+                .map(|&c| get(c))
+                .collect::<Result<_, _>>()?,
+        );
+        let u: Vec<f64> = exc_cols.iter().map(|&c| get(c)).collect::<Result<_, _>>()?;
+        for (q, v) in u.iter().enumerate() {
+            if !(0.0..=1.0).contains(v) {
+                return Err(format!(
+                    "{} row {} column '{}': excitation {v} outside [0, 1]",
+                    path.display(),
+                    r + 1,
+                    header[exc_cols[q]]
+                ));
+            }
+        }
+        tr.controls.push(u);
+    }
+    if tr.states.len() < 2 {
+        return Err(format!("{}: fewer than 2 data rows", path.display()));
+    }
+    for k in 1..tr.times.len() {
+        if tr.times[k] <= tr.times[k - 1] {
+            return Err(format!(
+                "{} row {}: time_s {} does not increase",
+                path.display(),
+                k + 1,
+                tr.times[k]
+            ));
+        }
+    }
+    Ok(tr)
+}
+
+/// Writes `trajectory.csv`, `summary.json` and the figures of a solved half cycle into `dir`
+/// (created if needed) and returns the summary. Files are written completely or not at all.
+pub fn write_outputs<M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<M, P, C>,
+    half: &HalfCycle,
+    dir: &Path,
+    figures: bool,
+) -> Result<Summary, String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let c = full_cycle(model, half);
+    let d = derive(model, &c);
+    let summary = summarize(model, half, &c, &d);
+    let io = |e: std::io::Error| format!("writing to {}: {e}", dir.display());
+    write_atomic(
+        &dir.join("trajectory.csv"),
+        trajectory_csv(model, &c, &d).as_bytes(),
+    )
+    .map_err(io)?;
+    let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
+    write_atomic(&dir.join("summary.json"), json.as_bytes()).map_err(io)?;
+    if figures {
+        crate::figures::save_all(model, dir, &c, &d, None)
+            .map_err(|e| format!("figures in {}: {e}", dir.display()))?;
+    }
+    Ok(summary)
+}
+
+impl Summary {
+    /// A few lines for a human.
+    pub fn to_text(&self) -> String {
+        let mut s = String::new();
+        s += &format!(
+            "status: {} ({}), {} iterations, {:.1} s\n",
+            self.status, self.status_detail, self.iterations, self.solve_time_s
+        );
+        s += &format!(
+            "gait: {} at {:.2} m/s, g = {:.2} m/s^2: cycle {:.3} s, stride {:.2} m, cadence {:.0} steps/min\n",
+            self.gait, self.speed_m_s, self.gravity_m_s2, self.cycle_duration_s, self.stride_length_m, self.cadence_steps_min
+        );
+        s += &format!(
+            "contact: duty factor {:.2}, double support {:.0} %, flight {:.0} %; peak vertical GRF {:.2} BW ({:.0} N)\n",
+            self.duty_factor,
+            100.0 * self.double_support_fraction,
+            100.0 * self.flight_fraction,
+            self.peak_vertical_grf_bw,
+            self.peak_vertical_grf_n
+        );
+        s += &format!(
+            "objective (Eq. 35, exponent {}): {:.5e}\n",
+            self.exponent, self.objective
+        );
+        let acts: Vec<String> = self
+            .peak_activation
+            .iter()
+            .map(|(k, v)| format!("{k} {v:.2}"))
+            .collect();
+        s += &format!("peak activations: {}\n", acts.join(", "));
+        s += &format!(
+            "checks: mean vertical GRF {:.3} BW, average speed {:.3} m/s, periodicity residual {:.1e}, max violation {:.1e} ({})\n",
+            self.physics.mean_vertical_grf_bw,
+            self.physics.average_speed_m_s,
+            self.physics.periodicity_residual,
+            self.max_constraint_violation,
+            self.max_violation_row
+        );
+        if let Some(w) = &self.winter_agreement {
+            let parts: Vec<String> = w
+                .iter()
+                .map(|(k, a)| {
+                    format!(
+                        "{k} r = {:.2}, RMS {:.2} {}",
+                        a.correlation, a.rms_difference, a.unit
+                    )
+                })
+                .collect();
+            s += &format!("vs Winter: {}\n", parts.join("; "));
+        }
+        s
+    }
+}
