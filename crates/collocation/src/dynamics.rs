@@ -283,6 +283,10 @@ pub trait EndpointCost {
         p: &[D],
         duration: D,
     ) -> D;
+    /// Indices into `[x_0 | x_N | p | T]` the cost depends on; `None` (default) means all.
+    fn dependencies(&self) -> Option<Vec<usize>> {
+        None
+    }
 }
 
 /// A path constraint `lower <= g(x_k, u_k, p) <= upper` imposed at every node.
@@ -324,4 +328,8 @@ pub trait EndpointConstraint {
         duration: D,
         out: &mut [D],
     );
+    /// Indices into `[x_0 | x_N | p | T]` the rows depend on; `None` (default) means all.
+    fn dependencies(&self) -> Option<Vec<usize>> {
+        None
+    }
 }

@@ -80,6 +80,14 @@ pub struct IpmSettings {
     pub max_refinement_steps: usize,
     /// Print one line per iteration to stderr. Default false.
     pub print: bool,
+    /// Stall detection (0 = off, the default): if over this many consecutive iterations at one
+    /// barrier parameter the objective changes by less than `stall_relative_change` (relative)
+    /// while the constraint violation is within `acceptable_constr_viol_tol`, the barrier
+    /// subproblem is taken as solved as far as the conditioning allows: the barrier parameter is
+    /// decreased, or, at its smallest value, the solve ends as [`SolveStatus::Stalled`].
+    pub stall_iterations: usize,
+    /// Relative objective change that counts as a stall. Default `1e-7`.
+    pub stall_relative_change: f64,
     /// When the exact Hessian gives a KKT matrix of wrong inertia (and the constraints are not
     /// rank deficient), first retry with [`Nlp::convexified_hessian_values`] if the problem
     /// provides it, before the `delta_w` shifts of WB Algorithm IC. Default true.
@@ -110,6 +118,8 @@ impl Default for IpmSettings {
             max_refinement_steps: 5,
             print: false,
             convexified_fallback: true,
+            stall_iterations: 0,
+            stall_relative_change: 1e-7,
         }
     }
 }
@@ -265,6 +275,8 @@ struct Ipm<'a> {
     hess_point: Option<(Vec<f64>, Vec<f64>)>,
     /// Iterations that used the convexified Hessian.
     convexified_steps: usize,
+    /// Whether the last factorisation used it.
+    last_convexified: bool,
 }
 
 struct Point {
@@ -530,6 +542,7 @@ impl<'a> Ipm<'a> {
             delta_w_last: 0.0,
             hess_point: None,
             convexified_steps: 0,
+            last_convexified: false,
         })
     }
 
@@ -831,6 +844,7 @@ impl<'a> Ipm<'a> {
         let want =
             |i: Inertia, nw: usize, m: usize| i.positive == nw && i.negative == m && i.zero == 0;
         // IC-1
+        self.last_convexified = false;
         self.assemble(jac, sigma, 0.0, 0.0, 1.0);
         let mut i = self.factorize();
         if want(i, self.nw, self.m) {
@@ -846,6 +860,7 @@ impl<'a> Ipm<'a> {
                 self.timings.evaluation_s += t.elapsed().as_secs_f64();
                 if ok {
                     self.convexified_steps += 1;
+                    self.last_convexified = true;
                     self.assemble(jac, sigma, 0.0, 0.0, 1.0);
                     i = self.factorize();
                     if want(i, self.nw, self.m) {
@@ -972,6 +987,8 @@ impl<'a> Ipm<'a> {
         let mut reg = 0.0;
         let mut trials = 0usize;
         let mut restoration_flag = false;
+        let mut stall_hist: std::collections::VecDeque<f64> = std::collections::VecDeque::new();
+        let mut stall_mu = f64::NAN;
         let status;
         loop {
             // Optimality measures (WB Eq. 5).
@@ -1014,6 +1031,7 @@ impl<'a> Ipm<'a> {
                 regularization: reg,
                 line_search_trials: trials,
                 restoration: restoration_flag,
+                convexified: self.last_convexified,
             };
             if st.print {
                 eprintln!(
@@ -1062,14 +1080,35 @@ impl<'a> Ipm<'a> {
                 break;
             }
             iter += 1;
-            // Barrier parameter update (WB Eq. 7, Algorithm A-3).
             let mu_min = st.tol / 10.0;
+            // Stall detection (see `IpmSettings::stall_iterations`).
+            let mut stalled = false;
+            if st.stall_iterations > 0 {
+                if stall_mu != mu {
+                    stall_hist.clear();
+                    stall_mu = mu;
+                }
+                stall_hist.push_back(p.f_orig);
+                if stall_hist.len() > st.stall_iterations {
+                    let old = stall_hist.pop_front().unwrap_or(p.f_orig);
+                    stalled = (p.f_orig - old).abs()
+                        <= st.stall_relative_change * p.f_orig.abs().max(1.0)
+                        && prim <= st.acceptable_constr_viol_tol;
+                }
+            }
+            if stalled && mu <= mu_min {
+                status = SolveStatus::Stalled;
+                best = Some((p.w.clone(), lam.clone(), zl.clone(), zu.clone(), key));
+                break;
+            }
+            // Barrier parameter update (WB Eq. 7, Algorithm A-3).
             loop {
                 let e_mu = (dual_inf / s_d).max(prim_scaled).max(compl(mu) / s_c);
-                if e_mu <= KAPPA_EPS * mu && mu > mu_min {
+                if (e_mu <= KAPPA_EPS * mu || stalled) && mu > mu_min {
                     mu = mu_min
                         .max((st.mu_linear_decrease * mu).min(mu.powf(st.mu_superlinear_power)));
                     filter.clear();
+                    stalled = false;
                 } else {
                     break;
                 }
@@ -1418,6 +1457,7 @@ impl<'a> Ipm<'a> {
                 regularization: rho,
                 line_search_trials: 0,
                 restoration: true,
+                convexified: false,
             };
             observer.on_iteration(&rec);
             history.push(rec);

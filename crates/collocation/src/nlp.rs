@@ -150,6 +150,12 @@ pub enum SolveStatus {
     /// The acceptable tolerances were met for `acceptable_iter` consecutive iterations (or at the
     /// end), but not the strict ones.
     Acceptable,
+    /// The objective and the constraint violation stopped changing (relative change below
+    /// `stall_relative_change` over `stall_iterations` iterations, violation within the
+    /// acceptable tolerance) at the smallest barrier parameter, without meeting the acceptable
+    /// optimality tolerance: the precision the problem's conditioning allows. Counted as a
+    /// success.
+    Stalled,
     /// The iteration limit was reached.
     MaxIterations,
     /// The constraint violation stalled at a nonzero local minimum: the problem is (locally)
@@ -163,9 +169,12 @@ pub enum SolveStatus {
 }
 
 impl SolveStatus {
-    /// `Converged` or `Acceptable`.
+    /// `Converged`, `Acceptable` or `Stalled`.
     pub fn is_success(&self) -> bool {
-        matches!(self, SolveStatus::Converged | SolveStatus::Acceptable)
+        matches!(
+            self,
+            SolveStatus::Converged | SolveStatus::Acceptable | SolveStatus::Stalled
+        )
     }
 }
 
@@ -194,6 +203,9 @@ pub struct IterationRecord {
     pub line_search_trials: usize,
     /// Whether this was a feasibility-restoration iteration.
     pub restoration: bool,
+    /// Whether the step to this iterate used the convexified Hessian
+    /// ([`Nlp::convexified_hessian_values`]) instead of the exact one.
+    pub convexified: bool,
 }
 
 /// Wall-clock time spent in the parts of a solve, in seconds.

@@ -49,11 +49,15 @@ impl<T: RunningCost> ErasedRunning for T {
     }
 }
 trait ErasedEndCost {
+    fn deps(&self) -> Option<Vec<usize>>;
     fn f0(&self, a: &[f64], b: &[f64], p: &[f64], t: f64) -> f64;
     fn f1(&self, a: &[D1], b: &[D1], p: &[D1], t: D1) -> D1;
     fn f2(&self, a: &[D2], b: &[D2], p: &[D2], t: D2) -> D2;
 }
 impl<T: EndpointCost> ErasedEndCost for T {
+    fn deps(&self) -> Option<Vec<usize>> {
+        self.dependencies()
+    }
     fn f0(&self, a: &[f64], b: &[f64], p: &[f64], t: f64) -> f64 {
         self.eval(a, b, p, t)
     }
@@ -97,6 +101,7 @@ impl<T: PathConstraint> ErasedPath for T {
     }
 }
 trait ErasedEndCon {
+    fn deps(&self) -> Option<Vec<usize>>;
     fn n_rows(&self) -> usize;
     fn row_names(&self) -> Vec<String>;
     fn bounds(&self) -> Bounds;
@@ -105,6 +110,9 @@ trait ErasedEndCon {
     fn f2(&self, a: &[D2], b: &[D2], p: &[D2], t: D2, o: &mut [D2]);
 }
 impl<T: EndpointConstraint> ErasedEndCon for T {
+    fn deps(&self) -> Option<Vec<usize>> {
+        self.dependencies()
+    }
     fn n_rows(&self) -> usize {
         EndpointConstraint::n_rows(self)
     }
@@ -703,6 +711,16 @@ struct Element {
     defect_state_jac: Vec<(usize, usize, bool, usize)>,
 }
 
+/// Second-derivative values at one `(x, sigma, lambda)`: per element, the model Hessian entries
+/// and the node-part block.
+struct HessCache {
+    x: Vec<f64>,
+    sigma: f64,
+    lambda: Vec<f64>,
+    hz: Vec<Vec<f64>>,
+    node: Vec<Option<nalgebra::DMatrix<f64>>>,
+}
+
 struct Cache {
     x: Vec<f64>,
     grad: Vec<f64>,
@@ -728,6 +746,7 @@ pub struct TranscribedOcp<'a, M: Dynamics, S: Transcription> {
     x0: Vec<f64>,
     quad: Vec<f64>,
     cache: RefCell<Option<Cache>>,
+    hess_cache: RefCell<Option<HessCache>>,
     /// Hessian pattern of `mu^T f(z)`, `z = [x | xdot | u | p]`, as given or derived.
     model_pattern: Vec<(usize, usize)>,
     /// Whether each pattern entry is the first of its kind (repeats get no value when the
@@ -1194,12 +1213,29 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
             let mut rows = Vec::new();
             let mut jac = Vec::new();
             let mut local_out = 0;
+            let ni = vars.len();
+            let check_deps = |d: Option<Vec<usize>>, what: String| match d {
+                None => Ok((0..ni).collect::<Vec<usize>>()),
+                Some(d) => match d.iter().find(|&&i| i >= ni) {
+                    Some(&bad) => Err(CollocationError::InvalidStructure {
+                        field: format!("{what} dependencies"),
+                        reason: format!("index {bad} outside [x_0 | x_N | p | T] of length {ni}"),
+                    }),
+                    None => Ok(d),
+                },
+            };
+            let mut end_active = std::collections::BTreeSet::new();
+            for (q, c) in ocp.endpoint_costs.iter().enumerate() {
+                end_active.extend(check_deps(c.1.deps(), format!("endpoint cost {q}"))?);
+            }
             for (q, c) in ocp.endpoint_cons.iter().enumerate() {
                 let b = c.bounds();
                 b.validate(&format!("endpoint constraint {q} bounds"), c.n_rows())?;
                 let names = c.row_names();
+                let deps = check_deps(c.deps(), format!("endpoint constraint {q}"))?;
+                end_active.extend(deps.iter().copied());
                 for r in 0..c.n_rows() {
-                    for lc in 0..vars.len() {
+                    for &lc in &deps {
                         jac.push((local_out, lc, 0));
                     }
                     rows.push(cbounds.lower.len());
@@ -1219,7 +1255,12 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
                 e.2 = jac_structure.len();
                 jac_structure.push((rows[e.0], vars[e.1]));
             }
-            let ni = vars.len();
+            let node_active: Vec<usize> = end_active.into_iter().collect();
+            let hess = node_active
+                .iter()
+                .enumerate()
+                .flat_map(|(i, &a)| node_active[..=i].iter().map(move |&b| (a, b)))
+                .collect();
             elements.push(Element {
                 vars,
                 rows,
@@ -1227,8 +1268,8 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
                 node: None,
                 blk: [usize::MAX; 5],
                 t_local: ni - 1,
-                hess: (0..ni).flat_map(|a| (0..=a).map(move |b| (a, b))).collect(),
-                node_active: (0..ni).collect(),
+                hess,
+                node_active,
                 defect_state_jac: Vec::new(),
             });
         }
@@ -1298,6 +1339,7 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
             x0,
             quad,
             cache: RefCell::new(None),
+            hess_cache: RefCell::new(None),
             model_pattern,
             model_first,
             model_active,
@@ -1550,7 +1592,22 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
         let mut hz = vec![0.0; self.model_pattern.len()];
         let mut dense_z = vec![0.0; nz * nz];
         let mut pos = 0;
-        for e in &self.elements {
+        // Second-derivative passes are reused between the exact and the convexified Hessian
+        // at the same point and multipliers.
+        let mut hc = self.hess_cache.borrow_mut();
+        let hit =
+            matches!(hc.as_ref(), Some(c) if c.x == x && c.sigma == sigma && c.lambda == lambda);
+        if !hit {
+            *hc = Some(HessCache {
+                x: x.to_vec(),
+                sigma,
+                lambda: lambda.to_vec(),
+                hz: vec![Vec::new(); self.elements.len()],
+                node: vec![None; self.elements.len()],
+            });
+        }
+        let hc = hc.as_mut().expect("hessian cache");
+        for (ei, e) in self.elements.iter().enumerate() {
             let ni = e.vars.len();
             let w = self.weights(e, sigma, lambda);
             let mut h = vec![0.0; ni * ni];
@@ -1577,7 +1634,12 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
                         z[2 * n + i] = sc * xl[b[3] + i] + sd * up;
                     }
                     z[2 * n + m..].copy_from_slice(&xl[b[4]..b[4] + np]);
-                    self.model_hessian(&z, mu, &mut hz, &mut dense_z);
+                    if hit {
+                        hz.copy_from_slice(&hc.hz[ei]);
+                    } else {
+                        self.model_hessian(&z, mu, &mut hz, &mut dense_z);
+                        hc.hz[ei] = hz.clone();
+                    }
                     // Chain rule: columns of J = dz/dw.
                     let jc = |a: usize| -> ([(usize, f64); 3], usize) {
                         let mut v = [(0, 0.0); 3];
@@ -1687,44 +1749,50 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
                 }
                 let act = &e.node_active;
                 let na = act.len();
-                let mut hn = nalgebra::DMatrix::<f64>::zeros(na, na);
+                let cached = if hit { hc.node[ei].clone() } else { None };
+                let mut hn = cached
+                    .clone()
+                    .unwrap_or_else(|| nalgebra::DMatrix::<f64>::zeros(na, na));
                 let mut out = vec![D2::from(0.0); wn.len()];
                 let mut zz: Vec<D2> = xl.iter().map(|&v| D2::from(v)).collect();
-                for a0 in (0..na).step_by(CH) {
-                    let a1 = (a0 + CH).min(na);
-                    for b0 in (0..=a0).step_by(CH) {
-                        let b1 = (b0 + CH).min(na);
-                        for (q, zq) in zz.iter_mut().enumerate() {
-                            *zq = D2::from(xl[q]);
-                        }
-                        for (qa, &li) in act.iter().enumerate().take(a1).skip(a0) {
-                            zz[li] = zz[li].derivative1(qa - a0);
-                        }
-                        for (qb, &li) in act.iter().enumerate().take(b1).skip(b0) {
-                            zz[li] = zz[li].derivative2(qb - b0);
-                        }
-                        self.eval_element(e, &zz, &mut out, false);
-                        let mut sum = D2::from(0.0);
-                        for (o, &wq) in out.iter().zip(&wn) {
-                            if wq != 0.0 {
-                                sum += *o * wq;
+                if cached.is_none() {
+                    for a0 in (0..na).step_by(CH) {
+                        let a1 = (a0 + CH).min(na);
+                        for b0 in (0..=a0).step_by(CH) {
+                            let b1 = (b0 + CH).min(na);
+                            for (q, zq) in zz.iter_mut().enumerate() {
+                                *zq = D2::from(xl[q]);
                             }
-                        }
-                        if let Some(d) = sum.eps1eps2.0.as_ref() {
-                            for ia in a0..a1 {
-                                for ib in b0..b1 {
-                                    if ib > ia && b0 == a0 {
-                                        continue;
-                                    }
-                                    let v = d[(ia - a0, ib - b0)];
-                                    hn[(ia, ib)] += v;
-                                    if ia != ib {
-                                        hn[(ib, ia)] += v;
+                            for (qa, &li) in act.iter().enumerate().take(a1).skip(a0) {
+                                zz[li] = zz[li].derivative1(qa - a0);
+                            }
+                            for (qb, &li) in act.iter().enumerate().take(b1).skip(b0) {
+                                zz[li] = zz[li].derivative2(qb - b0);
+                            }
+                            self.eval_element(e, &zz, &mut out, false);
+                            let mut sum = D2::from(0.0);
+                            for (o, &wq) in out.iter().zip(&wn) {
+                                if wq != 0.0 {
+                                    sum += *o * wq;
+                                }
+                            }
+                            if let Some(d) = sum.eps1eps2.0.as_ref() {
+                                for ia in a0..a1 {
+                                    for ib in b0..b1 {
+                                        if ib > ia && b0 == a0 {
+                                            continue;
+                                        }
+                                        let v = d[(ia - a0, ib - b0)];
+                                        hn[(ia, ib)] += v;
+                                        if ia != ib {
+                                            hn[(ib, ia)] += v;
+                                        }
                                     }
                                 }
                             }
                         }
                     }
+                    hc.node[ei] = Some(hn.clone());
                 }
                 if cvx {
                     hn = mirror_psd(hn);

@@ -54,7 +54,7 @@ enum Command {
         #[arg(long, default_value = "builtin")]
         guess: String,
         /// Solver tolerance on the scaled optimality error.
-        #[arg(long, default_value_t = 1e-4)]
+        #[arg(long, default_value_t = 1e-3)]
         tol: f64,
         /// Solver tolerance on the constraint violation (N, N m, rad/s, 1/s).
         #[arg(long, default_value_t = 1e-3)]
@@ -62,6 +62,13 @@ enum Command {
         /// Iteration limit.
         #[arg(long, default_value_t = 1000)]
         max_iter: usize,
+        /// Use the exact Hessian (with the convexified one only where the exact one has the
+        /// wrong inertia) instead of the convexified Hessian throughout.
+        #[arg(long)]
+        exact_hessian: bool,
+        /// Intervals of the coarse first solve from the built-in guess (0: none).
+        #[arg(long, default_value_t = 24)]
+        coarse_nodes: usize,
         /// Do not draw figures.
         #[arg(long)]
         no_figures: bool,
@@ -114,6 +121,8 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             max_iter,
             no_figures,
             quiet,
+            exact_hessian,
+            coarse_nodes,
         } => {
             let g = parse_gravity(&gravity)?;
             let opts = PredictOptions {
@@ -124,6 +133,8 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                 tolerance: tol,
                 constraint_tolerance: constr_tol,
                 max_iterations: max_iter,
+                convexify: !exact_hessian,
+                coarse_nodes,
                 ..PredictOptions::default()
             };
             opts.validate().map_err(|e| e.to_string())?;

@@ -16,9 +16,9 @@
 
 use crate::model::{GaitModel, ACT, LCE, N_MUSCLES, N_STATES, QD};
 use collocation::{
-    BackwardEuler, Duration, Dynamics, Guess, HessianMode, InteriorPoint, IpmSettings,
-    IterationRecord, LinearEndpointConstraint, NlpSolution, Observer, Ocp, OcpSolution,
-    RunningCost, SolveStatus,
+    BackwardEuler, Duration, Dynamics, EndpointConstraint, Guess, HessianMode, InteriorPoint,
+    IpmSettings, IterationRecord, LinearEndpointConstraint, NlpSolution, Observer, Ocp,
+    OcpSolution, RunningCost, SolveStatus,
 };
 use contact::ContactModel;
 use lowlimb_dyn::{Body, Skeleton};
@@ -71,9 +71,21 @@ pub struct PredictOptions {
     pub duration_bounds_s: (f64, f64),
     /// Second derivatives for the solver. Default exact.
     pub hessian: HessianMode,
+    /// Factor on the objective inside the solver (the reported objective is Eq. 35 itself).
+    /// Eq. 35 is of order 1e-2 while the dynamics rows are of order 1..1e3; scaling it up keeps
+    /// the optimality test meaningful. Default 1000.
+    pub objective_scale: f64,
+    /// Initial barrier parameter of the interior-point method. Default 0.01.
+    pub mu_init: f64,
+    /// Intervals of the coarse first solve from the built-in guess (0 = none). Default 24.
+    pub coarse_nodes: usize,
+    /// Add the [`PhaseAnchor`] (legs crossing at the start). Default false: in our runs the
+    /// unanchored problem converged at least as well (docs/prediction.md).
+    pub anchor_phase: bool,
     /// Always use the convexified Hessian (`Ocp::with_convexified_hessian`) instead of the
-    /// exact one. Default false: exact, and convexified only in iterations where the exact one
-    /// is not positive definite on the constraints' null space.
+    /// exact one. Default true: from the built-in guess it is far more robust on the gait
+    /// problem (docs/prediction.md); false uses the exact Hessian and falls back to the
+    /// convexified one only in iterations where the exact one has the wrong inertia.
     pub convexify: bool,
 }
 
@@ -84,12 +96,16 @@ impl Default for PredictOptions {
             gravity_m_s2: lowlimb_dyn::MOON_GRAVITY,
             nodes: 100,
             exponent: 2.0,
-            tolerance: 1e-4,
+            tolerance: 1e-3,
             constraint_tolerance: 1e-3,
             max_iterations: 1000,
             duration_bounds_s: (0.4, 4.0),
             hessian: HessianMode::Exact,
-            convexify: false,
+            convexify: true,
+            objective_scale: 1000.0,
+            anchor_phase: false,
+            coarse_nodes: 24,
+            mu_init: 0.01,
         }
     }
 }
@@ -131,10 +147,20 @@ impl PredictOptions {
         for (f, v) in [
             ("tolerance", self.tolerance),
             ("constraint_tolerance", self.constraint_tolerance),
+            ("objective_scale", self.objective_scale),
+            ("mu_init", self.mu_init),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(invalid(f, v, "must be positive"));
             }
+        }
+        if self.coarse_nodes != 0 && (self.coarse_nodes < 4 || !self.coarse_nodes.is_multiple_of(2))
+        {
+            return Err(invalid(
+                "coarse_nodes",
+                self.coarse_nodes,
+                "must be 0 (no coarse start) or an even number >= 4",
+            ));
         }
         if self.max_iterations == 0 {
             return Err(invalid("max_iterations", 0, "must be at least 1"));
@@ -249,6 +275,39 @@ pub fn symmetry_constraint(speed_m_s: f64) -> LinearEndpointConstraint {
         (0..N_STATES).map(|i| (i, mirror_state(i), 1.0)).collect(),
     )
     .with_shift(0, 0.0, speed_m_s)
+}
+
+/// Phase anchor: right and left hip flexion are equal at the start of the half cycle (the legs
+/// cross). A periodic problem is invariant to a shift of its start in time; without an anchor
+/// the optimum is a (discretely broken) continuum and the Newton steps converge slowly along
+/// it. Every left/right-symmetric gait has such an instant: `d = hip_r - hip_l` changes sign
+/// over a half cycle because `d(T/2) = -d(0)`.
+#[derive(Clone, Copy, Debug)]
+pub struct PhaseAnchor;
+
+impl EndpointConstraint for PhaseAnchor {
+    fn n_rows(&self) -> usize {
+        1
+    }
+    fn row_names(&self) -> Vec<String> {
+        vec!["phase anchor: hip_flexion_r - hip_flexion_l at node 0".into()]
+    }
+    fn bounds(&self) -> collocation::Bounds {
+        collocation::Bounds::fixed(&[0.0])
+    }
+    fn eval<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        x0: &[D],
+        _xn: &[D],
+        _p: &[D],
+        _t: D,
+        out: &mut [D],
+    ) {
+        out[0] = x0[3] - x0[6];
+    }
+    fn dependencies(&self) -> Option<Vec<usize>> {
+        Some(vec![3, 6])
+    }
 }
 
 /// The built-in initial guess over the half cycle: a hand-written kinematic sketch of walking
@@ -397,10 +456,16 @@ impl Observer for Progress {
                 r.primal_infeasibility,
                 r.dual_infeasibility,
                 r.mu,
-                r.alpha_primal,
+                r.alpha_primal.min(r.alpha_dual),
                 r.regularization,
                 r.line_search_trials,
-                if r.restoration { "  r" } else { "" }
+                if r.restoration {
+                    "  r"
+                } else if r.convexified {
+                    "  c"
+                } else {
+                    ""
+                }
             );
         }
     }
@@ -421,15 +486,16 @@ pub struct HalfCycle {
     pub options: PredictOptions,
     /// The solver's result (best iterate whatever the status).
     pub solution: OcpSolution,
+    /// The solve stages (coarse start, then the requested node count).
+    pub stages: Vec<Stage>,
 }
 
-/// Sets up and solves the prediction from `guess` (the built-in one if `None`).
-pub fn solve_half_cycle<M: Muscle, P: MusclePath, C: ContactModel>(
-    model: &GaitModel<M, P, C>,
+/// The optimal-control problem of a prediction, ready to transcribe or solve.
+pub fn build_ocp<'a, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &'a GaitModel<M, P, C>,
     opts: &PredictOptions,
     guess: Option<Guess>,
-    observer: &mut dyn Observer,
-) -> Result<HalfCycle, PredictError> {
+) -> Result<Ocp<&'a GaitModel<M, P, C>, BackwardEuler>, PredictError> {
     opts.validate()?;
     let nh = opts.half_intervals();
     let guess = match guess {
@@ -448,24 +514,93 @@ pub fn solve_half_cycle<M: Muscle, P: MusclePath, C: ContactModel>(
             lower: lo / 2.0,
             upper: hi / 2.0,
         })
-        .add_running_cost(1.0, Effort::new(model, opts.exponent))
+        .add_running_cost(opts.objective_scale, Effort::new(model, opts.exponent))
         .with_time_averaged_running_cost(true)
         .with_convexified_hessian(opts.convexify)
         .add_linear_endpoint_constraint(symmetry_constraint(opts.speed_m_s))
         .with_guess(guess);
-    let solver = InteriorPoint::new(IpmSettings {
+    Ok(if opts.anchor_phase {
+        ocp.add_endpoint_constraint(PhaseAnchor)
+    } else {
+        ocp
+    })
+}
+
+/// The interior-point solver configured from the options.
+pub fn solver(opts: &PredictOptions) -> Result<InteriorPoint, PredictError> {
+    Ok(InteriorPoint::new(IpmSettings {
         tol: opts.tolerance,
         constr_viol_tol: opts.constraint_tolerance,
         acceptable_tol: 10.0 * opts.tolerance,
         acceptable_constr_viol_tol: 10.0 * opts.constraint_tolerance,
         max_iter: opts.max_iterations,
         hessian: opts.hessian,
+        mu_init: opts.mu_init,
+        stall_iterations: 30,
         ..IpmSettings::default()
-    })?;
-    let solution = ocp.solve(&solver, observer)?;
+    })?)
+}
+
+/// A solve stage: node count, status, iterations, wall-clock time (s).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Stage {
+    /// Intervals over the full cycle.
+    pub nodes: usize,
+    /// converged / acceptable / failed.
+    pub status: String,
+    /// Solver iterations.
+    pub iterations: usize,
+    /// Wall-clock time (s).
+    pub time_s: f64,
+    /// Objective (Eq. 35).
+    pub objective: f64,
+}
+
+/// Sets up and solves the prediction from `guess`. Without a guess, the built-in one is used,
+/// first on `coarse_nodes` intervals (if fewer than `nodes`), whose solution, interpolated,
+/// then starts the full problem (mesh continuation: the coarse problem is cheap and forgiving,
+/// and a dynamically consistent start is what the fine one needs).
+pub fn solve_half_cycle<M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<M, P, C>,
+    opts: &PredictOptions,
+    guess: Option<Guess>,
+    observer: &mut dyn Observer,
+) -> Result<HalfCycle, PredictError> {
+    opts.validate()?;
+    let mut stages = Vec::new();
+    let mut guess = guess;
+    if guess.is_none() && opts.coarse_nodes >= 4 && opts.coarse_nodes < opts.nodes {
+        let coarse = PredictOptions {
+            nodes: opts.coarse_nodes,
+            ..opts.clone()
+        };
+        let ocp = build_ocp(model, &coarse, None)?;
+        let sol = ocp.solve(&solver(&coarse)?, observer)?;
+        stages.push(Stage {
+            nodes: coarse.nodes,
+            status: status_word(&sol.status).into(),
+            iterations: sol.nlp.iterations,
+            time_s: sol.nlp.timings.total_s,
+            objective: sol.objective / opts.objective_scale,
+        });
+        if sol.status.is_success() {
+            guess = Some(sol.to_guess());
+        }
+    }
+    let ocp = build_ocp(model, opts, guess)?;
+    let mut solution = ocp.solve(&solver(opts)?, observer)?;
+    solution.objective /= opts.objective_scale;
+    stages.push(Stage {
+        nodes: opts.nodes,
+        status: status_word(&solution.status).into(),
+        iterations: solution.nlp.iterations,
+        time_s: solution.nlp.timings.total_s,
+        objective: solution.objective,
+    });
     Ok(HalfCycle {
         options: opts.clone(),
         solution,
+        stages,
     })
 }
 
@@ -473,7 +608,7 @@ pub fn solve_half_cycle<M: Muscle, P: MusclePath, C: ContactModel>(
 pub fn status_word(s: &SolveStatus) -> &'static str {
     match s {
         SolveStatus::Converged => "converged",
-        SolveStatus::Acceptable => "acceptable",
+        SolveStatus::Acceptable | SolveStatus::Stalled => "acceptable",
         _ => "failed",
     }
 }

@@ -270,8 +270,10 @@ pub struct Summary {
     pub status: String,
     /// Why the solver stopped (for a failure: the reason).
     pub status_detail: String,
-    /// Solver iterations.
+    /// Solver iterations (all stages).
     pub iterations: usize,
+    /// The solve stages: coarse start from the built-in guess, then the requested nodes.
+    pub stages: Vec<crate::predict::Stage>,
     /// Objective (Eq. 35 with the chosen exponent).
     pub objective: f64,
     /// Wall-clock solve time (s).
@@ -424,9 +426,10 @@ pub fn summarize<M: Muscle, P: MusclePath, C: ContactModel>(
     Summary {
         status: status_word(&sol.status).to_string(),
         status_detail: status_detail(&sol.status),
-        iterations: sol.nlp.iterations,
+        iterations: half.stages.iter().map(|s| s.iterations).sum(),
+        stages: half.stages.clone(),
         objective: sol.objective,
-        solve_time_s: sol.nlp.timings.total_s,
+        solve_time_s: half.stages.iter().map(|s| s.time_s).sum(),
         speed_m_s: o.speed_m_s,
         gravity_m_s2: o.gravity_m_s2,
         nodes: o.nodes,
@@ -461,6 +464,9 @@ pub fn status_detail(s: &SolveStatus) -> String {
         SolveStatus::Acceptable => {
             "stopped at the acceptable tolerances (10x the requested ones)".into()
         }
+        SolveStatus::Stalled => "objective and constraint violation stopped changing at the \
+             smallest barrier parameter (the precision the conditioning allows)"
+            .into(),
         SolveStatus::MaxIterations => {
             "iteration limit reached; the best iterate is reported".into()
         }
@@ -570,9 +576,7 @@ pub fn trajectory_csv<M: Muscle, P: MusclePath, C: ContactModel>(
         let x = &c.states[k];
         let mut row: Vec<f64> = vec![c.times[k], 100.0 * k as f64 / n as f64];
         row.extend_from_slice(&x[..18]);
-        for j in 3..9 {
-            row.push(x[j].to_degrees());
-        }
+        row.extend(x[3..9].iter().map(|v| v.to_degrees()));
         for s in 0..2 {
             let f = d.grf_n[s][k];
             row.push(f[1] / d.body_weight_n);

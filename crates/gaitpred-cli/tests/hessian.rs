@@ -120,3 +120,72 @@ fn structured_hessian_equals_dense_hessian_of_the_residual() {
         );
     }
 }
+
+/// The transcribed gait NLP (two half-cycle intervals, free duration, symmetry): its exact
+/// Lagrangian Hessian against central differences of the Lagrangian gradient, at a perturbed
+/// built-in guess with the feet in contact.
+#[test]
+fn transcribed_gait_hessian_matches_finite_differences() {
+    use collocation::Nlp;
+    use gaitpred::predict::{build_ocp, PredictOptions};
+    let model = paper_model(9.81).unwrap();
+    let opts = PredictOptions {
+        nodes: 4,
+        gravity_m_s2: 9.81,
+        ..PredictOptions::default()
+    };
+    let ocp = build_ocp(&model, &opts, None).unwrap();
+    let nlp = ocp.transcribe().unwrap();
+    let nv = nlp.n_variables();
+    let nc = nlp.n_constraints();
+    let mut seed = 11u64;
+    let mut x = nlp.initial_point();
+    for v in x.iter_mut() {
+        *v += 1e-3 * rnd(&mut seed);
+    }
+    let lam: Vec<f64> = (0..nc).map(|_| rnd(&mut seed)).collect();
+    let sigma = 0.7;
+    let js = nlp.jacobian_structure();
+    let lag_grad = |x: &[f64]| {
+        let mut g = vec![0.0; nv];
+        nlp.gradient(x, &mut g);
+        g.iter_mut().for_each(|v| *v *= sigma);
+        let mut jv = vec![0.0; js.len()];
+        nlp.jacobian_values(x, &mut jv);
+        for (k, &(r, c)) in js.iter().enumerate() {
+            g[c] += jv[k] * lam[r];
+        }
+        g
+    };
+    let hs = nlp.hessian_structure().unwrap();
+    let mut hv = vec![0.0; hs.len()];
+    nlp.hessian_values(&x, sigma, &lam, &mut hv);
+    let mut hd = vec![vec![0.0; nv]; nv];
+    for (k, &(r, c)) in hs.iter().enumerate() {
+        hd[r][c] += hv[k];
+        if r != c {
+            hd[c][r] += hv[k];
+        }
+    }
+    let mut worst: f64 = 0.0;
+    for i in 0..nv {
+        let eps = 1e-6 * (1.0 + x[i].abs());
+        let (mut xp, mut xm) = (x.clone(), x.clone());
+        xp[i] += eps;
+        xm[i] -= eps;
+        let (gp, gm) = (lag_grad(&xp), lag_grad(&xm));
+        for j in 0..nv {
+            let fd = (gp[j] - gm[j]) / (2.0 * eps);
+            let err = (fd - hd[j][i]).abs() / (1.0 + fd.abs());
+            worst = worst.max(err);
+            assert!(
+                err < 1e-4,
+                "H[{j}][{i}] ({} / {}): FD {fd} vs exact {}",
+                nlp.variable_names()[j],
+                nlp.variable_names()[i],
+                hd[j][i]
+            );
+        }
+    }
+    assert!(worst.is_finite());
+}

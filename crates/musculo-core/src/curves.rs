@@ -7,6 +7,10 @@ use crate::error::{check_finite, check_positive, check_range, MuscleError};
 use crate::Scalar;
 use serde::{Deserialize, Serialize};
 
+/// Half width (L_ceopt/s) of the velocity band in which the concentric and eccentric branches of
+/// the force-velocity curve are blended (see [`CurveParams::force_velocity`]).
+pub const FV_BLEND: f64 = 0.05;
+
 /// Dimensionless parameters of the contractile element (CE), parallel elastic element (PEE) and
 /// activation dynamics. Defaults are gait2d's (model-notes section 2); `width` has no default
 /// (Table 2 gives it per muscle).
@@ -94,12 +98,27 @@ impl CurveParams {
     /// (shortening < 0). Concentric: Hill's hyperbola `(V_max + v)/(V_max - v/A)`, zero at
     /// `v = -V_max`; eccentric: `(g_max v + c)/(v + c)` with `c = V_max A (g_max - 1)/(A + 1)`,
     /// which makes value and slope continuous at `v = 0` (gait2d, Eq. 2's `g`).
+    ///
+    /// The two branches differ in curvature at `v = 0`, a jump in the second derivative that
+    /// stalls Newton-type solvers whenever a fibre velocity sits near zero. Within
+    /// `|v| < FV_BLEND` (0.05 L_ceopt/s) the branches are therefore blended with the quintic
+    /// smoothstep `6t^5 - 15t^4 + 10t^3`, `t = (v + w)/(2w)`, which makes the curve C2; the
+    /// value changes by less than 2e-4 (docs/model.md).
     pub fn force_velocity<D: Scalar>(&self, v: D) -> D {
-        if v.re() < 0.0 {
-            (v + self.vmax) / (-(v / self.arel) + self.vmax)
-        } else {
+        let w = FV_BLEND;
+        let concentric = |v: D| (v + self.vmax) / (-(v / self.arel) + self.vmax);
+        let eccentric = |v: D| {
             let c = self.vmax * self.arel * (self.gmax - 1.0) / (self.arel + 1.0);
             (v * self.gmax + c) / (v + c)
+        };
+        if v.re() <= -w {
+            concentric(v)
+        } else if v.re() >= w {
+            eccentric(v)
+        } else {
+            let t = (v + w) / (2.0 * w);
+            let s = t * t * t * (t * (t * 6.0 - 15.0) + 10.0);
+            concentric(v) * (-s + 1.0) + eccentric(v) * s
         }
     }
 
