@@ -238,3 +238,112 @@ fn backward_euler_derivatives_match_finite_differences() {
 fn midpoint_derivatives_match_finite_differences() {
     check(Midpoint, true);
 }
+
+/// The convexified Hessian is positive semidefinite (the exact one of this nonconvex problem is
+/// not), and for a problem whose curvature is already convex it equals the exact Hessian.
+#[test]
+fn convexified_hessian_is_psd_and_exact_where_convex() {
+    let dense = |nlp: &dyn Nlp, x: &[f64], lam: &[f64], cvx: bool| {
+        let nv = nlp.n_variables();
+        let hs = nlp.hessian_structure().unwrap();
+        let mut hv = vec![0.0; hs.len()];
+        if cvx {
+            assert!(nlp.convexified_hessian_values(x, 1.0, lam, &mut hv));
+        } else {
+            nlp.hessian_values(x, 1.0, lam, &mut hv);
+        }
+        let mut m = nalgebra::DMatrix::<f64>::zeros(nv, nv);
+        for (k, &(r, c)) in hs.iter().enumerate() {
+            m[(r, c)] += hv[k];
+            if r != c {
+                m[(c, r)] += hv[k];
+            }
+        }
+        m
+    };
+    let ocp = Ocp::new(Cart, BackwardEuler, 4)
+        .with_duration(Duration::Free {
+            lower: 0.5,
+            upper: 2.0,
+        })
+        .add_running_cost(0.7, Cost)
+        .add_path_constraint(Path)
+        .add_endpoint_constraint(End)
+        .add_endpoint_cost(1.3, EndCost);
+    let nlp = ocp.transcribe().unwrap();
+    let x: Vec<f64> = (0..nlp.n_variables())
+        .map(|i| 0.3 + 0.5 * ((i as f64) * 1.7).sin())
+        .collect();
+    let lam: Vec<f64> = (0..nlp.n_constraints())
+        .map(|j| ((j as f64) * 0.9).cos())
+        .collect();
+    let exact_min = dense(&nlp, &x, &lam, false).symmetric_eigenvalues().min();
+    let cvx = dense(&nlp, &x, &lam, true);
+    let cvx_min = cvx.symmetric_eigenvalues().min();
+    assert!(
+        exact_min < -1e-3,
+        "exact Hessian unexpectedly convex: {exact_min}"
+    );
+    assert!(
+        cvx_min > -1e-9 * cvx.norm(),
+        "convexified Hessian has eigenvalue {cvx_min}"
+    );
+
+    // Linear dynamics with a convex cost, fixed duration: nothing to convexify.
+    struct Di;
+    impl Dynamics for Di {
+        fn n_states(&self) -> usize {
+            2
+        }
+        fn n_controls(&self) -> usize {
+            1
+        }
+        fn state_names(&self) -> Vec<String> {
+            vec!["p".into(), "v".into()]
+        }
+        fn control_names(&self) -> Vec<String> {
+            vec!["u".into()]
+        }
+        fn state_bounds(&self) -> Bounds {
+            Bounds::unbounded(2)
+        }
+        fn control_bounds(&self) -> Bounds {
+            Bounds::unbounded(1)
+        }
+        fn residual<D: DualNum<Primitive = f64> + Copy>(
+            &self,
+            x: &[D],
+            xd: &[D],
+            u: &[D],
+            _p: &[D],
+            out: &mut [D],
+        ) {
+            out[0] = xd[0] - x[1];
+            out[1] = xd[1] - u[0];
+        }
+    }
+    struct Effort;
+    impl RunningCost for Effort {
+        fn eval<D: DualNum<Primitive = f64> + Copy>(&self, x: &[D], u: &[D], _p: &[D]) -> D {
+            u[0] * u[0] + (x[0] * x[0]) * 0.1
+        }
+    }
+    let ocp = Ocp::new(Di, BackwardEuler, 5)
+        .with_duration(Duration::Fixed(1.0))
+        .add_running_cost(1.0, Effort)
+        .with_time_averaged_running_cost(true);
+    let nlp = ocp.transcribe().unwrap();
+    let x: Vec<f64> = (0..nlp.n_variables()).map(|i| (i as f64).sin()).collect();
+    let lam: Vec<f64> = (0..nlp.n_constraints()).map(|j| (j as f64).cos()).collect();
+    let mut d = dense(&nlp, &x, &lam, false) - dense(&nlp, &x, &lam, true);
+    // The duration is fixed (a variable with equal bounds that the solver removes); the
+    // convexified Hessian drops its coupling with the states, so compare without it.
+    let t = nlp.variable_names().iter().position(|v| v == "duration").unwrap();
+    d.row_mut(t).fill(0.0);
+    d.column_mut(t).fill(0.0);
+    assert!(
+        d.amax() < 1e-12,
+        "convexified differs from exact by {}",
+        d.amax()
+    );
+}

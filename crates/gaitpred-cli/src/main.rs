@@ -69,6 +69,9 @@ enum Command {
         /// Intervals of the coarse first solve from the built-in guess (0: none).
         #[arg(long, default_value_t = 24)]
         coarse_nodes: usize,
+        /// Perturb the built-in guess with this random seed (robustness studies).
+        #[arg(long)]
+        perturb_seed: Option<u64>,
         /// Do not draw figures.
         #[arg(long)]
         no_figures: bool,
@@ -123,6 +126,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             quiet,
             exact_hessian,
             coarse_nodes,
+            perturb_seed,
         } => {
             let g = parse_gravity(&gravity)?;
             let opts = PredictOptions {
@@ -135,6 +139,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                 max_iterations: max_iter,
                 convexify: !exact_hessian,
                 coarse_nodes,
+                guess_seed: perturb_seed,
                 ..PredictOptions::default()
             };
             opts.validate().map_err(|e| e.to_string())?;

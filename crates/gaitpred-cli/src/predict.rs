@@ -77,6 +77,9 @@ pub struct PredictOptions {
     pub objective_scale: f64,
     /// Initial barrier parameter of the interior-point method. Default 0.01.
     pub mu_init: f64,
+    /// Seed of a random perturbation of the built-in guess (robustness studies); `None`
+    /// (default): the unperturbed guess.
+    pub guess_seed: Option<u64>,
     /// Intervals of the coarse first solve from the built-in guess (0 = none). Default 24.
     pub coarse_nodes: usize,
     /// Add the [`PhaseAnchor`] (legs crossing at the start). Default false: in our runs the
@@ -105,6 +108,7 @@ impl Default for PredictOptions {
             objective_scale: 1000.0,
             anchor_phase: false,
             coarse_nodes: 24,
+            guess_seed: None,
             mu_init: 0.01,
         }
     }
@@ -314,12 +318,35 @@ impl EndpointConstraint for PhaseAnchor {
 /// (not measured data): hip angles `+-A cos(2 pi t/T)` with `A` from the step length, a knee
 /// flexion bump in swing, ankles neutral, trunk upright, the hip height that puts the lower
 /// sole at its static contact depth, forward speed `v`; speeds by differences; fibre lengths in
-/// static equilibrium at activation 0.05; excitations 0.05.
+/// static equilibrium at activation 0.05; excitations 0.05. With `opts.guess_seed`, the cycle
+/// duration (+-15 %), hip and knee amplitudes (+-25 %), joint offsets (+-0.08 rad), trunk angle
+/// (+-0.05 rad) and activations (0.05..0.15) are perturbed by seeded uniform numbers.
 pub fn builtin_guess<M: Muscle, P: MusclePath, C: ContactModel>(
     model: &GaitModel<M, P, C>,
     opts: &PredictOptions,
 ) -> Guess {
-    let t_full = 1.1f64.clamp(opts.duration_bounds_s.0, opts.duration_bounds_s.1);
+    // Optional seeded perturbation (robustness studies): uniform numbers in [-1, 1].
+    let mut state = opts
+        .guess_seed
+        .map(|s| s.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
+    let mut r = move || -> f64 {
+        match state.as_mut() {
+            None => 0.0,
+            Some(x) => {
+                *x = x
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((*x >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+            }
+        }
+    };
+    let t_full =
+        (1.1 * (1.0 + 0.15 * r())).clamp(opts.duration_bounds_s.0, opts.duration_bounds_s.1);
+    let hip_gain = 1.0 + 0.25 * r();
+    let knee_gain = 1.0 + 0.25 * r();
+    let offsets = [0.08 * r(), 0.08 * r(), 0.08 * r()];
+    let trunk = 0.05 * r();
+    let act = 0.1 + 0.05 * r();
     let nh = opts.half_intervals();
     let body = model.skeleton.body();
     let leg = body.thigh.length_m + body.shank.length_m;
@@ -331,11 +358,11 @@ pub fn builtin_guess<M: Muscle, P: MusclePath, C: ContactModel>(
     let depth = (weight / n_points / 5.0e7).cbrt().min(0.02);
     let angles = |phase: f64| -> [f64; 6] {
         let side = |ph: f64| -> [f64; 3] {
-            let hip = amp * (2.0 * PI * ph).cos();
+            let hip = hip_gain * amp * (2.0 * PI * ph).cos() + offsets[0];
             // periodic distance of the phase to mid-swing (0.73)
             let d = (ph - 0.73 + 0.5).rem_euclid(1.0) - 0.5;
-            let knee = 0.1 + 0.9 * (-(d / 0.12).powi(2)).exp();
-            [hip, knee, 0.0]
+            let knee = 0.1 + knee_gain * 0.9 * (-(d / 0.12).powi(2)).exp() + offsets[1];
+            [hip, knee, offsets[2]]
         };
         let r = side(phase);
         let l = side(phase + 0.5);
@@ -343,7 +370,7 @@ pub fn builtin_guess<M: Muscle, P: MusclePath, C: ContactModel>(
     };
     let pose = |t: f64| -> Vec<f64> {
         let a = angles(t / t_full);
-        let mut q = vec![opts.speed_m_s * t, 0.0, 0.0];
+        let mut q = vec![opts.speed_m_s * t, 0.0, trunk];
         q.extend_from_slice(&a);
         // hip height: lowest contact point of either foot at -depth
         let zero = vec![0.0; 9];
@@ -358,7 +385,7 @@ pub fn builtin_guess<M: Muscle, P: MusclePath, C: ContactModel>(
         q
     };
     let dt = 1e-4;
-    let act = 0.05;
+    let act = if opts.guess_seed.is_some() { act } else { 0.05 };
     let mut states = Vec::with_capacity(nh + 1);
     for k in 0..=nh {
         let t = t_full / 2.0 * k as f64 / nh as f64;
