@@ -72,6 +72,7 @@
 
 pub mod dynamics;
 pub mod error;
+pub mod integrate;
 pub mod ipm;
 mod kkt;
 pub mod nlp;
@@ -80,6 +81,7 @@ mod qn;
 
 pub use dynamics::*;
 pub use error::CollocationError;
+pub use integrate::{integrate, BdfOrder, Integration, IntegratorSettings, StopReason};
 pub use ipm::{HessianMode, InteriorPoint, IpmSettings};
 pub use kkt::Inertia;
 pub use nlp::*;

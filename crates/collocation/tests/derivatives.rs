@@ -338,7 +338,11 @@ fn convexified_hessian_is_psd_and_exact_where_convex() {
     let mut d = dense(&nlp, &x, &lam, false) - dense(&nlp, &x, &lam, true);
     // The duration is fixed (a variable with equal bounds that the solver removes); the
     // convexified Hessian drops its coupling with the states, so compare without it.
-    let t = nlp.variable_names().iter().position(|v| v == "duration").unwrap();
+    let t = nlp
+        .variable_names()
+        .iter()
+        .position(|v| v == "duration")
+        .unwrap();
     d.row_mut(t).fill(0.0);
     d.column_mut(t).fill(0.0);
     assert!(
