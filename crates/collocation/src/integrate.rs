@@ -10,7 +10,7 @@
 use crate::dynamics::Dynamics;
 use crate::error::CollocationError;
 use nalgebra::{DMatrix, DVector};
-use num_dual::{DualNum, DualSVec64};
+use num_dual::DualSVec64;
 
 /// The integration formula.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -86,6 +86,7 @@ pub struct Integration {
 /// is explicit); `stop(t, x)` may end the run early (returns a reason). Errors only for bad
 /// input; numerical failures end the run with [`StopReason::NewtonFailure`] and keep what was
 /// computed.
+#[allow(clippy::too_many_arguments)]
 pub fn integrate<M: Dynamics>(
     model: &M,
     x0: &[f64],
@@ -253,7 +254,7 @@ fn iteration_matrix<M: Dynamics>(
             // direction e_j in x and c e_j in x'
             xx[j] = xx[j].derivative(j - c0);
             let mut e = D::from(0.0).derivative(j - c0);
-            e = e * c;
+            e *= c;
             xxd[j] = D::from(xd[j]) + e;
         }
         model.residual(&xx, &xxd, &uu, &pp, &mut out);
@@ -272,6 +273,7 @@ fn iteration_matrix<M: Dynamics>(
 mod tests {
     use super::*;
     use crate::dynamics::{Bounds, Dynamics};
+    use num_dual::DualNum;
 
     struct Decay(f64);
     impl Dynamics for Decay {
