@@ -10,6 +10,7 @@
 //! * [`predict`]: the optimal-control problem of section 3.2 and its solution.
 //! * [`results`]: full cycle, derived quantities, summary, comparison with measured data, files.
 //! * [`figures`]: SVG and PNG figures.
+//! * [`simulate`]: forward simulation of a prediction, open and closed loop.
 
 pub mod figures;
 pub mod gait;
@@ -17,3 +18,4 @@ pub mod model;
 pub mod predict;
 pub mod report;
 pub mod results;
+pub mod simulate;

@@ -5,6 +5,7 @@ use gaitpred::model::paper_model;
 use gaitpred::predict::{guess_from_full_cycle, solve_half_cycle, PredictOptions, Progress};
 use gaitpred::report::ModelReport;
 use gaitpred::results::{read_trajectory, write_outputs};
+use gaitpred::simulate::{simulate, write_simulation, SimulateOptions};
 use std::process::ExitCode;
 
 /// Predict human gait from a muscle-driven model (Wang et al.; van den Bogert's gait2d).
@@ -78,6 +79,40 @@ enum Command {
         /// No progress lines.
         #[arg(long)]
         quiet: bool,
+    },
+    /// Drive the model forward with a prediction's excitations (paper section 3.3), from its
+    /// initial state, over one or more cycles; BDF2 with a fixed step. Writes trajectory.csv
+    /// (same columns as predict), summary.json (integration statistics, strides walked,
+    /// deviation from the prediction per cycle) and figures with the prediction overlaid.
+    /// See docs/simulation.md.
+    Simulate {
+        /// A prediction's output directory, or its trajectory.csv.
+        results: std::path::PathBuf,
+        /// Gait cycles to simulate.
+        #[arg(long, default_value_t = 1)]
+        strides: usize,
+        /// Output directory.
+        #[arg(long, default_value = "out/simulate")]
+        out: std::path::PathBuf,
+        /// Add joint feedback (--kp, --kd) to the predicted excitations.
+        #[arg(long)]
+        closed_loop: bool,
+        /// Feedback gain on joint-angle errors (excitation per rad).
+        #[arg(long, default_value_t = 2.0)]
+        kp: f64,
+        /// Feedback gain on joint-speed errors (excitation per rad/s).
+        #[arg(long, default_value_t = 0.2)]
+        kd: f64,
+        /// Integration step (s).
+        #[arg(long, default_value_t = 1e-3)]
+        step: f64,
+        /// Gravity of the model (must match the prediction's): earth, moon, mars or m/s^2.
+        /// Default: read from the prediction's summary.json, else earth.
+        #[arg(long, allow_hyphen_values = true)]
+        gravity: Option<String>,
+        /// Do not draw figures.
+        #[arg(long)]
+        no_figures: bool,
     },
 }
 
@@ -167,15 +202,72 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             let half = solve_half_cycle(&model, &opts, initial, &mut progress)
                 .map_err(|e| e.to_string())?;
             let summary = write_outputs(&model, &half, &out, !no_figures)?;
-            print!("{}", summary.to_text());
-            println!("outputs: {}", out.display());
+            out_text(&format!(
+                "{}outputs: {}\n",
+                summary.to_text(),
+                out.display()
+            ));
             Ok(if summary.status == "failed" {
                 ExitCode::from(2)
             } else {
                 ExitCode::SUCCESS
             })
         }
+        Command::Simulate {
+            results,
+            strides,
+            out,
+            closed_loop,
+            kp,
+            kd,
+            step,
+            gravity,
+            no_figures,
+        } => {
+            let (csv, dir) = if results.is_dir() {
+                (results.join("trajectory.csv"), Some(results.clone()))
+            } else {
+                (results.clone(), results.parent().map(|p| p.to_path_buf()))
+            };
+            let g = match gravity {
+                Some(g) => parse_gravity(&g)?,
+                None => dir
+                    .map(|d| d.join("summary.json"))
+                    .and_then(|p| std::fs::read_to_string(p).ok())
+                    .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+                    .and_then(|v| v["gravity_m_s2"].as_f64())
+                    .unwrap_or(lowlimb_dyn::EARTH_GRAVITY),
+            };
+            let model = paper_model(g).map_err(|e| e.to_string())?;
+            let tr = read_trajectory(&model, &csv)?;
+            let opts = SimulateOptions {
+                strides,
+                step_s: step,
+                closed_loop,
+                kp_per_rad: kp,
+                kd_per_rad_s: kd,
+                ..SimulateOptions::default()
+            };
+            let sim = simulate(&model, &tr, &opts)?;
+            write_simulation(&model, &sim, &tr, &out, !no_figures)?;
+            out_text(&format!(
+                "{}outputs: {}\n",
+                sim.summary.to_text(),
+                out.display()
+            ));
+            Ok(if sim.summary.outcome == "integration_failure" {
+                ExitCode::from(2)
+            } else {
+                ExitCode::SUCCESS
+            })
+        }
     }
+}
+
+/// Prints to stdout, ignoring a closed pipe (e.g. `| head`) instead of panicking.
+fn out_text(s: &str) {
+    use std::io::Write;
+    let _ = std::io::stdout().write_all(s.as_bytes());
 }
 
 fn main() -> ExitCode {

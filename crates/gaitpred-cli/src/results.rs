@@ -31,6 +31,9 @@ pub struct FullCycle {
     pub speed_m_s: f64,
     /// Nodes the cycle was rotated by to start at right heel strike (0 if no strike found).
     pub rotated_by: usize,
+    /// Whether the rows are one periodic cycle (a prediction) rather than an open-ended run
+    /// (a simulation, possibly over several cycles of `duration_s`).
+    pub periodic: bool,
 }
 
 /// Builds the full cycle from the half cycle and its mirror image, then rotates it so that
@@ -91,6 +94,7 @@ pub fn full_cycle<M: Muscle, P: MusclePath, C: ContactModel>(
         controls: rc,
         speed_m_s: v,
         rotated_by: r,
+        periodic: true,
     }
 }
 
@@ -115,24 +119,26 @@ pub fn derive<M: Muscle, P: MusclePath, C: ContactModel>(
     c: &FullCycle,
 ) -> Derived {
     let n = c.states.len() - 1;
-    let h = c.duration_s / n as f64;
     let stand = model.muscle_lengths(&model.skeleton.standing_pose());
     let mut grf = [Vec::new(), Vec::new()];
     let mut force = Vec::new();
     let mut elong = Vec::new();
     for k in 0..=n {
         let x = &c.states[k];
-        let prev = if k == 0 {
-            &c.states[n - 1]
+        // backward difference; at the first row the periodic one, or a forward difference
+        let (a, b, h) = if k > 0 {
+            (x, &c.states[k - 1], c.times[k] - c.times[k - 1])
+        } else if c.periodic {
+            (x, &c.states[n - 1], c.times[n] - c.times[n - 1])
         } else {
-            &c.states[k - 1]
+            (&c.states[1], x, c.times[1] - c.times[0])
         };
         let ff = model.foot_forces(&x[..9], &x[QD..QD + 9]);
         for s in 0..2 {
             grf[s].push(ff[s].total);
         }
         let lce_dot: Vec<f64> = (0..N_MUSCLES)
-            .map(|i| (x[LCE + i] - prev[LCE + i]) / h)
+            .map(|i| (a[LCE + i] - b[LCE + i]) / h)
             .collect();
         force.push(model.muscle_forces(x, &lce_dot));
         let l = model.muscle_lengths(&x[..9]);
@@ -574,7 +580,11 @@ pub fn trajectory_csv<M: Muscle, P: MusclePath, C: ContactModel>(
     let n = c.states.len() - 1;
     for k in 0..=n {
         let x = &c.states[k];
-        let mut row: Vec<f64> = vec![c.times[k], 100.0 * k as f64 / n as f64];
+        let mut pct = 100.0 * (c.times[k] - c.times[0]) / c.duration_s;
+        if pct > 100.0 + 1e-9 {
+            pct = 100.0 * (pct / 100.0).fract();
+        }
+        let mut row: Vec<f64> = vec![c.times[k], pct];
         row.extend_from_slice(&x[..18]);
         row.extend(x[3..9].iter().map(|v| v.to_degrees()));
         for s in 0..2 {

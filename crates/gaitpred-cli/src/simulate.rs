@@ -1,0 +1,461 @@
+//! Forward simulation of a prediction (paper section 3.3): the model is driven by the predicted
+//! excitations, open loop or with joint-angle feedback, integrated by BDF2
+//! ([`collocation::integrate`]); see docs/simulation.md.
+
+use crate::model::{GaitModel, N_MUSCLES, N_STATES, QD};
+use crate::results::{derive, interp, write_atomic, Derived, FullCycle, Trajectory};
+use collocation::{integrate, BdfOrder, IntegratorSettings, StopReason};
+use contact::ContactModel;
+use musculo_core::{Muscle, MusclePath};
+use serde::Serialize;
+use std::path::Path;
+
+/// Options of a simulation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimulateOptions {
+    /// Gait cycles to simulate. Default 1.
+    pub strides: usize,
+    /// Integration step (s). Default 1e-3.
+    pub step_s: f64,
+    /// Add joint feedback to the predicted excitations. Default false.
+    pub closed_loop: bool,
+    /// Feedback gain on the joint-angle error, excitation per rad. Default 2.
+    pub kp_per_rad: f64,
+    /// Feedback gain on the joint-speed error, excitation per rad/s. Default 0.2.
+    pub kd_per_rad_s: f64,
+    /// The model has fallen when the hip is lower than this (m). Default 0.6 (standing: 0.97).
+    pub fall_height_m: f64,
+}
+
+impl Default for SimulateOptions {
+    fn default() -> Self {
+        Self {
+            strides: 1,
+            step_s: 1e-3,
+            closed_loop: false,
+            kp_per_rad: 2.0,
+            kd_per_rad_s: 0.2,
+            fall_height_m: 0.6,
+        }
+    }
+}
+
+impl SimulateOptions {
+    /// Checks the options; errors name the option and value.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.strides == 0 || self.strides > 1000 {
+            return Err(format!("--strides {}: must be 1..1000", self.strides));
+        }
+        if !(self.step_s.is_finite() && self.step_s > 0.0 && self.step_s <= 0.05) {
+            return Err(format!("--step {}: must be in (0, 0.05] s", self.step_s));
+        }
+        for (f, v) in [("kp", self.kp_per_rad), ("kd", self.kd_per_rad_s)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("--{f} {v}: must be finite and non-negative"));
+            }
+        }
+        if !(self.fall_height_m.is_finite() && self.fall_height_m > 0.0) {
+            return Err(format!(
+                "--fall-height {}: must be positive",
+                self.fall_height_m
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Deviation of the simulation from the reference over one cycle.
+#[derive(Clone, Debug, Serialize)]
+pub struct CycleDeviation {
+    /// Cycle number (0 = first).
+    pub cycle: usize,
+    /// Whether the cycle was simulated to its end.
+    pub complete: bool,
+    /// RMS deviation of each joint angle (deg), keyed `hip_flexion_r`, ...
+    pub joint_rms_deg: std::collections::BTreeMap<String, f64>,
+    /// Largest of those.
+    pub max_joint_rms_deg: f64,
+    /// RMS deviation of the trunk angle (deg).
+    pub trunk_angle_rms_deg: f64,
+    /// RMS deviation of the hip (trunk) position, horizontal and vertical (m).
+    pub hip_position_rms_m: [f64; 2],
+}
+
+/// `summary.json` of a simulation.
+#[derive(Clone, Debug, Serialize)]
+pub struct SimulationSummary {
+    /// open_loop or closed_loop.
+    pub mode: String,
+    /// completed, fell or integration_failure.
+    pub outcome: String,
+    /// Details of the outcome.
+    pub outcome_detail: String,
+    /// Simulated time (s).
+    pub simulated_s: f64,
+    /// Requested strides.
+    pub strides_requested: usize,
+    /// Complete strides before the end or the fall.
+    pub strides_completed: usize,
+    /// Integration step (s), steps, Newton iterations, largest final residual.
+    pub step_s: f64,
+    /// Steps taken.
+    pub steps: usize,
+    /// Newton iterations.
+    pub newton_iterations: usize,
+    /// Largest final Newton residual.
+    pub max_residual: f64,
+    /// Feedback gains (closed loop).
+    pub kp_per_rad: f64,
+    /// Feedback gains (closed loop).
+    pub kd_per_rad_s: f64,
+    /// Per-cycle deviation from the prediction.
+    pub deviation: Vec<CycleDeviation>,
+    /// Wall-clock time (s).
+    pub wall_time_s: f64,
+}
+
+/// A periodic reference read from a prediction's `trajectory.csv`.
+pub struct Reference<'a> {
+    tr: &'a Trajectory,
+    period: f64,
+    speed: f64,
+}
+
+impl<'a> Reference<'a> {
+    /// The reference; the last row must close the cycle (its time is the period).
+    pub fn new(tr: &'a Trajectory) -> Result<Self, String> {
+        let n = tr.times.len();
+        let period = tr.times[n - 1] - tr.times[0];
+        if period.is_nan() || period <= 0.0 {
+            return Err("reference: zero duration".into());
+        }
+        let speed = (tr.states[n - 1][0] - tr.states[0][0]) / period;
+        Ok(Self { tr, period, speed })
+    }
+    /// Cycle duration (s).
+    pub fn period(&self) -> f64 {
+        self.period
+    }
+    /// Phase time in `[0, T)` and cycle index of `t`.
+    fn phase(&self, t: f64) -> (f64, usize) {
+        let c = ((t - self.tr.times[0]) / self.period).floor().max(0.0);
+        (t - self.tr.times[0] - c * self.period, c as usize)
+    }
+    /// Reference state at time `t` (linear interpolation, periodic, hip moved on by v T per cycle).
+    pub fn state(&self, t: f64) -> Vec<f64> {
+        let (tau, c) = self.phase(t);
+        let mut x: Vec<f64> = (0..N_STATES)
+            .map(|i| {
+                let y: Vec<f64> = self.tr.states.iter().map(|s| s[i]).collect();
+                interp(&self.tr.times, &y, self.tr.times[0] + tau)
+            })
+            .collect();
+        x[0] += c as f64 * self.speed * self.period;
+        x
+    }
+    /// Predicted excitations for the step ending at `t`: backward Euler's `u_k` acts on
+    /// `(t_{k-1}, t_k]` (piecewise constant, periodic).
+    pub fn excitation(&self, t: f64) -> Vec<f64> {
+        let (tau, _) = self.phase(t);
+        let n = self.tr.times.len() - 1;
+        let h = self.period / n as f64;
+        let k = ((tau / h - 1e-9).ceil().max(0.0) as usize).clamp(1, n);
+        self.tr.controls[if tau <= 1e-12 { n } else { k }].clone()
+    }
+}
+
+/// Joint feedback: `du_i = sum_j (r_ij / max_i |r_ij|) (kp e_j + kd e_j')` over the muscle's
+/// three joints, `r_ij = -dL_i/dphi_j` its moment arm (positive: the muscle moves joint `j` in
+/// the positive direction), `e_j` = reference minus actual joint angle; the hip error of a leg
+/// also carries minus its load share times the trunk-angle error.
+fn feedback<M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<M, P, C>,
+    x: &[f64],
+    xr: &[f64],
+    kp: f64,
+    kd: f64,
+    u: &mut [f64],
+) {
+    let mut arms = vec![[0.0; 3]; N_MUSCLES];
+    let mut max = [[0.0f64; 3]; 2];
+    for (i, a) in arms.iter_mut().enumerate() {
+        let o = if i < N_MUSCLES / 2 { 3 } else { 6 };
+        model
+            .muscle(i)
+            .path
+            .moment_arms(&[x[o], x[o + 1], x[o + 2]], a);
+        for j in 0..3 {
+            max[i / (N_MUSCLES / 2)][j] = max[i / (N_MUSCLES / 2)][j].max(a[j].abs());
+        }
+    }
+    // Trunk balance: the trunk has no muscles of its own; a hip moment of a loaded leg turns it
+    // (hip extension leans it back). The trunk error is added, with the opposite sign, to the
+    // hip error of each leg in proportion to the leg's share of the vertical ground force.
+    let ff = model.foot_forces(&x[..9], &x[QD..QD + 9]);
+    let total = (ff[0].total[1] + ff[1].total[1]).max(1e-9);
+    let et = xr[2] - x[2];
+    let etd = xr[QD + 2] - x[QD + 2];
+    for (i, a) in arms.iter().enumerate() {
+        let side = i / (N_MUSCLES / 2);
+        let o = 3 + 3 * side;
+        let load = (ff[side].total[1] / total).clamp(0.0, 1.0);
+        let mut du = 0.0;
+        for j in 0..3 {
+            if max[side][j] > 0.0 {
+                let mut e = xr[o + j] - x[o + j];
+                let mut ed = xr[QD + o + j] - x[QD + o + j];
+                if j == 0 {
+                    e -= load * et;
+                    ed -= load * etd;
+                }
+                du += a[j] / max[side][j] * (kp * e + kd * ed);
+            }
+        }
+        u[i] = (u[i] + du).clamp(0.0, 1.0);
+    }
+}
+
+/// The result of a simulation: rows every step, summary.
+pub struct Simulation {
+    /// The simulated run, as a (non-periodic) cycle structure for the CSV writer.
+    pub run: FullCycle,
+    /// Its derived quantities.
+    pub derived: Derived,
+    /// The summary.
+    pub summary: SimulationSummary,
+}
+
+/// Simulates the model driven by the reference's excitations from its initial state.
+pub fn simulate<M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<M, P, C>,
+    tr: &Trajectory,
+    opts: &SimulateOptions,
+) -> Result<Simulation, String> {
+    opts.validate()?;
+    let wall = std::time::Instant::now();
+    let r = Reference::new(tr)?;
+    let t0 = tr.times[0];
+    let t_end = t0 + opts.strides as f64 * r.period();
+    let settings = IntegratorSettings {
+        step: opts.step_s,
+        order: BdfOrder::Two,
+        ..IntegratorSettings::default()
+    };
+    let mut control = |t: f64, x: &[f64]| -> Vec<f64> {
+        let mut u = r.excitation(t);
+        if opts.closed_loop {
+            let xr = r.state(t - opts.step_s);
+            feedback(model, x, &xr, opts.kp_per_rad, opts.kd_per_rad_s, &mut u);
+        }
+        u
+    };
+    let fall = opts.fall_height_m;
+    let mut stop = |t: f64, x: &[f64]| -> Option<String> {
+        if x[1] < fall {
+            Some(format!(
+                "fell: hip at {:.3} m < {fall} m at t = {t:.3} s",
+                x[1]
+            ))
+        } else if x[2].abs() > 1.2 {
+            Some(format!("fell: trunk at {:.2} rad at t = {t:.3} s", x[2]))
+        } else {
+            None
+        }
+    };
+    let res = integrate(
+        model,
+        &tr.states[0],
+        &[],
+        t0,
+        t_end,
+        &settings,
+        &mut control,
+        &mut stop,
+    )
+    .map_err(|e| e.to_string())?;
+    let (outcome, detail) = match &res.stop {
+        StopReason::Completed => ("completed", "reached the requested strides".to_string()),
+        StopReason::Condition(s) => ("fell", s.clone()),
+        StopReason::NewtonFailure { residual } => (
+            "integration_failure",
+            format!("Newton did not converge (residual {residual:.2e})"),
+        ),
+    };
+    let simulated = res.times.last().copied().unwrap_or(t0) - t0;
+    let strides_completed = ((simulated + 1e-9) / r.period()).floor() as usize;
+    // Per-cycle deviation.
+    let mut deviation = Vec::new();
+    let names = model.skeleton_coordinate_names();
+    let cycles = ((simulated / r.period()).ceil() as usize).max(1);
+    for c in 0..cycles {
+        let (a, b) = (t0 + c as f64 * r.period(), t0 + (c + 1) as f64 * r.period());
+        let idx: Vec<usize> = (0..res.times.len())
+            .filter(|&k| res.times[k] > a + 1e-12 && res.times[k] <= b + 1e-12)
+            .collect();
+        if idx.is_empty() {
+            continue;
+        }
+        let mut sums = [0.0f64; 9];
+        for &k in &idx {
+            let xr = r.state(res.times[k]);
+            for j in 0..9 {
+                sums[j] += (res.states[k][j] - xr[j]).powi(2);
+            }
+        }
+        let rms = |j: usize| (sums[j] / idx.len() as f64).sqrt();
+        let mut joint = std::collections::BTreeMap::new();
+        let mut worst: f64 = 0.0;
+        for (j, name) in names.iter().enumerate().take(9).skip(3) {
+            let d = rms(j).to_degrees();
+            worst = worst.max(d);
+            joint.insert(name.clone(), d);
+        }
+        deviation.push(CycleDeviation {
+            cycle: c,
+            complete: res.times.last().copied().unwrap_or(t0) >= b - 1e-9,
+            joint_rms_deg: joint,
+            max_joint_rms_deg: worst,
+            trunk_angle_rms_deg: rms(2).to_degrees(),
+            hip_position_rms_m: [rms(0), rms(1)],
+        });
+    }
+    let run = FullCycle {
+        duration_s: r.period(),
+        times: res.times.clone(),
+        states: res.states.clone(),
+        controls: res.controls.clone(),
+        speed_m_s: r.speed,
+        rotated_by: 0,
+        periodic: false,
+    };
+    let derived = if run.states.len() >= 2 {
+        derive(model, &run)
+    } else {
+        return Err("simulation stopped before its first step".into());
+    };
+    Ok(Simulation {
+        run,
+        derived,
+        summary: SimulationSummary {
+            mode: if opts.closed_loop {
+                "closed_loop".into()
+            } else {
+                "open_loop".into()
+            },
+            outcome: outcome.into(),
+            outcome_detail: detail,
+            simulated_s: simulated,
+            strides_requested: opts.strides,
+            strides_completed,
+            step_s: opts.step_s,
+            steps: res.steps,
+            newton_iterations: res.newton_iterations,
+            max_residual: res.max_residual,
+            kp_per_rad: opts.kp_per_rad,
+            kd_per_rad_s: opts.kd_per_rad_s,
+            deviation,
+            wall_time_s: wall.elapsed().as_secs_f64(),
+        },
+    })
+}
+
+/// The first simulated cycle sampled at the reference's node times (for figures with the
+/// prediction overlaid).
+pub fn first_cycle_at_nodes(sim: &Simulation, tr: &Trajectory) -> FullCycle {
+    let run = &sim.run;
+    let t_last = *run.times.last().expect("rows");
+    let times: Vec<f64> = tr
+        .times
+        .iter()
+        .copied()
+        .filter(|&t| t <= t_last + 1e-12)
+        .collect();
+    let col = |rows: &Vec<Vec<f64>>, i: usize, t: f64| {
+        let y: Vec<f64> = rows.iter().map(|s| s[i]).collect();
+        interp(&run.times, &y, t)
+    };
+    FullCycle {
+        duration_s: run.duration_s,
+        states: times
+            .iter()
+            .map(|&t| (0..N_STATES).map(|i| col(&run.states, i, t)).collect())
+            .collect(),
+        controls: times
+            .iter()
+            .map(|&t| (0..N_MUSCLES).map(|i| col(&run.controls, i, t)).collect())
+            .collect(),
+        times,
+        speed_m_s: run.speed_m_s,
+        rotated_by: 0,
+        periodic: false,
+    }
+}
+
+/// Writes `trajectory.csv`, `summary.json` and figures (first cycle, prediction overlaid).
+pub fn write_simulation<M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<M, P, C>,
+    sim: &Simulation,
+    tr: &Trajectory,
+    dir: &Path,
+    figures: bool,
+) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let io = |e: std::io::Error| format!("writing to {}: {e}", dir.display());
+    write_atomic(
+        &dir.join("trajectory.csv"),
+        crate::results::trajectory_csv(model, &sim.run, &sim.derived).as_bytes(),
+    )
+    .map_err(io)?;
+    let json = serde_json::to_string_pretty(&sim.summary).map_err(|e| e.to_string())?;
+    write_atomic(&dir.join("summary.json"), json.as_bytes()).map_err(io)?;
+    if figures {
+        let first = first_cycle_at_nodes(sim, tr);
+        if first.states.len() >= 3 {
+            let d = derive(model, &first);
+            let pred = FullCycle {
+                duration_s: tr.times[tr.times.len() - 1] - tr.times[0],
+                times: tr.times.clone(),
+                states: tr.states.clone(),
+                controls: tr.controls.clone(),
+                speed_m_s: sim.run.speed_m_s,
+                rotated_by: 0,
+                periodic: true,
+            };
+            let dp = derive(model, &pred);
+            crate::figures::save_all(model, dir, &first, &d, Some(("prediction", &pred, &dp)))
+                .map_err(|e| format!("figures in {}: {e}", dir.display()))?;
+        }
+    }
+    Ok(())
+}
+
+impl SimulationSummary {
+    /// A few lines for a human.
+    pub fn to_text(&self) -> String {
+        let mut s = format!(
+            "{}: {} ({}); {:.3} s simulated, {} of {} strides complete; {} steps of {} s, {} Newton iterations, {:.1} s wall\n",
+            self.mode,
+            self.outcome,
+            self.outcome_detail,
+            self.simulated_s,
+            self.strides_completed,
+            self.strides_requested,
+            self.steps,
+            self.step_s,
+            self.newton_iterations,
+            self.wall_time_s
+        );
+        for d in &self.deviation {
+            s += &format!(
+                "cycle {}{}: joint RMS deviation max {:.2} deg, trunk {:.2} deg, hip position {:.3} / {:.3} m\n",
+                d.cycle,
+                if d.complete { "" } else { " (partial)" },
+                d.max_joint_rms_deg,
+                d.trunk_angle_rms_deg,
+                d.hip_position_rms_m[0],
+                d.hip_position_rms_m[1]
+            );
+        }
+        s
+    }
+}
