@@ -79,6 +79,9 @@ pub struct Integration {
     pub newton_iterations: usize,
     /// Largest final Newton residual over all steps.
     pub max_residual: f64,
+    /// Steps whose Newton iteration failed and that were redone by backward Euler in 2 to 64
+    /// substeps.
+    pub rescued_steps: usize,
 }
 
 /// Integrates `f(x, x', u(t, x), p) = 0` from `x0` at `t0` to `t_end`. `control(t, x)` gives the
@@ -148,12 +151,13 @@ pub fn integrate<M: Dynamics>(
         steps: 0,
         newton_iterations: 0,
         max_residual: 0.0,
+        rescued_steps: 0,
     };
-    let mut r = vec![0.0; n];
+    let mut restart = false;
     for s in 1..=steps_total {
         let t = t0 + s as f64 * h;
         let xn = out.states[s - 1].clone();
-        let bdf2 = settings.order == BdfOrder::Two && s >= 2;
+        let bdf2 = settings.order == BdfOrder::Two && s >= 2 && !restart;
         // x' = (alpha x_{n+1} - beta)/h
         let (alpha, beta): (f64, Vec<f64>) = if bdf2 {
             let xm = &out.states[s - 2];
@@ -174,50 +178,60 @@ pub fn integrate<M: Dynamics>(
             });
         }
         // Predictor: linear extrapolation (BDF2) or the previous state.
-        let mut x: Vec<f64> = if bdf2 {
+        let guess: Vec<f64> = if bdf2 {
             let xm = &out.states[s - 2];
             (0..n).map(|i| 2.0 * xn[i] - xm[i]).collect()
         } else {
             xn.clone()
         };
-        let mut converged = false;
-        let mut res_norm = f64::INFINITY;
-        for _ in 0..settings.max_newton {
-            let xd: Vec<f64> = (0..n).map(|i| (alpha * x[i] - beta[i]) / h).collect();
-            model.residual(&x, &xd, &u, p, &mut r);
-            res_norm = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-            if !res_norm.is_finite() {
-                break;
+        let mut newton = 0usize;
+        let attempt = newton_solve(model, guess, alpha, &beta, h, &u, p, settings, &mut newton);
+        out.newton_iterations += newton;
+        let (x, res_norm) = match attempt {
+            Ok(v) => {
+                restart = false;
+                v
             }
-            if res_norm <= settings.residual_tolerance {
-                converged = true;
-                break;
+            Err(first_residual) => {
+                // Rescue: the same interval by backward Euler in 2, 4, ... 64 substeps; BDF2
+                // restarts after it (its history assumes equal steps).
+                let mut rescued = None;
+                'depth: for d in 1..=6u32 {
+                    let sub = 1usize << d;
+                    let hs = h / sub as f64;
+                    let mut xs = xn.clone();
+                    let mut worst: f64 = 0.0;
+                    for _ in 0..sub {
+                        let mut it = 0usize;
+                        let r =
+                            newton_solve(model, xs.clone(), 1.0, &xs, hs, &u, p, settings, &mut it);
+                        out.newton_iterations += it;
+                        match r {
+                            Ok((xnew, res)) => {
+                                xs = xnew;
+                                worst = worst.max(res);
+                            }
+                            Err(_) => continue 'depth,
+                        }
+                    }
+                    rescued = Some((xs, worst));
+                    break;
+                }
+                match rescued {
+                    Some(v) => {
+                        out.rescued_steps += 1;
+                        restart = true;
+                        v
+                    }
+                    None => {
+                        out.stop = StopReason::NewtonFailure {
+                            residual: first_residual,
+                        };
+                        return Ok(out);
+                    }
+                }
             }
-            let jac = iteration_matrix(model, &x, &xd, &u, p, alpha / h);
-            out.newton_iterations += 1;
-            let Some(dx) = jac
-                .lu()
-                .solve(&DVector::from_vec(r.iter().map(|v| -v).collect()))
-            else {
-                break;
-            };
-            for i in 0..n {
-                x[i] += dx[i];
-            }
-            if dx.amax()
-                <= settings.step_tolerance * (1.0 + x.iter().fold(0.0f64, |a, v| a.max(v.abs())))
-            {
-                let xd: Vec<f64> = (0..n).map(|i| (alpha * x[i] - beta[i]) / h).collect();
-                model.residual(&x, &xd, &u, p, &mut r);
-                res_norm = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-                converged = res_norm.is_finite();
-                break;
-            }
-        }
-        if !converged {
-            out.stop = StopReason::NewtonFailure { residual: res_norm };
-            return Ok(out);
-        }
+        };
         out.max_residual = out.max_residual.max(res_norm);
         out.steps = s;
         out.times.push(t);
@@ -229,6 +243,59 @@ pub fn integrate<M: Dynamics>(
         }
     }
     Ok(out)
+}
+
+/// Newton's method on `f(x, (alpha x - beta)/h, u) = 0` from `x`; `Ok((x, residual))` or
+/// `Err(residual)`.
+#[allow(clippy::too_many_arguments)]
+fn newton_solve<M: Dynamics>(
+    model: &M,
+    mut x: Vec<f64>,
+    alpha: f64,
+    beta: &[f64],
+    h: f64,
+    u: &[f64],
+    p: &[f64],
+    settings: &IntegratorSettings,
+    iterations: &mut usize,
+) -> Result<(Vec<f64>, f64), f64> {
+    let n = x.len();
+    let mut r = vec![0.0; n];
+    let mut res_norm = f64::INFINITY;
+    for _ in 0..settings.max_newton {
+        let xd: Vec<f64> = (0..n).map(|i| (alpha * x[i] - beta[i]) / h).collect();
+        model.residual(&x, &xd, u, p, &mut r);
+        res_norm = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        if !res_norm.is_finite() {
+            return Err(res_norm);
+        }
+        if res_norm <= settings.residual_tolerance {
+            return Ok((x, res_norm));
+        }
+        let jac = iteration_matrix(model, &x, &xd, u, p, alpha / h);
+        *iterations += 1;
+        let Some(dx) = jac
+            .lu()
+            .solve(&DVector::from_vec(r.iter().map(|v| -v).collect()))
+        else {
+            return Err(res_norm);
+        };
+        for i in 0..n {
+            x[i] += dx[i];
+        }
+        let scale = 1.0 + x.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        if dx.amax() <= settings.step_tolerance * scale {
+            let xd: Vec<f64> = (0..n).map(|i| (alpha * x[i] - beta[i]) / h).collect();
+            model.residual(&x, &xd, u, p, &mut r);
+            res_norm = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            return if res_norm.is_finite() {
+                Ok((x, res_norm))
+            } else {
+                Err(res_norm)
+            };
+        }
+    }
+    Err(res_norm)
 }
 
 /// `df/dx + c df/dx'` by forward-mode duals, 8 directions per pass.

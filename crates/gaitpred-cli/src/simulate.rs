@@ -6,7 +6,7 @@ use crate::model::{GaitModel, N_MUSCLES, N_STATES, QD};
 use crate::results::{derive, interp, write_atomic, Derived, FullCycle, Trajectory};
 use collocation::{integrate, BdfOrder, IntegratorSettings, StopReason};
 use contact::ContactModel;
-use musculo_core::{Muscle, MusclePath};
+use musculo_core::{Muscle, MusclePath, Scalar};
 use serde::Serialize;
 use std::path::Path;
 
@@ -102,6 +102,8 @@ pub struct SimulationSummary {
     pub steps: usize,
     /// Newton iterations.
     pub newton_iterations: usize,
+    /// Steps redone by backward Euler in substeps after a Newton failure.
+    pub rescued_steps: usize,
     /// Largest final Newton residual.
     pub max_residual: f64,
     /// Feedback gains (closed loop).
@@ -168,15 +170,15 @@ impl<'a> Reference<'a> {
 /// three joints, `r_ij = -dL_i/dphi_j` its moment arm (positive: the muscle moves joint `j` in
 /// the positive direction), `e_j` = reference minus actual joint angle; the hip error of a leg
 /// also carries minus its load share times the trunk-angle error.
-fn feedback<M: Muscle, P: MusclePath, C: ContactModel>(
+pub fn feedback<D: Scalar, M: Muscle, P: MusclePath, C: ContactModel>(
     model: &GaitModel<M, P, C>,
-    x: &[f64],
-    xr: &[f64],
+    x: &[D],
+    xr: &[D],
+    u_pred: &[D],
     kp: f64,
     kd: f64,
-    u: &mut [f64],
-) {
-    let mut arms = vec![[0.0; 3]; N_MUSCLES];
+) -> Vec<D> {
+    let mut arms = [[D::from(0.0); 3]; N_MUSCLES];
     let mut max = [[0.0f64; 3]; 2];
     for (i, a) in arms.iter_mut().enumerate() {
         let o = if i < N_MUSCLES / 2 { 3 } else { 6 };
@@ -185,21 +187,22 @@ fn feedback<M: Muscle, P: MusclePath, C: ContactModel>(
             .path
             .moment_arms(&[x[o], x[o + 1], x[o + 2]], a);
         for j in 0..3 {
-            max[i / (N_MUSCLES / 2)][j] = max[i / (N_MUSCLES / 2)][j].max(a[j].abs());
+            max[i / (N_MUSCLES / 2)][j] = max[i / (N_MUSCLES / 2)][j].max(a[j].re().abs());
         }
     }
     // Trunk balance: the trunk has no muscles of its own; a hip moment of a loaded leg turns it
     // (hip extension leans it back). The trunk error is added, with the opposite sign, to the
     // hip error of each leg in proportion to the leg's share of the vertical ground force.
     let ff = model.foot_forces(&x[..9], &x[QD..QD + 9]);
-    let total = (ff[0].total[1] + ff[1].total[1]).max(1e-9);
+    let total = ff[0].total[1] + ff[1].total[1] + 1e-9;
     let et = xr[2] - x[2];
     let etd = xr[QD + 2] - x[QD + 2];
+    let mut u = Vec::with_capacity(N_MUSCLES);
     for (i, a) in arms.iter().enumerate() {
         let side = i / (N_MUSCLES / 2);
         let o = 3 + 3 * side;
-        let load = (ff[side].total[1] / total).clamp(0.0, 1.0);
-        let mut du = 0.0;
+        let load = ff[side].total[1] / total;
+        let mut du = D::from(0.0);
         for j in 0..3 {
             if max[side][j] > 0.0 {
                 let mut e = xr[o + j] - x[o + j];
@@ -208,10 +211,80 @@ fn feedback<M: Muscle, P: MusclePath, C: ContactModel>(
                     e -= load * et;
                     ed -= load * etd;
                 }
-                du += a[j] / max[side][j] * (kp * e + kd * ed);
+                du += a[j] * (1.0 / max[side][j]) * (e * kp + ed * kd);
             }
         }
-        u[i] = (u[i] + du).clamp(0.0, 1.0);
+        let v = u_pred[i] + du;
+        u.push(if v.re() < 0.0 {
+            D::from(0.0)
+        } else if v.re() > 1.0 {
+            D::from(1.0)
+        } else {
+            v
+        });
+    }
+    u
+}
+
+/// The gait model with the feedback inside its residual, so that the integrator's Newton
+/// iteration treats the feedback implicitly (stable at gains where an explicit, per-step
+/// feedback makes the stiff contact dynamics fail). Controls: the 16 predicted excitations and
+/// the 18 reference coordinates and speeds.
+pub struct ClosedLoopGait<'a, M: Muscle, P: MusclePath, C: ContactModel> {
+    /// The model.
+    pub model: &'a GaitModel<M, P, C>,
+    /// Angle gain (per rad).
+    pub kp: f64,
+    /// Speed gain (per rad/s).
+    pub kd: f64,
+}
+
+impl<M: Muscle, P: MusclePath, C: ContactModel> collocation::Dynamics
+    for ClosedLoopGait<'_, M, P, C>
+{
+    fn n_states(&self) -> usize {
+        N_STATES
+    }
+    fn n_controls(&self) -> usize {
+        N_MUSCLES + 18
+    }
+    fn state_names(&self) -> Vec<String> {
+        self.model.state_names()
+    }
+    fn control_names(&self) -> Vec<String> {
+        let mut v = collocation::Dynamics::control_names(self.model);
+        v.extend(
+            self.model
+                .state_names()
+                .into_iter()
+                .take(18)
+                .map(|s| format!("reference {s}")),
+        );
+        v
+    }
+    fn state_bounds(&self) -> collocation::Bounds {
+        collocation::Dynamics::state_bounds(self.model)
+    }
+    fn control_bounds(&self) -> collocation::Bounds {
+        collocation::Bounds::unbounded(N_MUSCLES + 18)
+    }
+    fn residual<D: num_dual::DualNum<Primitive = f64> + Copy>(
+        &self,
+        x: &[D],
+        xdot: &[D],
+        u: &[D],
+        _p: &[D],
+        out: &mut [D],
+    ) {
+        let uu = feedback(
+            self.model,
+            x,
+            &u[N_MUSCLES..],
+            &u[..N_MUSCLES],
+            self.kp,
+            self.kd,
+        );
+        self.model.residual(x, xdot, &uu, out);
     }
 }
 
@@ -241,11 +314,15 @@ pub fn simulate<M: Muscle, P: MusclePath, C: ContactModel>(
         order: BdfOrder::Two,
         ..IntegratorSettings::default()
     };
-    let mut control = |t: f64, x: &[f64]| -> Vec<f64> {
+    let closed = ClosedLoopGait {
+        model,
+        kp: opts.kp_per_rad,
+        kd: opts.kd_per_rad_s,
+    };
+    let mut control = |t: f64, _x: &[f64]| -> Vec<f64> {
         let mut u = r.excitation(t);
         if opts.closed_loop {
-            let xr = r.state(t - opts.step_s);
-            feedback(model, x, &xr, opts.kp_per_rad, opts.kd_per_rad_s, &mut u);
+            u.extend_from_slice(&r.state(t)[..18]);
         }
         u
     };
@@ -262,17 +339,50 @@ pub fn simulate<M: Muscle, P: MusclePath, C: ContactModel>(
             None
         }
     };
-    let res = integrate(
-        model,
-        &tr.states[0],
-        &[],
-        t0,
-        t_end,
-        &settings,
-        &mut control,
-        &mut stop,
-    )
+    let res = if opts.closed_loop {
+        integrate(
+            &closed,
+            &tr.states[0],
+            &[],
+            t0,
+            t_end,
+            &settings,
+            &mut control,
+            &mut stop,
+        )
+    } else {
+        integrate(
+            model,
+            &tr.states[0],
+            &[],
+            t0,
+            t_end,
+            &settings,
+            &mut control,
+            &mut stop,
+        )
+    }
     .map_err(|e| e.to_string())?;
+    // The excitations actually applied (closed loop: prediction plus feedback at each state).
+    let applied: Vec<Vec<f64>> = res
+        .controls
+        .iter()
+        .zip(&res.states)
+        .map(|(u, x)| {
+            if opts.closed_loop {
+                feedback(
+                    model,
+                    x,
+                    &u[N_MUSCLES..],
+                    &u[..N_MUSCLES],
+                    opts.kp_per_rad,
+                    opts.kd_per_rad_s,
+                )
+            } else {
+                u.clone()
+            }
+        })
+        .collect();
     let (outcome, detail) = match &res.stop {
         StopReason::Completed => ("completed", "reached the requested strides".to_string()),
         StopReason::Condition(s) => ("fell", s.clone()),
@@ -323,7 +433,7 @@ pub fn simulate<M: Muscle, P: MusclePath, C: ContactModel>(
         duration_s: r.period(),
         times: res.times.clone(),
         states: res.states.clone(),
-        controls: res.controls.clone(),
+        controls: applied,
         speed_m_s: r.speed,
         rotated_by: 0,
         periodic: false,
@@ -350,6 +460,7 @@ pub fn simulate<M: Muscle, P: MusclePath, C: ContactModel>(
             step_s: opts.step_s,
             steps: res.steps,
             newton_iterations: res.newton_iterations,
+            rescued_steps: res.rescued_steps,
             max_residual: res.max_residual,
             kp_per_rad: opts.kp_per_rad,
             kd_per_rad_s: opts.kd_per_rad_s,

@@ -1,0 +1,85 @@
+//! `gaitpred predict` and `gaitpred simulate` on the command line: bad input gives a named error
+//! and exit status 1; a solve that fails (here: an iteration limit of 3) still writes its best
+//! iterate and a summary saying why, with exit status 2; simulate reads those outputs back.
+
+use std::process::Command;
+
+fn gaitpred(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_gaitpred"))
+        .args(args)
+        .output()
+        .expect("run gaitpred")
+}
+
+fn stderr(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stderr).to_string()
+}
+
+#[test]
+fn bad_options_are_named_errors_with_status_1() {
+    for (args, word) in [
+        (vec!["predict", "--speed", "-1"], "speed"),
+        (vec!["predict", "--gravity", "jupiter"], "gravity"),
+        (vec!["predict", "--nodes", "7"], "nodes"),
+        (vec!["predict", "--exponent", "NaN"], "exponent"),
+        (vec!["predict", "--guess", "/nonexistent/dir"], "guess"),
+        (vec!["simulate", "/nonexistent/dir"], "cannot read"),
+    ] {
+        let o = gaitpred(&args);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(word), "{args:?}: {}", stderr(&o));
+    }
+}
+
+#[test]
+fn a_failed_solve_still_writes_its_best_iterate() {
+    let dir = std::env::temp_dir().join(format!("gaitpred-cli-fail-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let d = dir.to_str().unwrap();
+    let o = gaitpred(&[
+        "predict",
+        "--gravity",
+        "earth",
+        "--nodes",
+        "8",
+        "--coarse-nodes",
+        "0",
+        "--max-iter",
+        "3",
+        "--quiet",
+        "--no-figures",
+        "--out",
+        d,
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["status"], "failed");
+    assert!(s["status_detail"]
+        .as_str()
+        .unwrap()
+        .contains("iteration limit"));
+    let csv = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 9, "header and 9 node rows");
+    // No temporary files are left behind.
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let name = e.unwrap().file_name().to_string_lossy().to_string();
+        assert!(!name.contains(".tmp"), "left {name}");
+    }
+    // simulate reads the result back (a short run; it may fall, it must not fail to start)
+    let sim = dir.join("sim");
+    let o = gaitpred(&[
+        "simulate",
+        d,
+        "--out",
+        sim.to_str().unwrap(),
+        "--no-figures",
+    ]);
+    assert!(
+        o.status.code() == Some(0) || o.status.code() == Some(2),
+        "{}",
+        stderr(&o)
+    );
+    assert!(sim.join("summary.json").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
