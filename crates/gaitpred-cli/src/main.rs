@@ -98,11 +98,14 @@ enum Command {
         #[arg(long)]
         closed_loop: bool,
         /// Feedback gain on joint-angle errors (excitation per rad).
-        #[arg(long, default_value_t = 2.0)]
+        #[arg(long, default_value_t = 5.0)]
         kp: f64,
         /// Feedback gain on joint-speed errors (excitation per rad/s).
         #[arg(long, default_value_t = 0.2)]
         kd: f64,
+        /// Factor on the trunk-angle error, added to the hip errors of the loaded legs.
+        #[arg(long, default_value_t = 10.0)]
+        trunk_gain: f64,
         /// Integration step (s).
         #[arg(long, default_value_t = 1e-3)]
         step: f64,
@@ -220,6 +223,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             closed_loop,
             kp,
             kd,
+            trunk_gain,
             step,
             gravity,
             no_figures,
@@ -246,6 +250,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                 closed_loop,
                 kp_per_rad: kp,
                 kd_per_rad_s: kd,
+                trunk_gain,
                 ..SimulateOptions::default()
             };
             let sim = simulate(&model, &tr, &opts)?;

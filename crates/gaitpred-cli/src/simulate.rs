@@ -19,10 +19,12 @@ pub struct SimulateOptions {
     pub step_s: f64,
     /// Add joint feedback to the predicted excitations. Default false.
     pub closed_loop: bool,
-    /// Feedback gain on the joint-angle error, excitation per rad. Default 2.
+    /// Feedback gain on the joint-angle error, excitation per rad. Default 5.
     pub kp_per_rad: f64,
     /// Feedback gain on the joint-speed error, excitation per rad/s. Default 0.2.
     pub kd_per_rad_s: f64,
+    /// Factor on the trunk-angle error relative to the joint errors. Default 10.
+    pub trunk_gain: f64,
     /// The model has fallen when the hip is lower than this (m). Default 0.6 (standing: 0.97).
     pub fall_height_m: f64,
 }
@@ -33,8 +35,9 @@ impl Default for SimulateOptions {
             strides: 1,
             step_s: 1e-3,
             closed_loop: false,
-            kp_per_rad: 2.0,
+            kp_per_rad: 5.0,
             kd_per_rad_s: 0.2,
+            trunk_gain: 10.0,
             fall_height_m: 0.6,
         }
     }
@@ -49,7 +52,11 @@ impl SimulateOptions {
         if !(self.step_s.is_finite() && self.step_s > 0.0 && self.step_s <= 0.05) {
             return Err(format!("--step {}: must be in (0, 0.05] s", self.step_s));
         }
-        for (f, v) in [("kp", self.kp_per_rad), ("kd", self.kd_per_rad_s)] {
+        for (f, v) in [
+            ("kp", self.kp_per_rad),
+            ("kd", self.kd_per_rad_s),
+            ("trunk-gain", self.trunk_gain),
+        ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(format!("--{f} {v}: must be finite and non-negative"));
             }
@@ -177,6 +184,7 @@ pub fn feedback<D: Scalar, M: Muscle, P: MusclePath, C: ContactModel>(
     u_pred: &[D],
     kp: f64,
     kd: f64,
+    trunk_gain: f64,
 ) -> Vec<D> {
     let mut arms = [[D::from(0.0); 3]; N_MUSCLES];
     let mut max = [[0.0f64; 3]; 2];
@@ -208,8 +216,8 @@ pub fn feedback<D: Scalar, M: Muscle, P: MusclePath, C: ContactModel>(
                 let mut e = xr[o + j] - x[o + j];
                 let mut ed = xr[QD + o + j] - x[QD + o + j];
                 if j == 0 {
-                    e -= load * et;
-                    ed -= load * etd;
+                    e -= load * et * trunk_gain;
+                    ed -= load * etd * trunk_gain;
                 }
                 du += a[j] * (1.0 / max[side][j]) * (e * kp + ed * kd);
             }
@@ -237,6 +245,8 @@ pub struct ClosedLoopGait<'a, M: Muscle, P: MusclePath, C: ContactModel> {
     pub kp: f64,
     /// Speed gain (per rad/s).
     pub kd: f64,
+    /// Trunk factor.
+    pub trunk_gain: f64,
 }
 
 impl<M: Muscle, P: MusclePath, C: ContactModel> collocation::Dynamics
@@ -283,6 +293,7 @@ impl<M: Muscle, P: MusclePath, C: ContactModel> collocation::Dynamics
             &u[..N_MUSCLES],
             self.kp,
             self.kd,
+            self.trunk_gain,
         );
         self.model.residual(x, xdot, &uu, out);
     }
@@ -318,6 +329,7 @@ pub fn simulate<M: Muscle, P: MusclePath, C: ContactModel>(
         model,
         kp: opts.kp_per_rad,
         kd: opts.kd_per_rad_s,
+        trunk_gain: opts.trunk_gain,
     };
     let mut control = |t: f64, _x: &[f64]| -> Vec<f64> {
         let mut u = r.excitation(t);
@@ -377,6 +389,7 @@ pub fn simulate<M: Muscle, P: MusclePath, C: ContactModel>(
                     &u[..N_MUSCLES],
                     opts.kp_per_rad,
                     opts.kd_per_rad_s,
+                    opts.trunk_gain,
                 )
             } else {
                 u.clone()

@@ -58,9 +58,9 @@ fn passive_model_released_from_standing_falls_onto_its_soles() {
     assert!(deepest > -0.03, "a sole point reached {deepest} m");
 }
 
-/// Largest joint-angle deviation (rad) of an open-loop replay from its prediction over the
-/// first `window` seconds.
-fn replay_deviation(nodes: usize, window: f64) -> f64 {
+/// Largest joint-angle deviation (rad) of an open-loop and of a closed-loop replay from its
+/// prediction over the first `window` seconds.
+fn replay_deviation(nodes: usize, window: f64) -> (f64, f64) {
     let model = paper_model(9.81).unwrap();
     let opts = PredictOptions {
         nodes,
@@ -81,33 +81,45 @@ fn replay_deviation(nodes: usize, window: f64) -> f64 {
         states: c.states.clone(),
         controls: c.controls.clone(),
     };
-    let sim = simulate(&model, &tr, &SimulateOptions::default()).unwrap();
     let r = Reference::new(&tr).unwrap();
-    let mut worst: f64 = 0.0;
-    for (t, s) in sim.run.times.iter().zip(&sim.run.states) {
-        if *t > window {
-            break;
+    let dev = |closed_loop: bool| {
+        let opts = SimulateOptions {
+            closed_loop,
+            ..SimulateOptions::default()
+        };
+        let sim = simulate(&model, &tr, &opts).unwrap();
+        let mut worst: f64 = 0.0;
+        for (t, s) in sim.run.times.iter().zip(&sim.run.states) {
+            if *t > window {
+                break;
+            }
+            let xr = r.state(*t);
+            for j in 3..9 {
+                worst = worst.max((s[j] - xr[j]).abs());
+            }
         }
-        let xr = r.state(*t);
-        for j in 3..9 {
-            worst = worst.max((s[j] - xr[j]).abs());
-        }
-    }
-    worst
+        worst
+    };
+    (dev(false), dev(true))
 }
 
 #[test]
 fn open_loop_replay_deviation_shrinks_with_the_mesh() {
     let window = 0.3;
-    let coarse = replay_deviation(16, window);
-    let fine = replay_deviation(32, window);
+    let (coarse, _) = replay_deviation(16, window);
+    let (fine, fine_closed) = replay_deviation(32, window);
     eprintln!(
-        "open-loop deviation over {window} s: 16 nodes {coarse:.4} rad, 32 nodes {fine:.4} rad"
+        "deviation over {window} s: open loop 16 nodes {coarse:.4} rad, 32 nodes {fine:.4} rad; \
+         closed loop 32 nodes {fine_closed:.4} rad"
     );
     assert!(
         fine < 0.8 * coarse,
         "deviation over {window} s: {coarse:.4} rad at 16 nodes, {fine:.4} rad at 32"
     );
+    // (The closed loop is reported, not asserted: its default gains were chosen on the
+    // 100-node Earth prediction, and on this 32-node one it does not track better; see
+    // docs/simulation.md.)
+    assert!(fine_closed.is_finite());
 }
 
 #[test]
