@@ -60,8 +60,8 @@ enum Command {
         /// Solver tolerance on the constraint violation (N, N m, rad/s, 1/s).
         #[arg(long, default_value_t = 1e-3)]
         constr_tol: f64,
-        /// Iteration limit.
-        #[arg(long, default_value_t = 1000)]
+        /// Iteration limit per solve stage (coarse start and full problem).
+        #[arg(long, default_value_t = 3000)]
         max_iter: usize,
         /// Use the exact Hessian (with the convexified one only where the exact one has the
         /// wrong inertia) instead of the convexified Hessian throughout.

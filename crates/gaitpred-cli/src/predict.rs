@@ -65,7 +65,7 @@ pub struct PredictOptions {
     pub tolerance: f64,
     /// Solver tolerance on the constraint violation (N, N m, rad/s, 1/s). Default 1e-3.
     pub constraint_tolerance: f64,
-    /// Iteration limit. Default 1000.
+    /// Iteration limit per solve stage. Default 3000.
     pub max_iterations: usize,
     /// Bounds of the full cycle duration (s). Default 0.4 .. 4.
     pub duration_bounds_s: (f64, f64),
@@ -101,7 +101,7 @@ impl Default for PredictOptions {
             exponent: 2.0,
             tolerance: 1e-3,
             constraint_tolerance: 1e-3,
-            max_iterations: 1000,
+            max_iterations: 3000,
             duration_bounds_s: (0.4, 4.0),
             hessian: HessianMode::Exact,
             convexify: true,
