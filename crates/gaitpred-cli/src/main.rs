@@ -106,6 +106,13 @@ enum Command {
         /// Factor on the trunk-angle error, added to the hip errors of the loaded legs.
         #[arg(long, default_value_t = 10.0)]
         trunk_gain: f64,
+        /// Foot placement: swing-hip gain on the excess of the centre of mass ahead of the stance
+        /// ankle (rad/m).
+        #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
+        cd: f64,
+        /// Foot placement: swing-hip gain on the excess forward speed (rad per m/s).
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+        cv: f64,
         /// Integration step (s).
         #[arg(long, default_value_t = 1e-3)]
         step: f64,
@@ -224,6 +231,8 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             kp,
             kd,
             trunk_gain,
+            cd,
+            cv,
             step,
             gravity,
             no_figures,
@@ -251,6 +260,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                 kp_per_rad: kp,
                 kd_per_rad_s: kd,
                 trunk_gain,
+                placement: [cd, cv],
                 ..SimulateOptions::default()
             };
             let sim = simulate(&model, &tr, &opts)?;

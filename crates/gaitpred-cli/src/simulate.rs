@@ -6,6 +6,7 @@ use crate::model::{GaitModel, N_MUSCLES, N_STATES, QD};
 use crate::results::{derive, interp, write_atomic, Derived, FullCycle, Trajectory};
 use collocation::{integrate, BdfOrder, IntegratorSettings, StopReason};
 use contact::ContactModel;
+use lowlimb_dyn::Skeleton;
 use musculo_core::{Muscle, MusclePath, Scalar};
 use serde::Serialize;
 use std::path::Path;
@@ -25,6 +26,9 @@ pub struct SimulateOptions {
     pub kd_per_rad_s: f64,
     /// Factor on the trunk-angle error relative to the joint errors. Default 10.
     pub trunk_gain: f64,
+    /// Foot-placement gains `[cd (rad/m), cv (rad per m/s)]` on the swing hip. Default
+    /// `[0.5, 0]`.
+    pub placement: [f64; 2],
     /// The model has fallen when the hip is lower than this (m). Default 0.6 (standing: 0.97).
     pub fall_height_m: f64,
 }
@@ -38,6 +42,7 @@ impl Default for SimulateOptions {
             kp_per_rad: 5.0,
             kd_per_rad_s: 0.2,
             trunk_gain: 10.0,
+            placement: [0.5, 0.0],
             fall_height_m: 0.6,
         }
     }
@@ -82,6 +87,8 @@ pub struct CycleDeviation {
     pub joint_rms_deg: std::collections::BTreeMap<String, f64>,
     /// Largest of those.
     pub max_joint_rms_deg: f64,
+    /// RMS deviation over all six joint angles together (deg): `sqrt(mean_j rms_j^2)`.
+    pub joint_rms_all_deg: f64,
     /// RMS deviation of the trunk angle (deg).
     pub trunk_angle_rms_deg: f64,
     /// RMS deviation of the hip (trunk) position, horizontal and vertical (m).
@@ -185,6 +192,7 @@ pub fn feedback<D: Scalar, M: Muscle, P: MusclePath, C: ContactModel>(
     kp: f64,
     kd: f64,
     trunk_gain: f64,
+    placement: [f64; 2],
 ) -> Vec<D> {
     let mut arms = [[D::from(0.0); 3]; N_MUSCLES];
     let mut max = [[0.0f64; 3]; 2];
@@ -205,6 +213,31 @@ pub fn feedback<D: Scalar, M: Muscle, P: MusclePath, C: ContactModel>(
     let total = ff[0].total[1] + ff[1].total[1] + 1e-9;
     let et = xr[2] - x[2];
     let etd = xr[QD + 2] - x[QD + 2];
+    // Foot placement (after SIMBICON, Yin et al. 2007): the swing hip's target moves forward
+    // by `cd` (rad/m) times the excess of the centre of mass ahead of the stance ankle and `cv`
+    // (rad per m/s) times the excess forward speed, both relative to the prediction.
+    let balance = |q: &[D], qd: &[D]| -> ([D; 2], D) {
+        let st = model.skeleton.body_states(q, qd);
+        let (mut mx, mut mv, mut mt) = (D::from(0.0), D::from(0.0), 0.0);
+        for (b, s) in st.iter().enumerate() {
+            let (m, com, _) = model.skeleton.body_inertia(b);
+            let p = s.point(com);
+            mx += p.position[0] * m;
+            mv += p.velocity[0] * m;
+            mt += m;
+        }
+        let ankle = |b: lowlimb_dyn::Body| st[b as usize].point([0.0, 0.0]).position[0];
+        let cx = mx * (1.0 / mt);
+        (
+            [
+                cx - ankle(lowlimb_dyn::Body::FootR),
+                cx - ankle(lowlimb_dyn::Body::FootL),
+            ],
+            mv * (1.0 / mt),
+        )
+    };
+    let (d, v) = balance(&x[..9], &x[QD..QD + 9]);
+    let (dr, vr) = balance(&xr[..9], &xr[QD..QD + 9]);
     let mut u = Vec::with_capacity(N_MUSCLES);
     for (i, a) in arms.iter().enumerate() {
         let side = i / (N_MUSCLES / 2);
@@ -218,6 +251,10 @@ pub fn feedback<D: Scalar, M: Muscle, P: MusclePath, C: ContactModel>(
                 if j == 0 {
                     e -= load * et * trunk_gain;
                     ed -= load * etd * trunk_gain;
+                    // swing share of this leg, stance ankle = the other leg's
+                    let other = 1 - side;
+                    let swing = -load + 1.0;
+                    e += swing * ((d[other] - dr[other]) * placement[0] + (v - vr) * placement[1]);
                 }
                 du += a[j] * (1.0 / max[side][j]) * (e * kp + ed * kd);
             }
@@ -247,6 +284,8 @@ pub struct ClosedLoopGait<'a, M: Muscle, P: MusclePath, C: ContactModel> {
     pub kd: f64,
     /// Trunk factor.
     pub trunk_gain: f64,
+    /// Foot-placement gains `[cd (rad/m), cv (rad per m/s)]`.
+    pub placement: [f64; 2],
 }
 
 impl<M: Muscle, P: MusclePath, C: ContactModel> collocation::Dynamics
@@ -294,6 +333,7 @@ impl<M: Muscle, P: MusclePath, C: ContactModel> collocation::Dynamics
             self.kp,
             self.kd,
             self.trunk_gain,
+            self.placement,
         );
         self.model.residual(x, xdot, &uu, out);
     }
@@ -330,6 +370,7 @@ pub fn simulate<M: Muscle, P: MusclePath, C: ContactModel>(
         kp: opts.kp_per_rad,
         kd: opts.kd_per_rad_s,
         trunk_gain: opts.trunk_gain,
+        placement: opts.placement,
     };
     let mut control = |t: f64, _x: &[f64]| -> Vec<f64> {
         let mut u = r.excitation(t);
@@ -390,6 +431,7 @@ pub fn simulate<M: Muscle, P: MusclePath, C: ContactModel>(
                     opts.kp_per_rad,
                     opts.kd_per_rad_s,
                     opts.trunk_gain,
+                    opts.placement,
                 )
             } else {
                 u.clone()
@@ -409,13 +451,14 @@ pub fn simulate<M: Muscle, P: MusclePath, C: ContactModel>(
     // Per-cycle deviation.
     let mut deviation = Vec::new();
     let names = model.skeleton_coordinate_names();
-    let cycles = ((simulated / r.period()).ceil() as usize).max(1);
+    let cycles = (((simulated - 1e-6) / r.period()).ceil() as usize).max(1);
     for c in 0..cycles {
         let (a, b) = (t0 + c as f64 * r.period(), t0 + (c + 1) as f64 * r.period());
         let idx: Vec<usize> = (0..res.times.len())
             .filter(|&k| res.times[k] > a + 1e-12 && res.times[k] <= b + 1e-12)
             .collect();
-        if idx.is_empty() {
+        // skip an empty or vanishing last sliver (rounding of the step count)
+        if idx.is_empty() || (idx.len() as f64) < 0.02 * r.period() / opts.step_s {
             continue;
         }
         let mut sums = [0.0f64; 9];
@@ -433,11 +476,14 @@ pub fn simulate<M: Muscle, P: MusclePath, C: ContactModel>(
             worst = worst.max(d);
             joint.insert(name.clone(), d);
         }
+        let pooled =
+            (joint.values().map(|v| v * v).sum::<f64>() / joint.len().max(1) as f64).sqrt();
         deviation.push(CycleDeviation {
             cycle: c,
             complete: res.times.last().copied().unwrap_or(t0) >= b - 1e-9,
             joint_rms_deg: joint,
             max_joint_rms_deg: worst,
+            joint_rms_all_deg: pooled,
             trunk_angle_rms_deg: rms(2).to_degrees(),
             hip_position_rms_m: [rms(0), rms(1)],
         });
@@ -571,9 +617,10 @@ impl SimulationSummary {
         );
         for d in &self.deviation {
             s += &format!(
-                "cycle {}{}: joint RMS deviation max {:.2} deg, trunk {:.2} deg, hip position {:.3} / {:.3} m\n",
+                "cycle {}{}: joint-angle RMS deviation {:.2} deg (worst joint {:.2} deg), trunk {:.2} deg, hip position {:.3} / {:.3} m\n",
                 d.cycle,
                 if d.complete { "" } else { " (partial)" },
+                d.joint_rms_all_deg,
                 d.max_joint_rms_deg,
                 d.trunk_angle_rms_deg,
                 d.hip_position_rms_m[0],

@@ -203,3 +203,62 @@ fn bad_input_is_a_named_error() {
     assert!(e.contains("not a number"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The headline of docs/simulation.md: the default Earth prediction (100 nodes, 1.1 m/s) falls
+/// within two cycles open loop, and walks 10 strides closed loop with the default gains, each
+/// stride within 5 deg RMS of the prediction over the six joint angles.
+#[test]
+fn closed_loop_walks_ten_strides_of_the_earth_prediction() {
+    let model = paper_model(9.81).unwrap();
+    let opts = PredictOptions {
+        gravity_m_s2: 9.81,
+        ..PredictOptions::default()
+    };
+    let half = solve_half_cycle(&model, &opts, None, &mut collocation::NoObserver).unwrap();
+    assert!(
+        half.solution.status.is_success(),
+        "{:?}",
+        half.solution.status
+    );
+    let c = full_cycle(&model, &half);
+    let tr = Trajectory {
+        times: c.times.clone(),
+        states: c.states.clone(),
+        controls: c.controls.clone(),
+    };
+    let open = simulate(
+        &model,
+        &tr,
+        &SimulateOptions {
+            strides: 10,
+            ..SimulateOptions::default()
+        },
+    )
+    .unwrap();
+    assert!(
+        open.summary.strides_completed < 2,
+        "open loop walked {}",
+        open.summary.strides_completed
+    );
+    let closed = simulate(
+        &model,
+        &tr,
+        &SimulateOptions {
+            strides: 10,
+            closed_loop: true,
+            ..SimulateOptions::default()
+        },
+    )
+    .unwrap();
+    let s = &closed.summary;
+    assert_eq!(s.outcome, "completed", "{}", s.outcome_detail);
+    assert_eq!(s.strides_completed, 10);
+    for d in &s.deviation {
+        assert!(
+            d.joint_rms_all_deg < 5.0,
+            "stride {}: joint-angle RMS {:.2} deg",
+            d.cycle,
+            d.joint_rms_all_deg
+        );
+    }
+}
