@@ -189,11 +189,9 @@ pub fn feedback<D: Scalar, M: Muscle, P: MusclePath, C: ContactModel>(
     x: &[D],
     xr: &[D],
     u_pred: &[D],
-    kp: f64,
-    kd: f64,
-    trunk_gain: f64,
-    placement: [f64; 2],
+    g: &FeedbackGains,
 ) -> Vec<D> {
+    let (kp, kd, trunk_gain, placement) = (g.kp, g.kd, g.trunk, g.placement);
     let mut arms = [[D::from(0.0); 3]; N_MUSCLES];
     let mut max = [[0.0f64; 3]; 2];
     for (i, a) in arms.iter_mut().enumerate() {
@@ -271,6 +269,31 @@ pub fn feedback<D: Scalar, M: Muscle, P: MusclePath, C: ContactModel>(
     u
 }
 
+/// Gains of [`feedback`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FeedbackGains {
+    /// Joint-angle gain (excitation per rad).
+    pub kp: f64,
+    /// Joint-speed gain (excitation per rad/s).
+    pub kd: f64,
+    /// Factor on the trunk-angle error.
+    pub trunk: f64,
+    /// Foot placement `[cd (rad/m), cv (rad per m/s)]`.
+    pub placement: [f64; 2],
+}
+
+impl SimulateOptions {
+    /// The feedback gains of these options.
+    pub fn gains(&self) -> FeedbackGains {
+        FeedbackGains {
+            kp: self.kp_per_rad,
+            kd: self.kd_per_rad_s,
+            trunk: self.trunk_gain,
+            placement: self.placement,
+        }
+    }
+}
+
 /// The gait model with the feedback inside its residual, so that the integrator's Newton
 /// iteration treats the feedback implicitly (stable at gains where an explicit, per-step
 /// feedback makes the stiff contact dynamics fail). Controls: the 16 predicted excitations and
@@ -278,14 +301,8 @@ pub fn feedback<D: Scalar, M: Muscle, P: MusclePath, C: ContactModel>(
 pub struct ClosedLoopGait<'a, M: Muscle, P: MusclePath, C: ContactModel> {
     /// The model.
     pub model: &'a GaitModel<M, P, C>,
-    /// Angle gain (per rad).
-    pub kp: f64,
-    /// Speed gain (per rad/s).
-    pub kd: f64,
-    /// Trunk factor.
-    pub trunk_gain: f64,
-    /// Foot-placement gains `[cd (rad/m), cv (rad per m/s)]`.
-    pub placement: [f64; 2],
+    /// Feedback gains.
+    pub gains: FeedbackGains,
 }
 
 impl<M: Muscle, P: MusclePath, C: ContactModel> collocation::Dynamics
@@ -325,16 +342,7 @@ impl<M: Muscle, P: MusclePath, C: ContactModel> collocation::Dynamics
         _p: &[D],
         out: &mut [D],
     ) {
-        let uu = feedback(
-            self.model,
-            x,
-            &u[N_MUSCLES..],
-            &u[..N_MUSCLES],
-            self.kp,
-            self.kd,
-            self.trunk_gain,
-            self.placement,
-        );
+        let uu = feedback(self.model, x, &u[N_MUSCLES..], &u[..N_MUSCLES], &self.gains);
         self.model.residual(x, xdot, &uu, out);
     }
 }
@@ -367,10 +375,7 @@ pub fn simulate<M: Muscle, P: MusclePath, C: ContactModel>(
     };
     let closed = ClosedLoopGait {
         model,
-        kp: opts.kp_per_rad,
-        kd: opts.kd_per_rad_s,
-        trunk_gain: opts.trunk_gain,
-        placement: opts.placement,
+        gains: opts.gains(),
     };
     let mut control = |t: f64, _x: &[f64]| -> Vec<f64> {
         let mut u = r.excitation(t);
@@ -423,16 +428,7 @@ pub fn simulate<M: Muscle, P: MusclePath, C: ContactModel>(
         .zip(&res.states)
         .map(|(u, x)| {
             if opts.closed_loop {
-                feedback(
-                    model,
-                    x,
-                    &u[N_MUSCLES..],
-                    &u[..N_MUSCLES],
-                    opts.kp_per_rad,
-                    opts.kd_per_rad_s,
-                    opts.trunk_gain,
-                    opts.placement,
-                )
+                feedback(model, x, &u[N_MUSCLES..], &u[..N_MUSCLES], &opts.gains())
             } else {
                 u.clone()
             }
