@@ -40,6 +40,29 @@ pub struct Series {
     pub dashed: bool,
 }
 
+impl Series {
+    /// A solid line.
+    pub fn line(label: impl Into<String>, color: RGBColor, x: Vec<f64>, y: Vec<f64>) -> Self {
+        Self {
+            label: label.into(),
+            color,
+            x,
+            y,
+            dashed: false,
+        }
+    }
+    /// Points (for an overlaid second curve).
+    pub fn points(label: impl Into<String>, color: RGBColor, x: Vec<f64>, y: Vec<f64>) -> Self {
+        Self {
+            label: label.into(),
+            color,
+            x,
+            y,
+            dashed: true,
+        }
+    }
+}
+
 /// One panel with optional shaded band (e.g. measured mean +- SD).
 pub struct Panel {
     /// Panel title.
@@ -204,29 +227,26 @@ pub fn save_all<M: Muscle, P: MusclePath, C: ContactModel>(
     let panels: Vec<Panel> = (0..N_MUSCLES / 2)
         .map(|i| {
             let mut series = vec![
-                Series {
-                    label: "excitation".into(),
-                    color: RIGHT,
-                    x: pct.clone(),
-                    y: c.controls.iter().map(|u| u[i]).collect(),
-                    dashed: false,
-                },
-                Series {
-                    label: "activation".into(),
-                    color: OTHER,
-                    x: pct.clone(),
-                    y: c.states.iter().map(|x| x[ACT + i]).collect(),
-                    dashed: false,
-                },
+                Series::line(
+                    "excitation",
+                    RIGHT,
+                    pct.clone(),
+                    c.controls.iter().map(|u| u[i]).collect(),
+                ),
+                Series::line(
+                    "activation",
+                    OTHER,
+                    pct.clone(),
+                    c.states.iter().map(|x| x[ACT + i]).collect(),
+                ),
             ];
             if let (Some((lab, oc, _)), Some(op)) = (overlay, &ov_pct) {
-                series.push(Series {
-                    label: format!("activation ({lab})"),
-                    color: LEFT,
-                    x: op.clone(),
-                    y: oc.states.iter().map(|x| x[ACT + i]).collect(),
-                    dashed: true,
-                });
+                series.push(Series::points(
+                    format!("activation ({lab})"),
+                    LEFT,
+                    op.clone(),
+                    oc.states.iter().map(|x| x[ACT + i]).collect(),
+                ));
             }
             Panel {
                 title: names[i].clone(),
@@ -248,21 +268,19 @@ pub fn save_all<M: Muscle, P: MusclePath, C: ContactModel>(
     // Elongations (paper Fig. 6).
     let panels: Vec<Panel> = (0..N_MUSCLES / 2)
         .map(|i| {
-            let mut series = vec![Series {
-                label: "right".into(),
-                color: RIGHT,
-                x: pct.clone(),
-                y: d.elongation_mm.iter().map(|e| e[i]).collect(),
-                dashed: false,
-            }];
+            let mut series = vec![Series::line(
+                "right",
+                RIGHT,
+                pct.clone(),
+                d.elongation_mm.iter().map(|e| e[i]).collect(),
+            )];
             if let (Some((lab, _, od)), Some(op)) = (overlay, &ov_pct) {
-                series.push(Series {
-                    label: lab.into(),
-                    color: LEFT,
-                    x: op.clone(),
-                    y: od.elongation_mm.iter().map(|e| e[i]).collect(),
-                    dashed: true,
-                });
+                series.push(Series::points(
+                    lab,
+                    LEFT,
+                    op.clone(),
+                    od.elongation_mm.iter().map(|e| e[i]).collect(),
+                ));
             }
             Panel {
                 title: names[i].clone(),
@@ -291,29 +309,16 @@ pub fn save_all<M: Muscle, P: MusclePath, C: ContactModel>(
         .iter()
         .map(|&(title, j, col)| {
             let mut series = vec![
-                Series {
-                    label: "right".into(),
-                    color: RIGHT,
-                    x: pct.clone(),
-                    y: angle_deg(c, j),
-                    dashed: false,
-                },
-                Series {
-                    label: "left".into(),
-                    color: LEFT,
-                    x: pct.clone(),
-                    y: angle_deg(c, j + 3),
-                    dashed: false,
-                },
+                Series::line("right", RIGHT, pct.clone(), angle_deg(c, j)),
+                Series::line("left", LEFT, pct.clone(), angle_deg(c, j + 3)),
             ];
             if let (Some((lab, oc, _)), Some(op)) = (overlay, &ov_pct) {
-                series.push(Series {
-                    label: format!("right ({lab})"),
-                    color: OTHER,
-                    x: op.clone(),
-                    y: angle_deg(oc, j),
-                    dashed: true,
-                });
+                series.push(Series::points(
+                    format!("right ({lab})"),
+                    OTHER,
+                    op.clone(),
+                    angle_deg(oc, j),
+                ));
             }
             Panel {
                 title: title.into(),
@@ -350,20 +355,18 @@ pub fn save_all<M: Muscle, P: MusclePath, C: ContactModel>(
         .iter()
         .map(|&(title, comp, col)| {
             let mut series = vec![
-                Series {
-                    label: "right".into(),
-                    color: RIGHT,
-                    x: pct.clone(),
-                    y: d.grf_n[0].iter().map(|f| f[comp] / bw).collect(),
-                    dashed: false,
-                },
-                Series {
-                    label: "left".into(),
-                    color: LEFT,
-                    x: pct.clone(),
-                    y: d.grf_n[1].iter().map(|f| f[comp] / bw).collect(),
-                    dashed: false,
-                },
+                Series::line(
+                    "right",
+                    RIGHT,
+                    pct.clone(),
+                    d.grf_n[0].iter().map(|f| f[comp] / bw).collect(),
+                ),
+                Series::line(
+                    "left",
+                    LEFT,
+                    pct.clone(),
+                    d.grf_n[1].iter().map(|f| f[comp] / bw).collect(),
+                ),
             ];
             if let (Some((lab, _, od)), Some(op)) = (overlay, &ov_pct) {
                 series.push(Series {
