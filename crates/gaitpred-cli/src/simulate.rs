@@ -141,6 +141,23 @@ impl<'a> Reference<'a> {
     /// The reference; the last row must close the cycle (its time is the period).
     pub fn new(tr: &'a Trajectory) -> Result<Self, String> {
         let n = tr.times.len();
+        if n < 2 || tr.states.len() != n || tr.controls.len() != n {
+            return Err(format!(
+                "reference: need at least 2 rows with times, states and excitations, got {}, {} and {}",
+                n,
+                tr.states.len(),
+                tr.controls.len()
+            ));
+        }
+        if let Some(k) =
+            (0..n).find(|&k| tr.states[k].len() != N_STATES || tr.controls[k].len() != N_MUSCLES)
+        {
+            return Err(format!(
+                "reference row {k}: {} states and {} excitations, expected {N_STATES} and {N_MUSCLES}",
+                tr.states[k].len(),
+                tr.controls[k].len()
+            ));
+        }
         let period = tr.times[n - 1] - tr.times[0];
         if period.is_nan() || period <= 0.0 {
             return Err("reference: zero duration".into());

@@ -152,6 +152,24 @@ fn bad_input_is_a_named_error() {
     .err()
     .unwrap();
     assert!(e.contains("--strides"), "{e}");
+    let short = Trajectory {
+        times: vec![0.0],
+        states: vec![vec![0.0; N_STATES]],
+        controls: vec![vec![0.0; N_MUSCLES]],
+    };
+    let e = simulate(&model, &short, &SimulateOptions::default())
+        .err()
+        .unwrap();
+    assert!(e.contains("at least 2 rows"), "{e}");
+    let ragged = Trajectory {
+        times: vec![0.0, 1.0],
+        states: vec![vec![0.0; N_STATES], vec![0.0; 3]],
+        controls: vec![vec![0.0; N_MUSCLES]; 2],
+    };
+    let e = simulate(&model, &ragged, &SimulateOptions::default())
+        .err()
+        .unwrap();
+    assert!(e.contains("row 1"), "{e}");
     // CSV problems: a valid file written by the CSV writer, then corrupted.
     let dir = std::env::temp_dir().join(format!("gaitpred-sim-bad-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
