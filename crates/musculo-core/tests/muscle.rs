@@ -274,11 +274,20 @@ proptest! {
         let m = HillMuscle::new(hill_for_proptest()).unwrap();
         let rigid = RigidTendonHill::from_hill(&m);
         let p = m.params().clone();
-        let lmt = p.tendon_slack_length_m + lce * p.optimal_fiber_length_m + stretch;
-        let check = |d: f64, f: f64| {
+        // Central differences straddling the parallel element's slack length, where the curve
+        // is only C1 (its curvature jumps from 0 to 2 k), are off by O(h); keep away from it.
+        prop_assume!((lce - p.curves.pee_slack).abs() > 1e-3);
+        // Rounding error of a central difference: about 1e-16 |r| / h, for residuals r of
+        // order 1e3 and steps h of order 1e-6 a few 1e-8; allowed for in `check_fd`.
+        let check_fd = |d: f64, f: f64, r0: f64, h: f64| {
             let scale = d.abs().max(f.abs()).max(1e-3);
-            assert!((d - f).abs() <= 1e-6 * scale, "dual {d} fd {f}");
+            let rounding = 1e-14 * (1.0 + r0.abs()) / h;
+            assert!(
+                (d - f).abs() <= 1e-6 * scale + rounding,
+                "dual {d} fd {f} (rounding allowance {rounding:.1e})"
+            );
         };
+        let lmt = p.tendon_slack_length_m + lce * p.optimal_fiber_length_m + stretch;
         // contraction residuals wrt each argument
         for muscle_is_rigid in [false, true] {
             let r = |x: [Dual64; 4]| if muscle_is_rigid {
@@ -291,20 +300,23 @@ proptest! {
                 let mut xd = x0.map(Dual64::from);
                 xd[i] = Dual64::from_re(x0[i]).derivative();
                 let d = r(xd).eps;
+                let r0 = r(x0.map(Dual64::from)).re;
                 let h = 1e-5 * x0[i].abs().max(0.1);
                 let f = fd(|t| { let mut x = x0.map(Dual64::from); x[i] = Dual64::from(t); r(x).re }, x0[i], h);
-                check(d, f);
+                check_fd(d, f, r0, h);
             }
         }
         // activation rate and forces
-        check(dual_derivative(|x| m.activation_rate(x, Dual64::from(u)), a),
-              fd(|x| m.activation_rate(x, u), a, 1e-6));
-        check(dual_derivative(|x| m.activation_rate(Dual64::from(a), x), u),
-              fd(|x| m.activation_rate(a, x), u, 1e-6));
-        check(dual_derivative(|x| m.force(x, Dual64::from(v), Dual64::from(lmt), Dual64::from(a)), lce),
-              fd(|x| m.force(x, v, lmt, a), lce, 1e-7));
-        check(dual_derivative(|x| rigid.force(x, Dual64::from(v), Dual64::from(lmt), Dual64::from(a)), lce),
-              fd(|x| rigid.force(x, v, lmt, a), lce, 1e-7));
+        let h = 1e-6;
+        check_fd(dual_derivative(|x| m.activation_rate(x, Dual64::from(u)), a),
+              fd(|x| m.activation_rate(x, u), a, h), m.activation_rate(a, u), h);
+        check_fd(dual_derivative(|x| m.activation_rate(Dual64::from(a), x), u),
+              fd(|x| m.activation_rate(a, x), u, h), m.activation_rate(a, u), h);
+        let h = 1e-7;
+        check_fd(dual_derivative(|x| m.force(x, Dual64::from(v), Dual64::from(lmt), Dual64::from(a)), lce),
+              fd(|x| m.force(x, v, lmt, a), lce, h), m.force(lce, v, lmt, a), h);
+        check_fd(dual_derivative(|x| rigid.force(x, Dual64::from(v), Dual64::from(lmt), Dual64::from(a)), lce),
+              fd(|x| rigid.force(x, v, lmt, a), lce, h), rigid.force(lce, v, lmt, a), h);
     }
 
     /// The contraction residual decreases with fibre velocity (damping > 0): invertible in v.
@@ -314,5 +326,41 @@ proptest! {
         let lmt = 0.5;
         let d = dual_derivative(|x| m.contraction_residual(Dual64::from(lce), x, Dual64::from(lmt), Dual64::from(a)), v);
         prop_assert!(d < 0.0);
+    }
+}
+
+/// The case proptest once found (CI, session 2): the dual derivative is right, the central
+/// difference is off by its rounding error (residual of order 1e2..1e3 N over h = 1e-5).
+#[test]
+fn dual_jacobian_regression_case_from_proptest() {
+    let m = HillMuscle::new(hill_for_proptest()).unwrap();
+    let p = m.params().clone();
+    let (lce, v, a, stretch) = (
+        1.2560526567309107,
+        -4.189582379169024,
+        0.8639036389626544,
+        0.0005,
+    );
+    let lmt = p.tendon_slack_length_m + lce * p.optimal_fiber_length_m + stretch;
+    let x0 = [lce, v, lmt, a];
+    for i in 0..4 {
+        let mut xd = x0.map(Dual64::from);
+        xd[i] = Dual64::from_re(x0[i]).derivative();
+        let d = m.contraction_residual(xd[0], xd[1], xd[2], xd[3]).eps;
+        let r = |t: f64| {
+            let mut x = x0;
+            x[i] = t;
+            m.contraction_residual(x[0], x[1], x[2], x[3])
+        };
+        // Richardson-extrapolated central differences (fourth order) with a larger step
+        // are accurate to about 1e-9 relative here.
+        let h = 1e-3 * x0[i].abs().max(0.1);
+        let d1 = (r(x0[i] + h) - r(x0[i] - h)) / (2.0 * h);
+        let d2 = (r(x0[i] + h / 2.0) - r(x0[i] - h / 2.0)) / h;
+        let f = (4.0 * d2 - d1) / 3.0;
+        assert!(
+            (d - f).abs() <= 1e-7 * d.abs().max(f.abs()).max(1e-3),
+            "argument {i}: dual {d} vs Richardson {f}"
+        );
     }
 }
