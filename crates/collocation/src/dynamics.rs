@@ -35,7 +35,7 @@ pub trait Dynamics {
     fn parameter_bounds(&self) -> Bounds {
         Bounds::unbounded(self.n_parameters())
     }
-    /// Names of the residual rows (default: "residual of <state name>").
+    /// Names of the residual rows (default: "residual of `<state name>`").
     fn residual_names(&self) -> Vec<String> {
         self.state_names()
             .iter()

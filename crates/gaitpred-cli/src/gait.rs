@@ -149,8 +149,10 @@ impl<M: Muscle, P: MusclePath, C: ContactModel> Dynamics for GaitModel<M, P, C> 
         Some(s)
     }
     /// The mechanical block (`q`, `v`, `v'`, without the vanishing `v'`-`v'` and `v'`-`v`
-    /// pairs), then per muscle the 6 x 6 triangle of [`muscle_inputs`], then per activation
-    /// row the 3 x 3 triangle of [`activation_inputs`]; entries repeat across blocks and sum.
+    /// pairs), then per muscle the 6 x 6 triangle of its inputs (fibre length, its rate,
+    /// activation, the three leg angles), then per activation
+    /// row the 3 x 3 triangle of activation, its rate and excitation; entries repeat across
+    /// blocks and sum.
     fn hessian_sparsity(&self) -> Option<Vec<(usize, usize)>> {
         let mut s = Vec::new();
         for (a, b) in MECH_PAIRS {

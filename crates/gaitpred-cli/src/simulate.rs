@@ -1,6 +1,6 @@
 //! Forward simulation of a prediction (paper section 3.3): the model is driven by the predicted
 //! excitations, open loop or with joint-angle feedback, integrated by BDF2
-//! ([`collocation::integrate`]); see docs/simulation.md.
+//! ([`collocation::integrate()`]); see docs/simulation.md.
 
 use crate::model::{GaitModel, N_MUSCLES, N_STATES, QD};
 use crate::results::{derive, interp, write_atomic, Derived, FullCycle, Trajectory};
