@@ -186,11 +186,18 @@ pub trait Transcription {
     fn name(&self) -> &'static str;
     /// Order of accuracy of the defects (1 or 2).
     fn order(&self) -> usize;
-    /// Whether the defect of interval `k` depends on `u_{k-1}`.
-    fn uses_previous_control(&self) -> bool;
     /// Running-cost quadrature weights of nodes `0..=N`, in units of `h`.
     fn quadrature_weights(&self, n_intervals: usize) -> Vec<f64>;
-    /// Defect rows (length `n_states`) of one interval.
+    /// Where the defect evaluates the residual, as coefficients `[a, b, c, d]`:
+    /// `x = a x_k + b x_{k-1}`, `u = c u_k + d u_{k-1}`, always with `xdot = (x_k - x_{k-1})/h`
+    /// and the parameters `p`. The defect, the Jacobian pattern and the exact Hessian's chain
+    /// rule all follow from it.
+    fn stencil(&self) -> [f64; 4];
+    /// Whether the defect of interval `k` depends on `u_{k-1}` (`d != 0`).
+    fn uses_previous_control(&self) -> bool {
+        self.stencil()[3] != 0.0
+    }
+    /// Defect rows (length `n_states`) of one interval: the residual at the stencil's point.
     #[allow(clippy::too_many_arguments)]
     fn defect<M: Dynamics, D: DualNum<Primitive = f64> + Copy>(
         &self,
@@ -202,15 +209,94 @@ pub trait Transcription {
         p: &[D],
         h: D,
         out: &mut [D],
-    );
-    /// Which of `[x_prev, u_prev, x, u, p]` (as block indices 0..5) a residual column of
-    /// `[x | xdot | u | p]` (block 0..4) influences.
-    fn column_blocks(&self, residual_block: usize) -> &'static [usize];
-    /// Where [`Transcription::defect`] evaluates the residual, as coefficients `[a, b, c, d]`:
-    /// `x = a x_k + b x_{k-1}`, `u = c u_k + d u_{k-1}`, always with `xdot = (x_k - x_{k-1})/h`
-    /// and the parameters `p`. The exact Hessian applies the chain rule through this map, so it
-    /// must match `defect` (the derivative tests check that it does).
-    fn stencil(&self) -> [f64; 4];
+    ) {
+        let (xs, xdot, us) = stencil_point(self.stencil(), x_prev, u_prev, x, u, h);
+        model.residual(&xs, &xdot, &us, p, out);
+    }
+}
+
+/// `a y + b y_prev`, without arithmetic where a coefficient is 0 or 1.
+fn combine<D: DualNum<Primitive = f64> + Copy>(a: f64, y: &[D], b: f64, y_prev: &[D]) -> Vec<D> {
+    if b == 0.0 {
+        if a == 1.0 {
+            y.to_vec()
+        } else {
+            y.iter().map(|v| *v * a).collect()
+        }
+    } else {
+        y.iter().zip(y_prev).map(|(v, w)| *v * a + *w * b).collect()
+    }
+}
+
+/// The model's inputs `(x, xdot, u)` on an interval under `stencil` (see
+/// [`Transcription::stencil`]).
+fn stencil_point<D: DualNum<Primitive = f64> + Copy>(
+    stencil: [f64; 4],
+    x_prev: &[D],
+    u_prev: &[D],
+    x: &[D],
+    u: &[D],
+    h: D,
+) -> (Vec<D>, Vec<D>, Vec<D>) {
+    let [a, b, c, d] = stencil;
+    let hinv = h.recip();
+    let xdot = x
+        .iter()
+        .zip(x_prev)
+        .map(|(v, w)| (*v - *w) * hinv)
+        .collect();
+    (combine(a, x, b, x_prev), xdot, combine(c, u, d, u_prev))
+}
+
+/// Which local inputs of an interval element the model input `z[a]`, `z = [x | xdot | u | p]`,
+/// is made of under the stencil, with coefficients `dz_a/dw`: `x` and `u` from the current and
+/// previous node (coefficients of the stencil), `xdot` from both states (`+-1/h`) and the
+/// duration (`-xdot_a/T`), `p` from itself. Serves the Jacobian pattern, the Hessian pattern
+/// and the Hessian's chain rule.
+struct StencilMap {
+    stencil: [f64; 4],
+    /// Local offsets of `[x_prev, u_prev, x, u, p]` (`usize::MAX` if absent).
+    blk: [usize; 5],
+    t_local: usize,
+    n: usize,
+    m: usize,
+}
+
+impl StencilMap {
+    /// Up to three `(local index, coefficient)`; for the pattern alone pass `hinv = 1` and a
+    /// nonzero `dxdot_dt`.
+    fn columns(&self, a: usize, hinv: f64, dxdot_dt: f64) -> ([(usize, f64); 3], usize) {
+        let (n, m, b) = (self.n, self.m, &self.blk);
+        let [sa, sb, sc, sd] = self.stencil;
+        let mut v = [(0, 0.0); 3];
+        let mut c = 0;
+        let mut push = |i: usize, f: f64| {
+            v[c] = (i, f);
+            c += 1;
+        };
+        if a < n {
+            if sa != 0.0 {
+                push(b[2] + a, sa);
+            }
+            if sb != 0.0 {
+                push(b[0] + a, sb);
+            }
+        } else if a < 2 * n {
+            push(b[2] + a - n, hinv);
+            push(b[0] + a - n, -hinv);
+            push(self.t_local, dxdot_dt);
+        } else if a < 2 * n + m {
+            if sc != 0.0 {
+                push(b[3] + a - 2 * n, sc);
+            }
+            if sd != 0.0 && b[1] != usize::MAX {
+                push(b[1] + a - 2 * n, sd);
+            }
+        } else {
+            push(b[4] + a - 2 * n - m, 1.0);
+        }
+        (v, c)
+    }
 }
 
 /// Backward Euler: `f(x_k, (x_k - x_{k-1})/h, u_k, p) = 0` for `k = 1..N` (van den Bogert et al.
@@ -226,38 +312,8 @@ impl Transcription for BackwardEuler {
     fn order(&self) -> usize {
         1
     }
-    fn uses_previous_control(&self) -> bool {
-        false
-    }
     fn quadrature_weights(&self, n: usize) -> Vec<f64> {
         (0..=n).map(|k| if k == 0 { 0.0 } else { 1.0 }).collect()
-    }
-    fn defect<M: Dynamics, D: DualNum<Primitive = f64> + Copy>(
-        &self,
-        model: &M,
-        x_prev: &[D],
-        _u_prev: &[D],
-        x: &[D],
-        u: &[D],
-        p: &[D],
-        h: D,
-        out: &mut [D],
-    ) {
-        let hinv = h.recip();
-        let xdot: Vec<D> = x
-            .iter()
-            .zip(x_prev)
-            .map(|(a, b)| (*a - *b) * hinv)
-            .collect();
-        model.residual(x, &xdot, u, p, out);
-    }
-    fn column_blocks(&self, b: usize) -> &'static [usize] {
-        match b {
-            0 => &[2],
-            1 => &[0, 2],
-            2 => &[3],
-            _ => &[4],
-        }
     }
     fn stencil(&self) -> [f64; 4] {
         [1.0, 0.0, 1.0, 0.0]
@@ -280,41 +336,10 @@ impl Transcription for Midpoint {
     fn order(&self) -> usize {
         2
     }
-    fn uses_previous_control(&self) -> bool {
-        true
-    }
     fn quadrature_weights(&self, n: usize) -> Vec<f64> {
         (0..=n)
             .map(|k| if k == 0 || k == n { 0.5 } else { 1.0 })
             .collect()
-    }
-    fn defect<M: Dynamics, D: DualNum<Primitive = f64> + Copy>(
-        &self,
-        model: &M,
-        x_prev: &[D],
-        u_prev: &[D],
-        x: &[D],
-        u: &[D],
-        p: &[D],
-        h: D,
-        out: &mut [D],
-    ) {
-        let hinv = h.recip();
-        let xdot: Vec<D> = x
-            .iter()
-            .zip(x_prev)
-            .map(|(a, b)| (*a - *b) * hinv)
-            .collect();
-        let xm: Vec<D> = x.iter().zip(x_prev).map(|(a, b)| (*a + *b) * 0.5).collect();
-        let um: Vec<D> = u.iter().zip(u_prev).map(|(a, b)| (*a + *b) * 0.5).collect();
-        model.residual(&xm, &xdot, &um, p, out);
-    }
-    fn column_blocks(&self, b: usize) -> &'static [usize] {
-        match b {
-            0 | 1 => &[0, 2],
-            2 => &[1, 3],
-            _ => &[4],
-        }
     }
     fn stencil(&self) -> [f64; 4] {
         [0.5, 0.5, 0.5, 0.5]
@@ -1007,6 +1032,13 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
             vars.extend(pi..pi + np);
             let t_local = vars.len();
             vars.push(ti);
+            let smap = StencilMap {
+                stencil,
+                blk,
+                t_local,
+                n,
+                m,
+            };
             let mut rows = Vec::new();
             let mut jac = Vec::new();
             let row0 = cbounds.lower.len();
@@ -1014,22 +1046,9 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
             if k >= 1 {
                 let mut entries = std::collections::BTreeSet::new();
                 for &(r, c) in &res_sp {
-                    let (b, off) = if c < n {
-                        (0, c)
-                    } else if c < 2 * n {
-                        (1, c - n)
-                    } else if c < 2 * n + m {
-                        (2, c - 2 * n)
-                    } else {
-                        (3, c - 2 * n - m)
-                    };
-                    for &target in ocp.scheme.column_blocks(b) {
-                        if blk[target] != usize::MAX {
-                            entries.insert((r, blk[target] + off));
-                        }
-                    }
-                    if b == 1 {
-                        entries.insert((r, t_local));
+                    let (cols, nc) = smap.columns(c, 1.0, 1.0);
+                    for &(lc, _) in &cols[..nc] {
+                        entries.insert((r, lc));
                     }
                 }
                 for (r, lc) in entries {
@@ -1091,32 +1110,11 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
             let mut hs = std::collections::BTreeSet::new();
             let mut defect_state_jac = Vec::new();
             if k >= 1 {
-                let jp = |a: usize| -> Vec<usize> {
-                    let mut v = Vec::new();
-                    if a < n {
-                        if stencil[0] != 0.0 {
-                            v.push(blk[2] + a);
-                        }
-                        if stencil[1] != 0.0 {
-                            v.push(blk[0] + a);
-                        }
-                    } else if a < 2 * n {
-                        v.extend([blk[2] + a - n, blk[0] + a - n, t_local]);
-                    } else if a < 2 * n + m {
-                        if stencil[2] != 0.0 {
-                            v.push(blk[3] + a - 2 * n);
-                        }
-                        if stencil[3] != 0.0 && blk[1] != usize::MAX {
-                            v.push(blk[1] + a - 2 * n);
-                        }
-                    } else {
-                        v.push(blk[4] + a - 2 * n - m);
-                    }
-                    v
-                };
                 let mut scatter = |a: usize, b: usize| {
-                    for &al in &jp(a) {
-                        for &be in &jp(b) {
+                    let ((ca, na), (cb, nb)) =
+                        (smap.columns(a, 1.0, 1.0), smap.columns(b, 1.0, 1.0));
+                    for &(al, _) in &ca[..na] {
+                        for &(be, _) in &cb[..nb] {
                             hs.insert((al.max(be), al.min(be)));
                         }
                     }
@@ -1588,7 +1586,7 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
         let (n, m, np) = (self.n, self.m, self.np);
         let nz = 2 * n + m + np;
         let nn = self.ocp.n_intervals as f64;
-        let [sa, sb, sc, sd] = self.stencil;
+
         let mut hz = vec![0.0; self.model_pattern.len()];
         let mut dense_z = vec![0.0; nz * nz];
         let mut pos = 0;
@@ -1618,7 +1616,8 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
                     let t = xl[e.t_local];
                     let hstep = t / nn;
                     let mu = &w[0..n];
-                    // Model point z.
+                    // Model point z by the stencil (as `stencil_point`, in f64).
+                    let [sa, sb, sc, sd] = self.stencil;
                     let mut z = vec![0.0; nz];
                     for i in 0..n {
                         let (xc, xp) = (xl[b[2] + i], xl[b[0] + i]);
@@ -1641,33 +1640,16 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
                         hc.hz[ei] = hz.clone();
                     }
                     // Chain rule: columns of J = dz/dw.
-                    let jc = |a: usize| -> ([(usize, f64); 3], usize) {
-                        let mut v = [(0, 0.0); 3];
-                        let mut c = 0;
-                        let mut push = |i: usize, f: f64| {
-                            if f != 0.0 {
-                                v[c] = (i, f);
-                                c += 1;
-                            }
-                        };
-                        if a < n {
-                            push(b[2] + a, sa);
-                            push(b[0] + a, sb);
-                        } else if a < 2 * n {
-                            let i = a - n;
-                            push(b[2] + i, 1.0 / hstep);
-                            push(b[0] + i, -1.0 / hstep);
-                            push(e.t_local, -z[a] / t);
-                        } else if a < 2 * n + m {
-                            let i = a - 2 * n;
-                            push(b[3] + i, sc);
-                            if b[1] != usize::MAX {
-                                push(b[1] + i, sd);
-                            }
-                        } else {
-                            push(b[4] + a - 2 * n - m, 1.0);
-                        }
-                        (v, c)
+                    let smap = StencilMap {
+                        stencil: self.stencil,
+                        blk: b,
+                        t_local: e.t_local,
+                        n,
+                        m,
+                    };
+                    let jc = |a: usize| {
+                        let dxdot_dt = if a >= n && a < 2 * n { -z[a] / t } else { 0.0 };
+                        smap.columns(a, 1.0 / hstep, dxdot_dt)
                     };
                     let mut add = |ra: usize, rb: usize, val: f64| {
                         if val == 0.0 {
