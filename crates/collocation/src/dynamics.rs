@@ -71,7 +71,9 @@ pub trait Dynamics {
     /// ideally the model's natural terms (e.g. the skeleton, each muscle). Used by the
     /// convexified Hessian ([`crate::Ocp::with_convexified_hessian`]): each pattern entry is
     /// assigned to the first block holding both its indices and each block is made positive
-    /// semidefinite on its own. `None` (default): one block over all variables of the pattern.
+    /// semidefinite on its own. `None` (default): the column sets of the residual rows if the
+    /// pattern is derived from [`Dynamics::sparsity`], else one block over all variables of the
+    /// pattern.
     fn hessian_blocks(&self) -> Option<Vec<Vec<usize>>> {
         None
     }

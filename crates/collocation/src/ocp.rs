@@ -891,7 +891,23 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
         let stencil = ocp.scheme.stencil();
         let nz = 2 * n + m + np;
         // Hessian pattern of mu^T f(z).
-        let model_pattern: Vec<(usize, usize)> = match model.hessian_sparsity() {
+        // The columns each residual row depends on (distinct sets): the Hessian of `mu^T f` is
+        // the sum over rows of dense terms over these sets.
+        let row_sets: Vec<Vec<usize>> = {
+            let mut by_row = vec![std::collections::BTreeSet::new(); n];
+            for &(r, c) in &res_sp {
+                by_row[r].insert(c);
+            }
+            let distinct: std::collections::BTreeSet<Vec<usize>> = by_row
+                .into_iter()
+                .filter(|c| !c.is_empty())
+                .map(|c| c.into_iter().collect())
+                .collect();
+            distinct.into_iter().collect()
+        };
+        let given_pattern = model.hessian_sparsity();
+        let derived = given_pattern.is_none();
+        let model_pattern: Vec<(usize, usize)> = match given_pattern {
             Some(h) => {
                 for &(r, c) in &h {
                     if r >= nz || c >= nz {
@@ -904,17 +920,11 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
                 h.into_iter().map(|(r, c)| (r.max(c), r.min(c))).collect()
             }
             None => {
-                let mut by_row = vec![Vec::new(); n];
-                for &(r, c) in &res_sp {
-                    by_row[r].push(c);
-                }
                 let mut set = std::collections::BTreeSet::new();
-                for cols in &by_row {
-                    for &a in cols {
-                        for &b in cols {
-                            if a >= b {
-                                set.insert((a, b));
-                            }
+                for cols in &row_sets {
+                    for (i, &a) in cols.iter().enumerate() {
+                        for &b in &cols[..=i] {
+                            set.insert((a, b));
                         }
                     }
                 }
@@ -923,8 +933,12 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
         };
         let mut seen = std::collections::HashSet::new();
         let model_first: Vec<bool> = model_pattern.iter().map(|e| seen.insert(*e)).collect();
+        // Blocks of the convexified Hessian: the model's, else the rows' column sets when the
+        // pattern is derived from them (so that the blocks add no entries to the pattern),
+        // else one block over every variable of the given pattern.
         let blocks: Vec<Vec<usize>> = match model.hessian_blocks() {
             Some(b) => b,
+            None if derived => row_sets,
             None => {
                 let set: std::collections::BTreeSet<usize> =
                     model_pattern.iter().flat_map(|&(a, b)| [a, b]).collect();
