@@ -135,6 +135,15 @@ pub struct Reference<'a> {
     tr: &'a Trajectory,
     period: f64,
     speed: f64,
+    /// The states column by column (for interpolation at every integration step).
+    columns: Vec<Vec<f64>>,
+}
+
+/// The columns of a table of rows.
+fn columns(rows: &[Vec<f64>], width: usize) -> Vec<Vec<f64>> {
+    (0..width)
+        .map(|i| rows.iter().map(|r| r[i]).collect())
+        .collect()
 }
 
 impl<'a> Reference<'a> {
@@ -163,7 +172,12 @@ impl<'a> Reference<'a> {
             return Err("reference: zero duration".into());
         }
         let speed = (tr.states[n - 1][0] - tr.states[0][0]) / period;
-        Ok(Self { tr, period, speed })
+        Ok(Self {
+            tr,
+            period,
+            speed,
+            columns: columns(&tr.states, N_STATES),
+        })
     }
     /// Cycle duration (s).
     pub fn period(&self) -> f64 {
@@ -177,11 +191,11 @@ impl<'a> Reference<'a> {
     /// Reference state at time `t` (linear interpolation, periodic, hip moved on by v T per cycle).
     pub fn state(&self, t: f64) -> Vec<f64> {
         let (tau, c) = self.phase(t);
-        let mut x: Vec<f64> = (0..N_STATES)
-            .map(|i| {
-                let y: Vec<f64> = self.tr.states.iter().map(|s| s[i]).collect();
-                interp(&self.tr.times, &y, self.tr.times[0] + tau)
-            })
+        let t0 = self.tr.times[0] + tau;
+        let mut x: Vec<f64> = self
+            .columns
+            .iter()
+            .map(|y| interp(&self.tr.times, y, t0))
             .collect();
         x[0] += c as f64 * self.speed * self.period;
         x
@@ -553,20 +567,16 @@ pub fn first_cycle_at_nodes(sim: &Simulation, tr: &Trajectory) -> FullCycle {
         .copied()
         .filter(|&t| t <= t_last + 1e-12)
         .collect();
-    let col = |rows: &Vec<Vec<f64>>, i: usize, t: f64| {
-        let y: Vec<f64> = rows.iter().map(|s| s[i]).collect();
-        interp(&run.times, &y, t)
+    let sample = |cols: &[Vec<f64>]| -> Vec<Vec<f64>> {
+        times
+            .iter()
+            .map(|&t| cols.iter().map(|y| interp(&run.times, y, t)).collect())
+            .collect()
     };
     FullCycle {
         duration_s: run.duration_s,
-        states: times
-            .iter()
-            .map(|&t| (0..N_STATES).map(|i| col(&run.states, i, t)).collect())
-            .collect(),
-        controls: times
-            .iter()
-            .map(|&t| (0..N_MUSCLES).map(|i| col(&run.controls, i, t)).collect())
-            .collect(),
+        states: sample(&columns(&run.states, N_STATES)),
+        controls: sample(&columns(&run.controls, N_MUSCLES)),
         times,
         speed_m_s: run.speed_m_s,
         rotated_by: 0,
