@@ -10,7 +10,9 @@ use num_dual::DualNum;
 pub use crate::nlp::Bounds;
 
 /// Implicit dynamics `f(x, xdot, u, p) = 0` with `n_states` residual rows.
-pub trait Dynamics {
+///
+/// `Sync` because the transcription evaluates the nodes on several threads.
+pub trait Dynamics: Sync {
     /// Number of states.
     fn n_states(&self) -> usize;
     /// Number of controls.
@@ -69,7 +71,7 @@ pub trait Dynamics {
     }
     /// Index sets of `z` whose dense blocks together cover [`Dynamics::hessian_sparsity`],
     /// ideally the model's natural terms (e.g. the skeleton, each muscle). Used by the
-    /// convexified Hessian ([`crate::Ocp::with_convexified_hessian`]): each pattern entry is
+    /// convexified Hessian ([`crate::HessianMode::Convexified`]): each pattern entry is
     /// assigned to the first block holding both its indices and each block is made positive
     /// semidefinite on its own. `None` (default): the column sets of the residual rows if the
     /// pattern is derived from [`Dynamics::sparsity`], else one block over all variables of the
@@ -162,7 +164,7 @@ impl<T: Dynamics> Dynamics for &T {
 }
 
 /// Explicit dynamics `xdot = g(x, u, p)`; wrap in [`Explicit`] to use it as [`Dynamics`].
-pub trait ExplicitDynamics {
+pub trait ExplicitDynamics: Sync {
     /// Number of states.
     fn n_states(&self) -> usize;
     /// Number of controls.

@@ -150,14 +150,12 @@ pub enum SolveStatus {
     /// The acceptable tolerances were met for `acceptable_iter` consecutive iterations (or at the
     /// end), but not the strict ones.
     Acceptable,
-    /// The objective and the constraint violation stopped changing (relative change below
-    /// `stall_relative_change` over `stall_iterations` iterations, violation within the
-    /// acceptable tolerance) at the smallest barrier parameter, without meeting the acceptable
-    /// optimality tolerance: the precision the problem's conditioning allows. Counted as a
-    /// success.
-    Stalled,
     /// The iteration limit was reached.
     MaxIterations,
+    /// The wall-clock limit (`IpmSettings::time_limit_s`) was reached.
+    TimeLimit,
+    /// The observer asked the solver to stop ([`Observer::stop_requested`]).
+    Interrupted,
     /// The constraint violation stalled at a nonzero local minimum: the problem is (locally)
     /// infeasible.
     LocallyInfeasible,
@@ -169,12 +167,9 @@ pub enum SolveStatus {
 }
 
 impl SolveStatus {
-    /// `Converged`, `Acceptable` or `Stalled`.
+    /// `Converged` or `Acceptable`.
     pub fn is_success(&self) -> bool {
-        matches!(
-            self,
-            SolveStatus::Converged | SolveStatus::Acceptable | SolveStatus::Stalled
-        )
+        matches!(self, SolveStatus::Converged | SolveStatus::Acceptable)
     }
 }
 
@@ -256,6 +251,10 @@ pub struct NlpSolution {
     pub dual_infeasibility: f64,
     /// Scaled complementarity at `x`.
     pub complementarity: f64,
+    /// Constraint rows found linearly dependent on others during the solve (the KKT matrix was
+    /// singular and needed a constraint-block regularisation), most involved first; empty when
+    /// the Jacobian kept full rank.
+    pub dependent_constraints: Vec<usize>,
     /// One record per iteration.
     pub history: Vec<IterationRecord>,
     /// Time split.
@@ -268,6 +267,11 @@ pub trait Observer {
     fn on_iteration(&mut self, _record: &IterationRecord) {}
     /// Called once when the solve ends.
     fn on_finish(&mut self, _solution: &NlpSolution) {}
+    /// Polled once per iteration; `true` ends the solve with [`SolveStatus::Interrupted`] and
+    /// its best iterate (e.g. after a Ctrl-C). Default `false`.
+    fn stop_requested(&mut self) -> bool {
+        false
+    }
 }
 
 /// An observer that ignores everything.

@@ -378,7 +378,9 @@ fn periodic_shift_and_swap() {
     let names = nlp.constraint_names();
     assert!(names.iter().any(|s| s == "periodicity: y1"), "{names:?}");
     assert!(names.iter().any(|s| s == "dynamics node 7: d/dt y2"));
-    let sol = ocp.solve(&ipm(HessianMode::Auto), &mut NoObserver).unwrap();
+    let sol = ocp
+        .solve(&ipm(HessianMode::Exact), &mut NoObserver)
+        .unwrap();
     assert_eq!(sol.status, SolveStatus::Converged);
     assert!(
         (sol.objective - (speed - 1.0).powi(2)).abs() < 1e-6,

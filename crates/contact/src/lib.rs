@@ -97,7 +97,7 @@ fn non_negative(field: &'static str, value: f64) -> Result<(), ContactError> {
 }
 
 /// Contact between one foot and the ground, as forces at body-fixed points.
-pub trait ContactModel {
+pub trait ContactModel: Send + Sync {
     /// Name, e.g. `"sole-10"`.
     fn name(&self) -> &str;
     /// Contact points in the foot frame (m).

@@ -16,6 +16,26 @@ struct Cli {
     command: Command,
 }
 
+/// `--hessian` values.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum HessianArg {
+    Exact,
+    Fallback,
+    Convexified,
+    Bfgs,
+}
+
+impl HessianArg {
+    fn mode(self) -> collocation::HessianMode {
+        match self {
+            HessianArg::Exact => collocation::HessianMode::Exact,
+            HessianArg::Fallback => collocation::HessianMode::ExactConvexifiedFallback,
+            HessianArg::Convexified => collocation::HessianMode::Convexified,
+            HessianArg::Bfgs => collocation::HessianMode::PartitionedBfgs,
+        }
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Print the built-in model: segments (mass, length, CM, inertia), total mass, the 16 muscles
@@ -63,10 +83,11 @@ enum Command {
         /// Iteration limit per solve stage (coarse start and full problem).
         #[arg(long, default_value_t = 3000)]
         max_iter: usize,
-        /// Use the exact Hessian (with the convexified one only where the exact one has the
-        /// wrong inertia) instead of the convexified Hessian throughout.
-        #[arg(long)]
-        exact_hessian: bool,
+        /// Second derivatives: `exact` (shifted where its inertia is wrong), `fallback` (exact,
+        /// convexified where it would need a large shift; the default), `convexified`
+        /// (throughout), `bfgs` (partitioned quasi-Newton). See docs/collocation.md.
+        #[arg(long, value_enum, default_value_t = HessianArg::Fallback)]
+        hessian: HessianArg,
         /// Intervals of the coarse first solve from the built-in guess (0: none).
         #[arg(long, default_value_t = 24)]
         coarse_nodes: usize,
@@ -169,7 +190,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             max_iter,
             no_figures,
             quiet,
-            exact_hessian,
+            hessian,
             coarse_nodes,
             perturb_seed,
         } => {
@@ -182,7 +203,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                 tolerance: tol,
                 constraint_tolerance: constr_tol,
                 max_iterations: max_iter,
-                convexify: !exact_hessian,
+                hessian: hessian.mode(),
                 coarse_nodes,
                 guess_seed: perturb_seed,
                 ..PredictOptions::default()

@@ -69,7 +69,7 @@ pub struct PredictOptions {
     pub max_iterations: usize,
     /// Bounds of the full cycle duration (s). Default 0.4 .. 4.
     pub duration_bounds_s: (f64, f64),
-    /// Second derivatives for the solver. Default exact.
+    /// Second derivatives for the solver. Default [`HessianMode::ExactConvexifiedFallback`].
     pub hessian: HessianMode,
     /// Factor on the objective inside the solver (the reported objective is Eq. 35 itself).
     /// Eq. 35 is of order 1e-2 while the dynamics rows are of order 1..1e3; scaling it up keeps
@@ -85,11 +85,8 @@ pub struct PredictOptions {
     /// Add the [`PhaseAnchor`] (legs crossing at the start). Default false: in our runs the
     /// unanchored problem converged at least as well (docs/prediction.md).
     pub anchor_phase: bool,
-    /// Always use the convexified Hessian (`Ocp::with_convexified_hessian`) instead of the
-    /// exact one. Default true: from the built-in guess it is far more robust on the gait
-    /// problem (docs/prediction.md); false uses the exact Hessian and falls back to the
-    /// convexified one only in iterations where the exact one has the wrong inertia.
-    pub convexify: bool,
+    /// Lower bound of the excitations (default 0, paper Eq. 32).
+    pub min_excitation: f64,
 }
 
 impl Default for PredictOptions {
@@ -103,13 +100,13 @@ impl Default for PredictOptions {
             constraint_tolerance: 1e-3,
             max_iterations: 3000,
             duration_bounds_s: (0.4, 4.0),
-            hessian: HessianMode::Exact,
-            convexify: true,
+            hessian: HessianMode::ExactConvexifiedFallback,
             objective_scale: 1000.0,
             anchor_phase: false,
             coarse_nodes: 24,
             guess_seed: None,
             mu_init: 0.01,
+            min_excitation: 0.0,
         }
     }
 }
@@ -543,9 +540,17 @@ pub fn build_ocp<'a, M: Muscle, P: MusclePath, C: ContactModel>(
         })
         .add_running_cost(opts.objective_scale, Effort::new(model, opts.exponent))
         .with_time_averaged_running_cost(true)
-        .with_convexified_hessian(opts.convexify)
         .add_linear_endpoint_constraint(symmetry_constraint(opts.speed_m_s))
         .with_guess(guess);
+    let ocp = if opts.min_excitation > 0.0 {
+        ocp.with_control_bounds(collocation::Bounds::uniform(
+            N_MUSCLES,
+            opts.min_excitation,
+            1.0,
+        ))
+    } else {
+        ocp
+    };
     Ok(if opts.anchor_phase {
         ocp.add_endpoint_constraint(PhaseAnchor)
     } else {
@@ -563,7 +568,6 @@ pub fn solver(opts: &PredictOptions) -> Result<InteriorPoint, PredictError> {
         max_iter: opts.max_iterations,
         hessian: opts.hessian,
         mu_init: opts.mu_init,
-        stall_iterations: 30,
         ..IpmSettings::default()
     })?)
 }
@@ -635,7 +639,7 @@ pub fn solve_half_cycle<M: Muscle, P: MusclePath, C: ContactModel>(
 pub fn status_word(s: &SolveStatus) -> &'static str {
     match s {
         SolveStatus::Converged => "converged",
-        SolveStatus::Acceptable | SolveStatus::Stalled => "acceptable",
+        SolveStatus::Acceptable => "acceptable",
         _ => "failed",
     }
 }

@@ -470,9 +470,6 @@ pub fn status_detail(s: &SolveStatus) -> String {
         SolveStatus::Acceptable => {
             "stopped at the acceptable tolerances (10x the requested ones)".into()
         }
-        SolveStatus::Stalled => "objective and constraint violation stopped changing at the \
-             smallest barrier parameter (the precision the conditioning allows)"
-            .into(),
         SolveStatus::MaxIterations => {
             "iteration limit reached; the best iterate is reported".into()
         }
@@ -481,6 +478,8 @@ pub fn status_detail(s: &SolveStatus) -> String {
              (locally infeasible); the best iterate is reported"
                 .into()
         }
+        SolveStatus::TimeLimit => "time limit reached; the best iterate is reported".into(),
+        SolveStatus::Interrupted => "interrupted; the best iterate is reported".into(),
         SolveStatus::NumericalFailure { reason } => format!("numerical failure: {reason}"),
     }
 }

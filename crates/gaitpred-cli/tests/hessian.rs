@@ -132,8 +132,6 @@ fn transcribed_gait_hessian_matches_finite_differences() {
     let opts = PredictOptions {
         nodes: 4,
         gravity_m_s2: 9.81,
-        // the exact Hessian (the default is the convexified one)
-        convexify: false,
         ..PredictOptions::default()
     };
     let ocp = build_ocp(&model, &opts, None).unwrap();

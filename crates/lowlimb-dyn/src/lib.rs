@@ -110,7 +110,7 @@ pub const MARS_GRAVITY: f64 = 3.71;
 /// motion are provided from them (paper Eq. 9-17): `D = sum_b m_b J_b^T J_b + I_b a_b^T a_b`,
 /// `C q' + G = sum_b J_b^T m_b (J_b' q' + g e_y)` with `J_b` the CM Jacobian and `a_b` the
 /// angle row of body `b`.
-pub trait Skeleton {
+pub trait Skeleton: Send + Sync {
     /// Number of generalised coordinates.
     fn n_dof(&self) -> usize;
     /// Names of the generalised coordinates.

@@ -66,7 +66,7 @@ impl<T: DualNum<Primitive = f64> + Copy> Scalar for T {}
 /// A model composing muscles with a skeleton (see the `gaitpred` crate) computes `lmt` from the
 /// joint angles with a [`MusclePath`] and applies [`Muscle::force`] times the moment arms as joint
 /// moments.
-pub trait Muscle {
+pub trait Muscle: Send + Sync {
     /// Name, e.g. `"vasti"`.
     fn name(&self) -> &str;
     /// Maximal isometric force `F_max` (N).

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 ///
 /// Angles are the leg's clinical joint angles in radians, in the order the model documents
 /// (for the built-in leg: hip flexion +, knee flexion +, ankle dorsiflexion +).
-pub trait MusclePath {
+pub trait MusclePath: Send + Sync {
     /// How many joint angles the path reads.
     fn n_angles(&self) -> usize;
     /// Muscle-tendon length `L_mt` (m).

@@ -1,0 +1,888 @@
+//! The main loop of the interior-point method (WB Algorithm A) and its steps.
+
+use std::time::Instant;
+
+use crate::error::CollocationError;
+use crate::nlp::{IterationRecord, Nlp, NlpSolution, Observer, SolveStatus};
+
+use super::filter::{Acceptance, Filter, Reference};
+use super::hessian::Hessian;
+use super::linsys::{Assembly, LinearSystem};
+use super::problem::{inf_norm, Point, Scaled};
+use super::{HessianMode, IpmSettings};
+
+// Constants of WB Sections 2 and 3.
+const KAPPA_EPS: f64 = 10.0; // WB Eq. 7, kappa_epsilon
+const TAU_MIN: f64 = 0.99; // WB Eq. 8
+const S_MAX: f64 = 100.0; // WB Eq. 5
+const KAPPA_SIGMA: f64 = 1e10; // WB Eq. 16
+const KAPPA_SOC: f64 = 0.99; // WB Section 2.4
+const DELTA_W0: f64 = 1e-4; // WB Algorithm IC, delta_w^0
+const DELTA_W_MIN: f64 = 1e-20; // WB Algorithm IC
+const DELTA_W_MAX: f64 = 1e40; // WB Algorithm IC
+const KAPPA_W_MINUS: f64 = 1.0 / 3.0; // WB Algorithm IC
+const KAPPA_W_PLUS: f64 = 8.0; // WB Algorithm IC
+const KAPPA_W_PLUS_BAR: f64 = 100.0; // WB Algorithm IC
+pub(super) const DELTA_C_BAR: f64 = 1e-8; // WB Algorithm IC, delta_c = delta_c_bar mu^kappa_c
+pub(super) const KAPPA_C: f64 = 0.25; // WB Algorithm IC
+const LAMBDA_MAX: f64 = 1e3; // WB Section 3.6, Eq. 36
+/// A residual ratio above this means the matrix is singular (IPOPT `residual_ratio_singular`).
+const RESIDUAL_RATIO_SINGULAR: f64 = 1e-5;
+/// Iterations in a row that needed `delta_c` before the Jacobian is treated as structurally
+/// rank deficient and `delta_c` is always applied (IPOPT `degen_iters_max`).
+const DEGENERATE_ITERATIONS: usize = 3;
+
+/// Primal and dual variables of an iteration.
+pub(super) struct Iterate {
+    pub p: Point,
+    pub lam: Vec<f64>,
+    pub zl: Vec<f64>,
+    pub zu: Vec<f64>,
+}
+
+/// A search direction and how its matrix was obtained.
+pub(super) struct Step {
+    pub dw: Vec<f64>,
+    pub dl: Vec<f64>,
+    pub delta_w: f64,
+    pub convexified: bool,
+}
+
+/// Optimality measures of an iterate (WB Eq. 5-6).
+pub(super) struct Errors {
+    pub dual_inf: f64,
+    pub prim_scaled: f64,
+    pub prim_orig: f64,
+    pub compl0: f64,
+    pub s_d: f64,
+    pub s_c: f64,
+    pub e0: f64,
+}
+
+/// What the last step was, for the iteration record.
+#[derive(Clone, Copy, Default)]
+pub(super) struct StepInfo {
+    pub alpha_pr: f64,
+    pub alpha_du: f64,
+    pub delta_w: f64,
+    pub trials: usize,
+    pub restoration: bool,
+    pub convexified: bool,
+}
+
+struct Best {
+    w: Vec<f64>,
+    lam: Vec<f64>,
+    zl: Vec<f64>,
+    zu: Vec<f64>,
+    key: (u8, f64),
+}
+
+pub(crate) struct Ipm<'a> {
+    pub(super) st: &'a IpmSettings,
+    pub(super) sc: Scaled<'a>,
+    pub(super) hess: Hessian,
+    pub(super) lin: LinearSystem,
+    delta_w_last: f64,
+    /// The Jacobian was found rank deficient in several iterations in a row: `delta_c` always.
+    degenerate_jacobian: bool,
+    singular_streak: usize,
+    /// Rows found linearly dependent (internal row indices), reported on the solution.
+    dependent_rows: Option<Vec<usize>>,
+    t0: Instant,
+    pub(super) history: Vec<IterationRecord>,
+    pub(super) iter: usize,
+    best: Option<Best>,
+}
+
+/// The outcome of one attempt to factorise and solve the primal-dual system.
+pub(super) struct Solved {
+    pub sol: Vec<f64>,
+    pub delta_w: f64,
+    pub convexified: bool,
+}
+
+impl<'a> Ipm<'a> {
+    pub fn new(
+        nlp: &'a dyn Nlp,
+        st: &'a IpmSettings,
+        t0: Instant,
+    ) -> Result<Self, CollocationError> {
+        let sc = Scaled::new(nlp, st)?;
+        let hess = Hessian::new(&sc, st.hessian)?;
+        let lin = LinearSystem::new(
+            &sc,
+            &hess,
+            st.kkt_dual_regularization,
+            st.max_refinement_steps,
+        )?;
+        Ok(Self {
+            st,
+            sc,
+            hess,
+            lin,
+            delta_w_last: 0.0,
+            degenerate_jacobian: false,
+            singular_streak: 0,
+            dependent_rows: None,
+            t0,
+            history: Vec::new(),
+            iter: 0,
+            best: None,
+        })
+    }
+
+    /// Whether the wall-clock limit is exceeded.
+    pub(super) fn out_of_time(&self) -> bool {
+        self.t0.elapsed().as_secs_f64() > self.st.time_limit_s
+    }
+
+    /// The main loop (WB Algorithm A).
+    pub fn run(&mut self, observer: &mut dyn Observer) -> NlpSolution {
+        let st = self.st;
+        let Some(mut it) = self.initialize() else {
+            return self.finish(
+                SolveStatus::NumericalFailure {
+                    reason: "objective, constraints or derivatives not finite at the starting \
+                             point"
+                        .into(),
+                },
+                observer,
+            );
+        };
+        let mut mu = st.mu_init;
+        let mut filter = Filter::new(Scaled::theta(&it.p.r));
+        let mut info = StepInfo::default();
+        let mut acceptable_count = 0usize;
+        let status = loop {
+            let err = self.errors(&it, mu);
+            self.record(&it, mu, &err, info, observer);
+            self.remember_best(&it, &err);
+            if let Some(s) = self.termination(&it, &err, &mut acceptable_count, observer) {
+                break s;
+            }
+            self.iter += 1;
+            mu = self.update_barrier(&it, &err, mu, &mut filter);
+            let tau = TAU_MIN.max(1.0 - mu); // WB Eq. 8
+            let (mut step, rhs) = match self.search_direction(&it, mu) {
+                Some(s) => s,
+                None => {
+                    break SolveStatus::NumericalFailure {
+                        reason: "the KKT matrix could not be regularised".into(),
+                    }
+                }
+            };
+            if let Some((trial, accepted, alpha, trials)) =
+                self.line_search(&it, &mut step, &rhs, mu, tau, &mut filter)
+            {
+                let _ = accepted;
+                match self.take_step(&mut it, trial, &step, alpha, mu, tau) {
+                    Ok(a_z) => {
+                        info = StepInfo {
+                            alpha_pr: alpha,
+                            alpha_du: a_z,
+                            delta_w: step.delta_w,
+                            trials,
+                            restoration: false,
+                            convexified: step.convexified,
+                        };
+                    }
+                    Err(reason) => break SolveStatus::NumericalFailure { reason },
+                }
+                continue;
+            }
+            // No acceptable step: feasibility restoration (WB Section 3.3).
+            if err.prim_orig <= st.constr_viol_tol && Scaled::theta(&it.p.r) <= filter.theta_min {
+                // Feasible already: the line search failed on the barrier function alone.
+                break if err.e0 <= st.acceptable_tol {
+                    SolveStatus::Acceptable
+                } else {
+                    SolveStatus::NumericalFailure {
+                        reason: "line search failed at a feasible point".into(),
+                    }
+                };
+            }
+            let phi = self.sc.barrier(&it.p, mu);
+            filter.add(Scaled::theta(&it.p.r), phi); // WB Algorithm A-9
+            match self.restoration(&it, mu, &filter, observer) {
+                super::restoration::Outcome::Success(new_it) => {
+                    it = new_it;
+                    info = StepInfo {
+                        alpha_pr: 1.0,
+                        alpha_du: 1.0,
+                        restoration: true,
+                        ..Default::default()
+                    };
+                }
+                super::restoration::Outcome::Stopped(status, last) => {
+                    if let Some(p) = last {
+                        let err = self.errors(&p, mu);
+                        self.remember_best(&p, &err);
+                    }
+                    break status;
+                }
+            }
+        };
+        self.finish(status, observer)
+    }
+
+    /// Starting point (WB Section 3.6): pushed into the interior, bound multipliers 1,
+    /// least-squares constraint multipliers (Eq. 36).
+    fn initialize(&mut self) -> Option<Iterate> {
+        let w0 = self.sc.starting_point(self.st);
+        let mut p = self.sc.eval_point(w0)?;
+        if !self.sc.eval_derivatives(&mut p) {
+            return None;
+        }
+        let nw = self.sc.nw;
+        let zl: Vec<f64> = (0..nw)
+            .map(|i| if self.sc.wl[i].is_finite() { 1.0 } else { 0.0 })
+            .collect();
+        let zu: Vec<f64> = (0..nw)
+            .map(|i| if self.sc.wu[i].is_finite() { 1.0 } else { 0.0 })
+            .collect();
+        let lam = self.ls_multipliers(&p, &zl, &zu);
+        Some(Iterate { p, lam, zl, zu })
+    }
+
+    /// Least-squares multiplier estimate (WB Eq. 36): `[I J^T; J 0] [d; lam] = [-(g - z); 0]`;
+    /// zero when the estimate is larger than `LAMBDA_MAX`.
+    pub(super) fn ls_multipliers(&mut self, p: &Point, zl: &[f64], zu: &[f64]) -> Vec<f64> {
+        let (nw, m) = (self.sc.nw, self.sc.m);
+        if m == 0 {
+            return Vec::new();
+        }
+        let zero = vec![0.0; nw];
+        self.lin.assemble(
+            &self.hess,
+            &Assembly {
+                hess_scale: 0.0,
+                jac: &p.jac,
+                primal_diag: &zero,
+                delta_w: 1.0,
+                constraint_diag: None,
+                delta_c: 0.0,
+            },
+        );
+        let inertia = self.lin.factorize();
+        if inertia.zero > 0 {
+            return vec![0.0; m];
+        }
+        let mut rhs = vec![0.0; nw + m];
+        for i in 0..nw {
+            rhs[i] = -(p.grad[i] - zl[i] + zu[i]);
+        }
+        let (sol, _) = self.lin.solve(&rhs);
+        let lam = sol[nw..].to_vec();
+        if lam.iter().all(|v| v.is_finite()) && inf_norm(&lam) <= LAMBDA_MAX {
+            lam
+        } else {
+            vec![0.0; m]
+        }
+    }
+
+    /// Complementarity `max_i |s_i z_i - mu|` over the bounds.
+    pub(super) fn complementarity(&self, w: &[f64], zl: &[f64], zu: &[f64], mu: f64) -> f64 {
+        let mut e = 0.0f64;
+        for i in 0..self.sc.nw {
+            if self.sc.wl[i].is_finite() {
+                e = e.max(((w[i] - self.sc.wl[i]) * zl[i] - mu).abs());
+            }
+            if self.sc.wu[i].is_finite() {
+                e = e.max(((self.sc.wu[i] - w[i]) * zu[i] - mu).abs());
+            }
+        }
+        e
+    }
+
+    /// Optimality error and its parts (WB Eq. 5-6).
+    pub(super) fn errors(&self, it: &Iterate, mu: f64) -> Errors {
+        let (nw, m) = (self.sc.nw, self.sc.m);
+        let jtl = self.sc.jt_mul(&it.p.jac, &it.lam);
+        let dual_inf = (0..nw).fold(0.0f64, |a, i| {
+            a.max((it.p.grad[i] + jtl[i] - it.zl[i] + it.zu[i]).abs())
+        });
+        let zsum: f64 = it.zl.iter().chain(&it.zu).map(|v| v.abs()).sum();
+        let nz = it
+            .zl
+            .iter()
+            .chain(&it.zu)
+            .filter(|v| **v != 0.0)
+            .count()
+            .max(1);
+        let lsum: f64 = it.lam.iter().map(|v| v.abs()).sum();
+        let s_d = S_MAX.max((lsum + zsum) / ((m + nz) as f64)) / S_MAX;
+        let s_c = S_MAX.max(zsum / nz as f64) / S_MAX;
+        let compl0 = self.complementarity(&it.p.w, &it.zl, &it.zu, 0.0);
+        let prim_scaled = inf_norm(&it.p.r);
+        let _ = mu;
+        Errors {
+            dual_inf,
+            prim_scaled,
+            prim_orig: self.sc.primal_inf_orig(&it.p.c_orig),
+            compl0,
+            s_d,
+            s_c,
+            e0: (dual_inf / s_d).max(prim_scaled).max(compl0 / s_c),
+        }
+    }
+
+    /// The barrier error `E_mu` (WB Eq. 5 with `mu`).
+    fn barrier_error(&self, it: &Iterate, err: &Errors, mu: f64) -> f64 {
+        (err.dual_inf / err.s_d)
+            .max(err.prim_scaled)
+            .max(self.complementarity(&it.p.w, &it.zl, &it.zu, mu) / err.s_c)
+    }
+
+    fn record(
+        &mut self,
+        it: &Iterate,
+        mu: f64,
+        err: &Errors,
+        info: StepInfo,
+        observer: &mut dyn Observer,
+    ) {
+        let rec = IterationRecord {
+            iteration: self.iter,
+            objective: it.p.f_orig,
+            primal_infeasibility: err.prim_orig,
+            dual_infeasibility: err.dual_inf,
+            complementarity: err.compl0,
+            mu,
+            alpha_primal: info.alpha_pr,
+            alpha_dual: info.alpha_du,
+            regularization: info.delta_w,
+            line_search_trials: info.trials,
+            restoration: info.restoration,
+            convexified: info.convexified,
+        };
+        if self.st.print {
+            print_record(&rec);
+        }
+        observer.on_iteration(&rec);
+        self.history.push(rec);
+    }
+
+    /// Best iterate so far: feasible ones by optimality error, others by infeasibility.
+    fn remember_best(&mut self, it: &Iterate, err: &Errors) {
+        let key = if err.prim_orig <= self.st.constr_viol_tol {
+            (0u8, err.e0)
+        } else {
+            (1u8, err.prim_orig)
+        };
+        if self.best.as_ref().is_none_or(|b| key < b.key) {
+            self.best = Some(Best {
+                w: it.p.w.clone(),
+                lam: it.lam.clone(),
+                zl: it.zl.clone(),
+                zu: it.zu.clone(),
+                key,
+            });
+        }
+    }
+
+    /// Termination tests; `Some(status)` ends the solve.
+    fn termination(
+        &mut self,
+        it: &Iterate,
+        err: &Errors,
+        acceptable_count: &mut usize,
+        observer: &mut dyn Observer,
+    ) -> Option<SolveStatus> {
+        let st = self.st;
+        if err.e0 <= st.tol && err.prim_orig <= st.constr_viol_tol {
+            self.make_last_best(it, err);
+            return Some(SolveStatus::Converged);
+        }
+        if err.e0 <= st.acceptable_tol && err.prim_orig <= st.acceptable_constr_viol_tol {
+            *acceptable_count += 1;
+            if *acceptable_count >= st.acceptable_iter {
+                self.make_last_best(it, err);
+                return Some(SolveStatus::Acceptable);
+            }
+        } else {
+            *acceptable_count = 0;
+        }
+        if self.iter >= st.max_iter {
+            return Some(SolveStatus::MaxIterations);
+        }
+        if self.out_of_time() {
+            return Some(SolveStatus::TimeLimit);
+        }
+        if observer.stop_requested() {
+            return Some(SolveStatus::Interrupted);
+        }
+        None
+    }
+
+    fn make_last_best(&mut self, it: &Iterate, err: &Errors) {
+        self.best = Some(Best {
+            w: it.p.w.clone(),
+            lam: it.lam.clone(),
+            zl: it.zl.clone(),
+            zu: it.zu.clone(),
+            key: (0, err.e0),
+        });
+    }
+
+    /// Smallest barrier parameter (IPOPT: a tenth of the tolerance).
+    pub(super) fn mu_min(&self) -> f64 {
+        self.st.tol / (KAPPA_EPS + 1.0)
+    }
+
+    /// Monotone barrier update (WB Eq. 7, Algorithm A-3): while the barrier problem is solved
+    /// to `kappa_eps mu`, decrease `mu` and reset the filter.
+    fn update_barrier(&self, it: &Iterate, err: &Errors, mut mu: f64, filter: &mut Filter) -> f64 {
+        let st = self.st;
+        let mu_min = self.mu_min();
+        while mu > mu_min && self.barrier_error(it, err, mu) <= KAPPA_EPS * mu {
+            mu = mu_min.max((st.mu_linear_decrease * mu).min(mu.powf(st.mu_superlinear_power)));
+            filter.clear();
+        }
+        mu
+    }
+
+    /// The Newton step of the barrier problem (WB Eq. 13 with 11), with inertia correction.
+    /// Returns the step and the right-hand side (for second-order corrections).
+    fn search_direction(&mut self, it: &Iterate, mu: f64) -> Option<(Step, Vec<f64>)> {
+        let (nw, m) = (self.sc.nw, self.sc.m);
+        let x = self.sc.to_full(&it.p.w);
+        let lam_user: Vec<f64> = (0..m).map(|j| it.lam[j] * self.sc.dc[j]).collect();
+        let sf = self.sc.sf;
+        self.hess.evaluate(&mut self.sc, &x, sf, &lam_user);
+        let sigma = self.sc.sigma(&it.p.w, &it.zl, &it.zu);
+        let jtl = self.sc.jt_mul(&it.p.jac, &it.lam);
+        let mut grad_phi = it.p.grad.clone();
+        self.sc.add_barrier_gradient(&it.p.w, mu, &mut grad_phi);
+        let mut rhs = vec![0.0; nw + m];
+        for i in 0..nw {
+            rhs[i] = -(grad_phi[i] + jtl[i]);
+        }
+        for j in 0..m {
+            rhs[nw + j] = -it.p.r[j];
+        }
+        let jac = it.p.jac.clone();
+        let solved = self.factor_and_solve(&jac, &sigma, None, mu, &rhs, true)?;
+        let step = Step {
+            dw: solved.sol[..nw].to_vec(),
+            dl: solved.sol[nw..].to_vec(),
+            delta_w: solved.delta_w,
+            convexified: solved.convexified,
+        };
+        Some((step, rhs))
+    }
+
+    /// Factorises the primal-dual matrix with the inertia correction of WB Algorithm IC and
+    /// solves it for `rhs`.
+    ///
+    /// * The unmodified matrix first; if its inertia is right and the solve accurate, that is
+    ///   the Newton step.
+    /// * A singular matrix (zero pivots, or a solve that iterative refinement cannot make
+    ///   accurate: dependent constraint rows) gets `delta_c = delta_c_bar mu^kappa_c` on the
+    ///   constraint block.
+    /// * Wrong inertia gets `delta_w I` on the primal block, from a third of the last shift,
+    ///   growing by 8 (100 the first time) until the inertia is right.
+    /// * With [`HessianMode::ExactConvexifiedFallback`] and `allow_convexify`, a shift above
+    ///   `IpmSettings::convexify_above_delta_w` is not tried: the Hessian is replaced by its
+    ///   convexified variant and the search starts again from no shift.
+    pub(super) fn factor_and_solve(
+        &mut self,
+        jac: &[f64],
+        primal_diag: &[f64],
+        constraint_diag: Option<&[f64]>,
+        mu: f64,
+        rhs: &[f64],
+        allow_convexify: bool,
+    ) -> Option<Solved> {
+        let delta_c_sing = DELTA_C_BAR * mu.powf(KAPPA_C);
+        let mut delta_c = if self.degenerate_jacobian {
+            delta_c_sing
+        } else {
+            0.0
+        };
+        let mut needed_delta_c = false;
+        let may_convexify = allow_convexify
+            && self.st.hessian == HessianMode::ExactConvexifiedFallback
+            && !self.hess.convexified;
+        loop {
+            let convexified = self.hess.convexified;
+            let mut delta_w = 0.0;
+            loop {
+                // One trial; a singular matrix is retried once with delta_c.
+                let sol = loop {
+                    let inertia =
+                        self.assemble_factor(jac, primal_diag, delta_w, constraint_diag, delta_c);
+                    let mut singular = inertia.zero > 0;
+                    if self.lin.inertia_ok(inertia) {
+                        let (sol, ratio) = self.lin.solve(rhs);
+                        if ratio <= RESIDUAL_RATIO_SINGULAR && sol.iter().all(|v| v.is_finite()) {
+                            break Some(sol);
+                        }
+                        singular = true;
+                    }
+                    if singular && delta_c == 0.0 {
+                        delta_c = delta_c_sing;
+                        needed_delta_c = true;
+                        continue;
+                    }
+                    break None;
+                };
+                if let Some(sol) = sol {
+                    if delta_w > 0.0 {
+                        self.delta_w_last = delta_w;
+                    }
+                    self.note_singular(needed_delta_c, jac);
+                    return Some(Solved {
+                        sol,
+                        delta_w,
+                        convexified,
+                    });
+                }
+                // IC-3 to IC-5: the next shift.
+                delta_w = if delta_w == 0.0 {
+                    if self.delta_w_last == 0.0 {
+                        DELTA_W0
+                    } else {
+                        DELTA_W_MIN.max(KAPPA_W_MINUS * self.delta_w_last)
+                    }
+                } else if self.delta_w_last == 0.0 {
+                    delta_w * KAPPA_W_PLUS_BAR
+                } else {
+                    delta_w * KAPPA_W_PLUS
+                };
+                if may_convexify
+                    && !self.hess.convexified
+                    && delta_w > self.st.convexify_above_delta_w
+                {
+                    break;
+                }
+                if delta_w > DELTA_W_MAX {
+                    return None; // IC-6
+                }
+            }
+            // Shifts this large: the convexified Hessian instead, from no shift again.
+            if !self.hess.convexify(&mut self.sc) {
+                return None;
+            }
+        }
+    }
+
+    fn assemble_factor(
+        &mut self,
+        jac: &[f64],
+        primal_diag: &[f64],
+        delta_w: f64,
+        constraint_diag: Option<&[f64]>,
+        delta_c: f64,
+    ) -> crate::kkt::Inertia {
+        self.lin.assemble(
+            &self.hess,
+            &Assembly {
+                hess_scale: 1.0,
+                jac,
+                primal_diag,
+                delta_w,
+                constraint_diag,
+                delta_c,
+            },
+        );
+        self.lin.factorize()
+    }
+
+    /// Bookkeeping of singular matrices: after `DEGENERATE_ITERATIONS` iterations in a row,
+    /// `delta_c` is always applied; the first time, the dependent rows are identified.
+    fn note_singular(&mut self, needed: bool, jac: &[f64]) {
+        if !needed {
+            self.singular_streak = 0;
+            return;
+        }
+        self.singular_streak += 1;
+        if self.singular_streak >= DEGENERATE_ITERATIONS {
+            self.degenerate_jacobian = true;
+        }
+        if self.dependent_rows.is_none() {
+            self.dependent_rows = Some(self.find_dependent_rows(jac));
+        }
+    }
+
+    /// Rows of the constraint Jacobian that are (numerically) linearly dependent: by inverse
+    /// iteration on `[I J^T; J -eps I]`, whose eigenvalues `-eps` belong to the null space of
+    /// `J^T`; the rows with large components of the amplified solution take part in the
+    /// dependency. Costs two solves and one factorisation; called once per solve.
+    fn find_dependent_rows(&mut self, jac: &[f64]) -> Vec<usize> {
+        let (nw, m) = (self.sc.nw, self.sc.m);
+        let eps = 1e-10;
+        let one = vec![1.0; nw];
+        self.lin.assemble(
+            &self.hess,
+            &Assembly {
+                hess_scale: 0.0,
+                jac,
+                primal_diag: &one,
+                delta_w: 0.0,
+                constraint_diag: None,
+                delta_c: eps,
+            },
+        );
+        self.lin.factorize();
+        // A fixed, "generic" right-hand side in the constraint block.
+        let mut rhs = vec![0.0; nw + m];
+        for j in 0..m {
+            rhs[nw + j] = 1.0 + 0.5 * ((j as f64) * 0.618_033_988_75).fract();
+        }
+        let (mut y, _) = self.lin.solve(&rhs);
+        for _ in 0..2 {
+            let s = inf_norm(&y[nw..]).max(f64::MIN_POSITIVE);
+            let mut r2 = vec![0.0; nw + m];
+            for j in 0..m {
+                r2[nw + j] = y[nw + j] / s;
+            }
+            y = self.lin.solve(&r2).0;
+        }
+        let yl = &y[nw..];
+        let big = inf_norm(yl);
+        // Without a dependency the solution stays of order 1/sigma_min(J)^2 (bounded for the
+        // scaled rows); with one it grows like 1/eps.
+        if !(big > 1e-3 / eps) {
+            return Vec::new();
+        }
+        let mut rows: Vec<(usize, f64)> = (0..m)
+            .filter(|&j| yl[j].abs() >= 1e-3 * big)
+            .map(|j| (j, yl[j].abs()))
+            .collect();
+        rows.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+        rows.into_iter().map(|r| r.0).collect()
+    }
+
+    /// Backtracking filter line search with second-order corrections (WB Algorithm A-5).
+    /// Returns the accepted trial point, the kind of acceptance, the step size and the number of
+    /// trials; `None` when the step size fell below `alpha_min`.
+    fn line_search(
+        &mut self,
+        it: &Iterate,
+        step: &mut Step,
+        rhs: &[f64],
+        mu: f64,
+        tau: f64,
+        filter: &mut Filter,
+    ) -> Option<(Point, Acceptance, f64, usize)> {
+        let (nw, m) = (self.sc.nw, self.sc.m);
+        let theta = Scaled::theta(&it.p.r);
+        let phi = self.sc.barrier(&it.p, mu);
+        let mut grad_phi = it.p.grad.clone();
+        self.sc.add_barrier_gradient(&it.p.w, mu, &mut grad_phi);
+        let dphi: f64 = grad_phi.iter().zip(&step.dw).map(|(a, b)| a * b).sum();
+        let reference = Reference { theta, phi, dphi };
+        let alpha_max = self.sc.ftb_primal(&it.p.w, &step.dw, tau);
+        let alpha_min = filter.alpha_min(&reference);
+        // A step below rounding size is taken whole (WB Section 3.9).
+        let tiny = (0..nw).all(|i| {
+            (alpha_max * step.dw[i]).abs() <= 10.0 * f64::EPSILON * (1.0 + it.p.w[i].abs())
+        });
+        let mut alpha = alpha_max;
+        let mut trials = 0;
+        while alpha >= alpha_min || (tiny && trials == 0) {
+            trials += 1;
+            let wt: Vec<f64> = (0..nw).map(|i| it.p.w[i] + alpha * step.dw[i]).collect();
+            let Some(pt) = self.sc.eval_point(wt) else {
+                alpha *= 0.5;
+                continue;
+            };
+            let th_t = Scaled::theta(&pt.r);
+            let ph_t = self.sc.barrier(&pt, mu);
+            if tiny {
+                return Some((pt, Acceptance::FType, alpha, trials));
+            }
+            if let Some(kind) = filter.accepts(&reference, th_t, ph_t, alpha) {
+                if kind == Acceptance::HType {
+                    filter.augment(&reference); // WB Eq. 22
+                }
+                return Some((pt, kind, alpha, trials));
+            }
+            // Second-order correction (WB Section 2.4, Algorithm A-5.5 to A-5.10).
+            if trials == 1 && th_t >= theta && self.st.max_soc > 0 && m > 0 {
+                let mut c_soc: Vec<f64> = (0..m).map(|j| alpha * it.p.r[j] + pt.r[j]).collect();
+                let mut theta_old = th_t;
+                for _ in 0..self.st.max_soc {
+                    let mut rhs_soc = rhs.to_vec();
+                    for j in 0..m {
+                        rhs_soc[nw + j] = -c_soc[j];
+                    }
+                    let (sol, _) = self.lin.solve(&rhs_soc);
+                    if sol.iter().any(|v| !v.is_finite()) {
+                        break;
+                    }
+                    let dws = &sol[..nw];
+                    let a_soc = self.sc.ftb_primal(&it.p.w, dws, tau);
+                    let ws: Vec<f64> = (0..nw).map(|i| it.p.w[i] + a_soc * dws[i]).collect();
+                    let Some(ps) = self.sc.eval_point(ws) else {
+                        break;
+                    };
+                    let th_s = Scaled::theta(&ps.r);
+                    let ph_s = self.sc.barrier(&ps, mu);
+                    if let Some(kind) = filter.accepts(&reference, th_s, ph_s, alpha) {
+                        if kind == Acceptance::HType {
+                            filter.augment(&reference);
+                        }
+                        step.dw = dws.to_vec();
+                        step.dl = sol[nw..].to_vec();
+                        return Some((ps, kind, a_soc, trials));
+                    }
+                    if th_s > KAPPA_SOC * theta_old {
+                        break;
+                    }
+                    theta_old = th_s;
+                    c_soc = (0..m).map(|j| a_soc * c_soc[j] + ps.r[j]).collect();
+                }
+            }
+            alpha *= 0.5;
+        }
+        None
+    }
+
+    /// Moves to the accepted trial point: derivatives there, constraint multipliers with the
+    /// primal step size, bound multipliers with their own fraction-to-the-boundary step (WB Eq.
+    /// 11c-d, 15b) and the safeguard of Eq. 16. Returns the dual step size.
+    fn take_step(
+        &mut self,
+        it: &mut Iterate,
+        mut trial: Point,
+        step: &Step,
+        alpha: f64,
+        mu: f64,
+        tau: f64,
+    ) -> Result<f64, String> {
+        if !self.sc.eval_derivatives(&mut trial) {
+            return Err("derivatives not finite".into());
+        }
+        let nw = self.sc.nw;
+        let (wl, wu) = (&self.sc.wl, &self.sc.wu);
+        let mut dzl = vec![0.0; nw];
+        let mut dzu = vec![0.0; nw];
+        let mut a_z = 1.0f64;
+        for i in 0..nw {
+            if wl[i].is_finite() {
+                let s = it.p.w[i] - wl[i];
+                dzl[i] = mu / s - it.zl[i] - it.zl[i] / s * step.dw[i];
+                if dzl[i] < 0.0 {
+                    a_z = a_z.min(-tau * it.zl[i] / dzl[i]);
+                }
+            }
+            if wu[i].is_finite() {
+                let s = wu[i] - it.p.w[i];
+                dzu[i] = mu / s - it.zu[i] + it.zu[i] / s * step.dw[i];
+                if dzu[i] < 0.0 {
+                    a_z = a_z.min(-tau * it.zu[i] / dzu[i]);
+                }
+            }
+        }
+        for (l, d) in it.lam.iter_mut().zip(&step.dl) {
+            *l += alpha * d;
+        }
+        for i in 0..nw {
+            if wl[i].is_finite() {
+                let s = trial.w[i] - wl[i];
+                it.zl[i] = (it.zl[i] + a_z * dzl[i])
+                    .min(KAPPA_SIGMA * mu / s)
+                    .max(mu / (KAPPA_SIGMA * s));
+            }
+            if wu[i].is_finite() {
+                let s = wu[i] - trial.w[i];
+                it.zu[i] = (it.zu[i] + a_z * dzu[i])
+                    .min(KAPPA_SIGMA * mu / s)
+                    .max(mu / (KAPPA_SIGMA * s));
+            }
+        }
+        it.p = trial;
+        Ok(a_z)
+    }
+
+    /// Builds the solution from the best iterate, in the user's variables and multipliers.
+    fn finish(&mut self, status: SolveStatus, _observer: &mut dyn Observer) -> NlpSolution {
+        let sc = &self.sc;
+        let (nw, m, n) = (sc.nw, sc.m, sc.n);
+        let (w, lam_s, zl_s, zu_s) = match self.best.take() {
+            Some(b) => (b.w, b.lam, b.zl, b.zu),
+            None => (
+                sc.internal_of(&sc.x_base),
+                vec![0.0; m],
+                vec![0.0; nw],
+                vec![0.0; nw],
+            ),
+        };
+        let mut x = sc.to_full(&w);
+        let xb = sc.nlp.variable_bounds();
+        for i in 0..n {
+            x[i] = x[i].clamp(xb.lower[i], xb.upper[i]);
+        }
+        let objective = sc.nlp.objective(&x);
+        let mut c = vec![0.0; m];
+        sc.nlp.constraints(&x, &mut c);
+        let lambda: Vec<f64> = (0..m).map(|j| lam_s[j] * sc.dc[j] / sc.sf).collect();
+        let mut z_lower = vec![0.0; n];
+        let mut z_upper = vec![0.0; n];
+        for (k, &i) in sc.free.iter().enumerate() {
+            z_lower[i] = zl_s[k] / (sc.sx[k] * sc.sf);
+            z_upper[i] = zu_s[k] / (sc.sx[k] * sc.sf);
+        }
+        // Multipliers of fixed variables from stationarity: grad f + J^T lambda = z_L - z_U.
+        if sc.nf < n {
+            let mut g = vec![0.0; n];
+            sc.nlp.gradient(&x, &mut g);
+            let js = sc.nlp.jacobian_structure();
+            let mut jv = vec![0.0; js.len()];
+            sc.nlp.jacobian_values(&x, &mut jv);
+            for (k, &(r, col)) in js.iter().enumerate() {
+                g[col] += jv[k] * lambda[r];
+            }
+            for i in 0..n {
+                if xb.lower[i] == xb.upper[i] {
+                    if g[i] >= 0.0 {
+                        z_lower[i] = g[i];
+                    } else {
+                        z_upper[i] = -g[i];
+                    }
+                }
+            }
+        }
+        let history = std::mem::take(&mut self.history);
+        let last = history.last().cloned();
+        let mut timings = self.lin.timings.clone();
+        timings.evaluation_s = self.sc.timings.evaluation_s;
+        NlpSolution {
+            status,
+            objective,
+            primal_infeasibility: sc.primal_inf_orig(&c),
+            constraints: c,
+            lambda,
+            z_lower,
+            z_upper,
+            iterations: last.as_ref().map_or(0, |r| r.iteration),
+            dual_infeasibility: last.as_ref().map_or(f64::NAN, |r| r.dual_infeasibility),
+            complementarity: last.as_ref().map_or(f64::NAN, |r| r.complementarity),
+            dependent_constraints: self.dependent_rows.clone().unwrap_or_default(),
+            x,
+            history,
+            timings,
+        }
+    }
+}
+
+/// One line per iteration (the `print` setting).
+pub(super) fn print_record(r: &IterationRecord) {
+    eprintln!(
+        "{:4}{} {:14.7e} {:9.2e} {:9.2e} {:9.2e} {:8.1e} {:8.2e} {:8.2e} {:7.1e} {}{}",
+        r.iteration,
+        if r.restoration { "r" } else { " " },
+        r.objective,
+        r.primal_infeasibility,
+        r.dual_infeasibility,
+        r.complementarity,
+        r.mu,
+        r.alpha_primal,
+        r.alpha_dual,
+        r.regularization,
+        r.line_search_trials,
+        if r.convexified { " c" } else { "" }
+    );
+}

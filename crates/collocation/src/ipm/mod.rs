@@ -1,0 +1,225 @@
+//! A primal-dual interior-point method with a filter line search, in the style of IPOPT.
+//!
+//! Reference: A. Wachter and L. T. Biegler (2006), "On the implementation of an interior-point
+//! filter line-search algorithm for large-scale nonlinear programming", Math. Program. 106:25-57.
+//! Equation numbers in comments refer to that paper ("WB Eq. n").
+//!
+//! Layout (one concept per file):
+//! * [`problem`]: the problem as the method sees it (fixed variables removed, scaling, slacks);
+//! * [`hessian`]: exact, convexified or quasi-Newton second derivatives;
+//! * [`linsys`]: the primal-dual linear system, its factorisation and solve;
+//! * [`algorithm`]: the main loop and its steps (optimality error, barrier update, search
+//!   direction with inertia correction, filter line search, multiplier update, termination);
+//! * [`restoration`]: the feasibility restoration phase (WB Section 3.3).
+
+mod algorithm;
+mod filter;
+mod hessian;
+mod linsys;
+mod problem;
+mod restoration;
+
+use std::time::Instant;
+
+use crate::error::CollocationError;
+use crate::nlp::{Nlp, NlpSolution, NlpSolver, Observer};
+
+/// Which second derivatives the interior-point method uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HessianMode {
+    /// The exact Lagrangian Hessian ([`Nlp::hessian_values`]); where it gives the KKT matrix the
+    /// wrong inertia, a multiple of the identity is added (WB Algorithm IC). The default.
+    /// Falls back to [`HessianMode::PartitionedBfgs`] when the problem provides no Hessian.
+    Exact,
+    /// As [`HessianMode::Exact`], but where the shift needed exceeds
+    /// [`IpmSettings::convexify_above_delta_w`], the convexified Hessian
+    /// ([`Nlp::convexified_hessian_values`]) replaces the exact one for that iteration.
+    ExactConvexifiedFallback,
+    /// The convexified Hessian in every iteration (positive semidefinite block by block: no
+    /// inertia correction needed when the constraints have full rank, but only linear
+    /// convergence where the true curvature is negative).
+    Convexified,
+    /// Element-wise damped BFGS on the structure given by [`Nlp::elements`].
+    PartitionedBfgs,
+}
+
+/// Settings of [`InteriorPoint`]. Defaults follow IPOPT where it has an equivalent option.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IpmSettings {
+    /// Tolerance on the scaled optimality error `E_0` (WB Eq. 5). Default `1e-8`.
+    pub tol: f64,
+    /// Tolerance on the unscaled constraint violation for `Converged`. Default `1e-6`.
+    pub constr_viol_tol: f64,
+    /// Scaled optimality error for `Acceptable`. Default `1e-5`.
+    pub acceptable_tol: f64,
+    /// Unscaled constraint violation for `Acceptable`. Default `1e-4`.
+    pub acceptable_constr_viol_tol: f64,
+    /// Consecutive acceptable iterations that end the solve as `Acceptable`. Default `15`.
+    pub acceptable_iter: usize,
+    /// Iteration limit (restoration iterations included). Default `3000`.
+    pub max_iter: usize,
+    /// Wall-clock limit (s); the solve ends with [`crate::SolveStatus::TimeLimit`] and its best
+    /// iterate once it is exceeded. Default: none (infinite).
+    pub time_limit_s: f64,
+    /// Initial barrier parameter. Default `0.1`.
+    pub mu_init: f64,
+    /// Monotone (Fiacco-McCormick) decrease factor `kappa_mu` (WB Eq. 7). Default `0.2`.
+    pub mu_linear_decrease: f64,
+    /// Superlinear decrease power `theta_mu` (WB Eq. 7). Default `1.5`.
+    pub mu_superlinear_power: f64,
+    /// Second derivatives. Default [`HessianMode::Exact`].
+    pub hessian: HessianMode,
+    /// With [`HessianMode::ExactConvexifiedFallback`]: the largest shift `delta_w` tried on the
+    /// exact Hessian before the convexified one replaces it (in the scaled problem, whose
+    /// gradients are at most `scaling_max_gradient`). Default `1`.
+    pub convexify_above_delta_w: f64,
+    /// Gradient-based scaling of the objective and constraint rows (WB Section 3.8). Default true.
+    pub gradient_scaling: bool,
+    /// Largest scaled gradient entry `g_max` (WB Section 3.8). Default `100`.
+    pub scaling_max_gradient: f64,
+    /// Scale each variable with both bounds finite by `max(|x_L|, |x_U|)` (clamped to
+    /// `[1e-3, 1e3]`). Default false (IPOPT scales no variables by default).
+    pub variable_scaling: bool,
+    /// Relative relaxation of the bounds (IPOPT `bound_relax_factor`). Default `1e-8`.
+    pub bound_relax_factor: f64,
+    /// Absolute push of the starting point into the interior `kappa_1` (WB Section 3.6). Default `1e-2`.
+    pub bound_push: f64,
+    /// Relative push `kappa_2` (WB Section 3.6). Default `1e-2`.
+    pub bound_frac: f64,
+    /// Maximum number of second-order corrections per iteration (WB Section 2.4). Default `4`.
+    pub max_soc: usize,
+    /// Always-present regularisation of the constraint block of the KKT matrix, removed again by
+    /// iterative refinement (see `docs/collocation.md`). Default `1e-9`.
+    pub kkt_dual_regularization: f64,
+    /// Maximum number of iterative-refinement steps per KKT solve. Default `5`.
+    pub max_refinement_steps: usize,
+    /// Penalty `rho` on the constraint violation in the restoration phase (WB Eq. 30). Default
+    /// `1000`.
+    pub restoration_penalty: f64,
+    /// Print one line per iteration to stderr. Default false.
+    pub print: bool,
+}
+
+impl Default for IpmSettings {
+    fn default() -> Self {
+        Self {
+            tol: 1e-8,
+            constr_viol_tol: 1e-6,
+            acceptable_tol: 1e-5,
+            acceptable_constr_viol_tol: 1e-4,
+            acceptable_iter: 15,
+            max_iter: 3000,
+            time_limit_s: f64::INFINITY,
+            mu_init: 0.1,
+            mu_linear_decrease: 0.2,
+            mu_superlinear_power: 1.5,
+            hessian: HessianMode::Exact,
+            convexify_above_delta_w: 1.0,
+            gradient_scaling: true,
+            scaling_max_gradient: 100.0,
+            variable_scaling: false,
+            bound_relax_factor: 1e-8,
+            bound_push: 1e-2,
+            bound_frac: 1e-2,
+            max_soc: 4,
+            kkt_dual_regularization: 1e-9,
+            max_refinement_steps: 5,
+            restoration_penalty: 1000.0,
+            print: false,
+        }
+    }
+}
+
+impl IpmSettings {
+    /// Checks every setting; the error names the setting and its value.
+    pub fn validate(&self) -> Result<(), CollocationError> {
+        let bad = |field: &str, value: f64, reason: &str| CollocationError::InvalidSetting {
+            field: field.to_string(),
+            value,
+            reason: reason.into(),
+        };
+        for (field, v) in [
+            ("tol", self.tol),
+            ("constr_viol_tol", self.constr_viol_tol),
+            ("acceptable_tol", self.acceptable_tol),
+            (
+                "acceptable_constr_viol_tol",
+                self.acceptable_constr_viol_tol,
+            ),
+            ("mu_init", self.mu_init),
+            ("scaling_max_gradient", self.scaling_max_gradient),
+            ("bound_push", self.bound_push),
+            ("bound_frac", self.bound_frac),
+            ("restoration_penalty", self.restoration_penalty),
+            ("convexify_above_delta_w", self.convexify_above_delta_w),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(bad(field, v, "must be positive and finite"));
+            }
+        }
+        if !(self.time_limit_s >= 0.0) {
+            return Err(bad(
+                "time_limit_s",
+                self.time_limit_s,
+                "must be non-negative (infinite for none)",
+            ));
+        }
+        if !(self.mu_linear_decrease > 0.0 && self.mu_linear_decrease < 1.0) {
+            return Err(bad(
+                "mu_linear_decrease",
+                self.mu_linear_decrease,
+                "must be in (0, 1)",
+            ));
+        }
+        if !(self.mu_superlinear_power > 1.0 && self.mu_superlinear_power < 2.0) {
+            return Err(bad(
+                "mu_superlinear_power",
+                self.mu_superlinear_power,
+                "must be in (1, 2)",
+            ));
+        }
+        for (field, v) in [
+            ("bound_relax_factor", self.bound_relax_factor),
+            ("kkt_dual_regularization", self.kkt_dual_regularization),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(bad(field, v, "must be non-negative and finite"));
+            }
+        }
+        if self.bound_frac > 0.5 {
+            return Err(bad("bound_frac", self.bound_frac, "must be at most 0.5"));
+        }
+        Ok(())
+    }
+}
+
+/// The interior-point solver. See the module documentation.
+#[derive(Clone, Debug, Default)]
+pub struct InteriorPoint {
+    /// Settings.
+    pub settings: IpmSettings,
+}
+
+impl InteriorPoint {
+    /// A solver with validated settings.
+    pub fn new(settings: IpmSettings) -> Result<Self, CollocationError> {
+        settings.validate()?;
+        Ok(Self { settings })
+    }
+}
+
+impl NlpSolver for InteriorPoint {
+    fn solve(
+        &self,
+        nlp: &dyn Nlp,
+        observer: &mut dyn Observer,
+    ) -> Result<NlpSolution, CollocationError> {
+        self.settings.validate()?;
+        let t0 = Instant::now();
+        let mut ipm = algorithm::Ipm::new(nlp, &self.settings, t0)?;
+        let mut sol = ipm.run(observer);
+        sol.timings.total_s = t0.elapsed().as_secs_f64();
+        observer.on_finish(&sol);
+        Ok(sol)
+    }
+}

@@ -1,0 +1,441 @@
+//! Values and exact derivatives of one element (a node's defect, path rows and cost share, or
+//! the endpoint terms). Everything here is read-only and `Sync`, so that elements can be
+//! evaluated on several threads.
+
+use nalgebra::DMatrix;
+
+use crate::dynamics::Dynamics;
+
+use super::erased::{Ad, CH, D1, D2};
+use super::scheme::{StencilMap, Transcription};
+use super::structure::{Element, ModelPatterns};
+use super::{Convexification, Ocp};
+
+/// Read-only data to evaluate elements.
+pub(crate) struct Evaluator<'a, M: Dynamics, S: Transcription> {
+    pub ocp: &'a Ocp<M, S>,
+    pub n: usize,
+    pub m: usize,
+    pub np: usize,
+    pub quad: Vec<f64>,
+    pub pat: ModelPatterns,
+    pub stencil: [f64; 4],
+    pub elements: Vec<Element>,
+}
+
+/// Second derivatives of one element that do not depend on the convexification: the model
+/// Hessian entries (`z` space) and the node-part block.
+#[derive(Clone, Default)]
+pub(crate) struct ElementSecond {
+    pub hz: Vec<f64>,
+    pub node: Option<DMatrix<f64>>,
+}
+
+/// The positive-semidefinite modification of a symmetric block: `V max(Lambda, 0) V^T` (the
+/// nearest positive-semidefinite matrix in the Frobenius norm; Higham 1988) or the "mirror"
+/// `V |Lambda| V^T` (acados' `MIRROR`; Verschueren et al. 2021).
+pub(crate) fn convexify_block(m: DMatrix<f64>, how: Convexification) -> DMatrix<f64> {
+    let n = m.nrows();
+    if m.iter().all(|v| *v == 0.0) {
+        return m;
+    }
+    if n == 1 {
+        return match how {
+            Convexification::Clip => m.map(|v| v.max(0.0)),
+            Convexification::Mirror => m.abs(),
+        };
+    }
+    let eig = m.symmetric_eigen();
+    let v = &eig.eigenvectors;
+    let mut d = v.clone();
+    for j in 0..n {
+        let l = match how {
+            Convexification::Clip => eig.eigenvalues[j].max(0.0),
+            Convexification::Mirror => eig.eigenvalues[j].abs(),
+        };
+        for i in 0..n {
+            d[(i, j)] *= l;
+        }
+    }
+    d * v.transpose()
+}
+
+impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
+    pub fn eval_element<D: Ad>(&self, e: &Element, z: &[D], out: &mut [D], defect: bool) {
+        let (n, m, np) = (self.n, self.m, self.np);
+        let ocp = self.ocp;
+        let t = z[z.len() - 1];
+        match e.node {
+            Some(k) => {
+                let mut o = 0;
+                let mut off = 0;
+                let (xp, up): (&[D], &[D]) = if k >= 1 {
+                    let xp = &z[0..n];
+                    off = n;
+                    let up = if ocp.scheme.uses_previous_control() {
+                        off += m;
+                        &z[n..n + m]
+                    } else {
+                        &z[0..0]
+                    };
+                    (xp, up)
+                } else {
+                    (&z[0..0], &z[0..0])
+                };
+                let x = &z[off..off + n];
+                let u = &z[off + n..off + n + m];
+                let p = &z[off + n + m..off + n + m + np];
+                if k >= 1 {
+                    if defect {
+                        let h = t * (1.0 / ocp.n_intervals as f64);
+                        ocp.scheme
+                            .defect(&ocp.model, xp, up, x, u, p, h, &mut out[0..n]);
+                    }
+                    o = n;
+                }
+                for pc in &ocp.path {
+                    let r = pc.n_rows();
+                    D::path(pc.as_ref(), x, u, p, &mut out[o..o + r]);
+                    o += r;
+                }
+                let w = self.quad[k];
+                let mut cost = D::from(0.0);
+                if w != 0.0 && !ocp.running.is_empty() {
+                    let mut l = D::from(0.0);
+                    for (wt, c) in &ocp.running {
+                        l += D::running(c.as_ref(), x, u, p) * *wt;
+                    }
+                    // Quadrature: w_k h L_k with h = T/N; time-averaged: divide by T.
+                    cost = if ocp.time_averaged {
+                        l * (w / ocp.n_intervals as f64)
+                    } else {
+                        l * t * (w / ocp.n_intervals as f64)
+                    };
+                }
+                out[o] = cost;
+            }
+            None => {
+                let (a, b, p) = (&z[0..n], &z[n..2 * n], &z[2 * n..2 * n + np]);
+                let mut o = 0;
+                for c in &ocp.endpoint_cons {
+                    let r = c.n_rows();
+                    D::end_con(c.as_ref(), a, b, p, t, &mut out[o..o + r]);
+                    o += r;
+                }
+                let mut cost = D::from(0.0);
+                for (w, c) in &ocp.endpoint_costs {
+                    cost += D::end_cost(c.as_ref(), a, b, p, t) * *w;
+                }
+                out[o] = cost;
+            }
+        }
+    }
+
+    /// Gradient contribution (`grad`, one per local input) and Jacobian values (`jac`, the
+    /// element's global nonzeros `e.jac_range`) of element `e` at the user's point `x`.
+    pub fn element_derivatives(&self, e: &Element, x: &[f64], grad: &mut [f64], jac: &mut [f64]) {
+        let ni = e.vars.len();
+        let no = e.rows.len() + 1;
+        let j0 = e.jac_range.0;
+        let mut out = vec![D1::from(0.0); no];
+        let mut z: Vec<D1> = e.vars.iter().map(|&v| D1::from(x[v])).collect();
+        for c0 in (0..ni).step_by(CH) {
+            let c1 = (c0 + CH).min(ni);
+            for (q, zq) in z.iter_mut().enumerate() {
+                *zq = D1::from(x[e.vars[q]]);
+                if q >= c0 && q < c1 {
+                    *zq = zq.derivative(q - c0);
+                }
+            }
+            self.eval_element(e, &z, &mut out, true);
+            if let Some(d) = out[no - 1].eps.0.as_ref() {
+                for q in c0..c1 {
+                    grad[q] += d[q - c0];
+                }
+            }
+            for &(r, lc, k) in &e.jac {
+                if lc >= c0 && lc < c1 {
+                    jac[k - j0] = out[r].eps.0.as_ref().map_or(0.0, |d| d[lc - c0]);
+                }
+            }
+        }
+    }
+
+    fn model_hessian(&self, z: &[f64], mu: &[f64], hz: &mut [f64], dense: &mut [f64]) {
+        let (n, m, np) = (self.n, self.m, self.np);
+        let model = &self.ocp.model;
+        let (zx, rest) = z.split_at(n);
+        let (zv, rest) = rest.split_at(n);
+        let (zu, zp) = rest.split_at(m);
+        if model.lagrangian_hessian(zx, zv, zu, zp, mu, hz) {
+            return;
+        }
+        let nz = z.len();
+        let act = &self.pat.active;
+        let mut zz: Vec<D2> = z.iter().map(|&v| D2::from(v)).collect();
+        let mut out = vec![D2::from(0.0); n];
+        for &(ca, cb) in &self.pat.pairs {
+            let (a0, a1) = (ca * CH, (ca * CH + CH).min(act.len()));
+            let (b0, b1) = (cb * CH, (cb * CH + CH).min(act.len()));
+            for (q, zq) in zz.iter_mut().enumerate() {
+                *zq = D2::from(z[q]);
+            }
+            for q in a0..a1 {
+                zz[act[q]] = zz[act[q]].derivative1(q - a0);
+            }
+            for q in b0..b1 {
+                zz[act[q]] = zz[act[q]].derivative2(q - b0);
+            }
+            let (x, rest) = zz.split_at(n);
+            let (v, rest) = rest.split_at(n);
+            let (u, p) = rest.split_at(m);
+            model.residual(x, v, u, &p[..np], &mut out);
+            let mut sum = D2::from(0.0);
+            for (o, &w) in out.iter().zip(mu) {
+                if w != 0.0 {
+                    sum += *o * w;
+                }
+            }
+            if let Some(d) = sum.eps1eps2.0.as_ref() {
+                for ia in a0..a1 {
+                    for ib in b0..b1 {
+                        let v = d[(ia - a0, ib - b0)];
+                        dense[act[ia] * nz + act[ib]] = v;
+                        dense[act[ib] * nz + act[ia]] = v;
+                    }
+                }
+            } else {
+                for ia in a0..a1 {
+                    for ib in b0..b1 {
+                        dense[act[ia] * nz + act[ib]] = 0.0;
+                        dense[act[ib] * nz + act[ia]] = 0.0;
+                    }
+                }
+            }
+        }
+        for (q, &(a, b)) in self.pat.pattern.iter().enumerate() {
+            hz[q] = if self.pat.first[q] {
+                dense[a * nz + b]
+            } else {
+                0.0
+            };
+        }
+    }
+
+    /// Local Lagrangian weights of element `e`: multiplier per output, `sigma` for the cost.
+    pub fn weights(&self, e: &Element, sigma: f64, lambda: &[f64]) -> Vec<f64> {
+        let mut w: Vec<f64> = e.rows.iter().map(|&r| lambda[r]).collect();
+        w.push(sigma);
+        w
+    }
+
+    /// Exact (or, with `cvx`, convexified) Lagrangian Hessian values of element `e` at the
+    /// user's point `x`, in the order of `e.hess`, into `values`. `jac` holds the element's
+    /// Jacobian values (global nonzeros `e.jac_range`). `second` caches the second-derivative
+    /// passes: computed if empty, reused otherwise (the exact and the convexified Hessian at
+    /// one point share them).
+    #[allow(clippy::too_many_arguments)]
+    pub fn element_hessian(
+        &self,
+        e: &Element,
+        x: &[f64],
+        sigma: f64,
+        lambda: &[f64],
+        jac: &[f64],
+        cvx: Option<Convexification>,
+        second: &mut Option<ElementSecond>,
+        values: &mut [f64],
+    ) {
+        let (n, m, np) = (self.n, self.m, self.np);
+        let nz = 2 * n + m + np;
+        let nn = self.ocp.n_intervals as f64;
+        let j0 = e.jac_range.0;
+        let hit = second.is_some();
+        let sec = second.get_or_insert_with(ElementSecond::default);
+        let mut hz = vec![0.0; self.pat.pattern.len()];
+        let mut dense_z = vec![0.0; if hit { 0 } else { nz * nz }];
+        let ni = e.vars.len();
+        let w = self.weights(e, sigma, lambda);
+        let mut h = vec![0.0; ni * ni];
+        let xl: Vec<f64> = e.vars.iter().map(|&v| x[v]).collect();
+        if let Some(k) = e.node {
+            if k >= 1 {
+                let b = e.blk;
+                let t = xl[e.t_local];
+                let hstep = t / nn;
+                let mu = &w[0..n];
+                // Model point z by the stencil (as `stencil_point`, in f64).
+                let [sa, sb, sc, sd] = self.stencil;
+                let mut z = vec![0.0; nz];
+                for i in 0..n {
+                    let (xc, xp) = (xl[b[2] + i], xl[b[0] + i]);
+                    z[i] = sa * xc + sb * xp;
+                    z[n + i] = (xc - xp) / hstep;
+                }
+                for i in 0..m {
+                    let up = if b[1] != usize::MAX {
+                        xl[b[1] + i]
+                    } else {
+                        0.0
+                    };
+                    z[2 * n + i] = sc * xl[b[3] + i] + sd * up;
+                }
+                z[2 * n + m..].copy_from_slice(&xl[b[4]..b[4] + np]);
+                if hit {
+                    hz.copy_from_slice(&sec.hz);
+                } else {
+                    self.model_hessian(&z, mu, &mut hz, &mut dense_z);
+                    sec.hz = hz.clone();
+                }
+                // Chain rule: columns of J = dz/dw.
+                let smap = StencilMap {
+                    stencil: self.stencil,
+                    blk: b,
+                    t_local: e.t_local,
+                    n,
+                    m,
+                };
+                let jc = |a: usize| {
+                    let dxdot_dt = if a >= n && a < 2 * n { -z[a] / t } else { 0.0 };
+                    smap.columns(a, 1.0 / hstep, dxdot_dt)
+                };
+                let mut add = |ra: usize, rb: usize, val: f64| {
+                    if val == 0.0 {
+                        return;
+                    }
+                    let (ja, ca) = jc(ra);
+                    let (jb, cb) = jc(rb);
+                    for &(al, fa) in &ja[..ca] {
+                        for &(be, fb) in &jb[..cb] {
+                            let c = val * fa * fb;
+                            h[al * ni + be] += c;
+                            if ra != rb {
+                                h[be * ni + al] += c;
+                            }
+                        }
+                    }
+                };
+                if let Some(how) = cvx {
+                    let mut mats: Vec<nalgebra::DMatrix<f64>> = self
+                        .pat
+                        .blocks
+                        .iter()
+                        .map(|s| nalgebra::DMatrix::zeros(s.len(), s.len()))
+                        .collect();
+                    for (q, &(bq, i, j)) in self.pat.entry_block.iter().enumerate() {
+                        mats[bq][(i, j)] += hz[q];
+                        if i != j {
+                            mats[bq][(j, i)] += hz[q];
+                        }
+                    }
+                    for (set, mat) in self.pat.blocks.iter().zip(mats) {
+                        let mp = convexify_block(mat, how);
+                        for (i, &a) in set.iter().enumerate() {
+                            for (j, &b) in set.iter().enumerate().take(i + 1) {
+                                add(a.max(b), a.min(b), mp[(i, j)]);
+                            }
+                        }
+                    }
+                } else {
+                    for (q, &(ra, rb)) in self.pat.pattern.iter().enumerate() {
+                        add(ra, rb, hz[q]);
+                    }
+                }
+                // Curvature of xdot(w): needs g_v = d mu^T f / d xdot, recovered from the
+                // defect Jacobian: J_x = a f_x + f_v / h, J_xp = b f_x - f_v / h.
+                let mut jx = vec![0.0; n];
+                let mut jxp = vec![0.0; n];
+                for &(r, i, prev, nzi) in &e.defect_state_jac {
+                    if prev {
+                        jxp[i] += mu[r] * jac[nzi - j0];
+                    } else {
+                        jx[i] += mu[r] * jac[nzi - j0];
+                    }
+                }
+                let mut tt = 0.0;
+                for i in 0..n {
+                    let gv = hstep * (sb * jx[i] - sa * jxp[i]) / (sa + sb);
+                    tt += 2.0 * gv * z[n + i] / (t * t);
+                    if cvx.is_some() {
+                        continue;
+                    }
+                    let cx = -gv / (hstep * t);
+                    let (ic, ip) = (b[2] + i, b[0] + i);
+                    h[ic * ni + e.t_local] += cx;
+                    h[e.t_local * ni + ic] += cx;
+                    h[ip * ni + e.t_local] -= cx;
+                    h[e.t_local * ni + ip] -= cx;
+                }
+                if cvx.is_some() {
+                    tt = tt.max(0.0);
+                }
+                h[e.t_local * ni + e.t_local] += tt;
+            }
+        }
+        // Node part (path, running cost) or endpoint element: hyper-dual passes.
+        if !e.node_active.is_empty() {
+            let mut wn = w.clone();
+            if matches!(e.node, Some(k) if k >= 1) {
+                wn[0..n].iter_mut().for_each(|v| *v = 0.0);
+            }
+            let act = &e.node_active;
+            let na = act.len();
+            let cached = if hit { sec.node.clone() } else { None };
+            let mut hn = cached
+                .clone()
+                .unwrap_or_else(|| nalgebra::DMatrix::<f64>::zeros(na, na));
+            let mut out = vec![D2::from(0.0); wn.len()];
+            let mut zz: Vec<D2> = xl.iter().map(|&v| D2::from(v)).collect();
+            if cached.is_none() {
+                for a0 in (0..na).step_by(CH) {
+                    let a1 = (a0 + CH).min(na);
+                    for b0 in (0..=a0).step_by(CH) {
+                        let b1 = (b0 + CH).min(na);
+                        for (q, zq) in zz.iter_mut().enumerate() {
+                            *zq = D2::from(xl[q]);
+                        }
+                        for (qa, &li) in act.iter().enumerate().take(a1).skip(a0) {
+                            zz[li] = zz[li].derivative1(qa - a0);
+                        }
+                        for (qb, &li) in act.iter().enumerate().take(b1).skip(b0) {
+                            zz[li] = zz[li].derivative2(qb - b0);
+                        }
+                        self.eval_element(e, &zz, &mut out, false);
+                        let mut sum = D2::from(0.0);
+                        for (o, &wq) in out.iter().zip(&wn) {
+                            if wq != 0.0 {
+                                sum += *o * wq;
+                            }
+                        }
+                        if let Some(d) = sum.eps1eps2.0.as_ref() {
+                            for ia in a0..a1 {
+                                for ib in b0..b1 {
+                                    if ib > ia && b0 == a0 {
+                                        continue;
+                                    }
+                                    let v = d[(ia - a0, ib - b0)];
+                                    hn[(ia, ib)] += v;
+                                    if ia != ib {
+                                        hn[(ib, ia)] += v;
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+                sec.node = Some(hn.clone());
+            }
+            if let Some(how) = cvx {
+                hn = convexify_block(hn, how);
+            }
+            for ia in 0..na {
+                for ib in 0..na {
+                    h[act[ia] * ni + act[ib]] += hn[(ia, ib)];
+                }
+            }
+        }
+        for (v, &(a, b)) in values.iter_mut().zip(&e.hess) {
+            *v = h[a * ni + b];
+        }
+    }
+}
