@@ -79,6 +79,24 @@ pub trait Dynamics: Sync {
     fn hessian_blocks(&self) -> Option<Vec<Vec<usize>>> {
         None
     }
+    /// Optionally computes the Jacobian of the residual with respect to `z = [x | xdot | u | p]`,
+    /// writing the values of the entries of [`Dynamics::sparsity`] (in that order; repeated
+    /// entries are summed) into `values`, and returns `true`.
+    ///
+    /// The default returns `false`, and the transcription differentiates
+    /// [`Dynamics::residual`] with dual numbers over all of an interval's inputs. Override it
+    /// when the model's structure allows a cheaper evaluation (e.g. separate dual-number passes
+    /// over independent sub-models), still through the same generic-scalar physics code.
+    fn residual_jacobian(
+        &self,
+        _x: &[f64],
+        _xdot: &[f64],
+        _u: &[f64],
+        _p: &[f64],
+        _values: &mut [f64],
+    ) -> bool {
+        false
+    }
     /// Optionally computes the Hessian of `mu^T f(x, xdot, u, p)` with respect to
     /// `z = [x | xdot | u | p]` itself, writing the values of the entries of
     /// [`Dynamics::hessian_sparsity`] (in that order) into `values`, and returns `true`.
@@ -149,6 +167,16 @@ impl<T: Dynamics> Dynamics for &T {
     }
     fn hessian_blocks(&self) -> Option<Vec<Vec<usize>>> {
         (**self).hessian_blocks()
+    }
+    fn residual_jacobian(
+        &self,
+        x: &[f64],
+        xdot: &[f64],
+        u: &[f64],
+        p: &[f64],
+        values: &mut [f64],
+    ) -> bool {
+        (**self).residual_jacobian(x, xdot, u, p, values)
     }
     fn lagrangian_hessian(
         &self,

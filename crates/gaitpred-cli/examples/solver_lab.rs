@@ -34,7 +34,11 @@ fn main() {
         acceptable_tol: 10.0 * env("TOL", 1e-3),
         acceptable_constr_viol_tol: 10.0 * env("CTOL", 1e-3),
         max_iter: env("MAXIT", 3000),
-        mu_init: env("MU0", 0.01),
+        mu_init: if o.nodes == nodes {
+            env("MU0_F", env("MU0", 0.01))
+        } else {
+            env("MU0", 0.01)
+        },
         print: env("PRINT", 1) == 1,
         hessian: match if o.nodes == nodes {
             env("HESS", 0)
@@ -47,6 +51,8 @@ fn main() {
         },
         bound_push: env("PUSH", 1e-2),
         convexify_above_delta_w: env("DWCVX", 1.0),
+        kkt_dual_regularization: env("FLOOR", 1e-9),
+        inertia_free_tol: env("IFREE", 0.0),
         variable_scaling: env("VSCALE", 0) == 1,
         bound_frac: env("PUSH", 1e-2),
         ..IpmSettings::default()
@@ -78,6 +84,12 @@ fn main() {
         .with_threads(env("THREADS", 2));
     let s = InteriorPoint::new(settings(&opts)).unwrap();
     let sol = ocp.solve(&s, &mut NoObserver).unwrap();
+    if !sol.dependent_constraints.is_empty() {
+        eprintln!(
+            "dependent rows: {:?}",
+            &sol.dependent_constraints[..sol.dependent_constraints.len().min(10)]
+        );
+    }
     let tm = &sol.nlp.timings;
     let it = sol.nlp.iterations.max(1) as f64;
     eprintln!(
@@ -89,6 +101,57 @@ fn main() {
         1e3 * tm.factorization_s / tm.n_factorizations.max(1) as f64,
         1e3 * tm.solve_s / it
     );
+    if let Ok(list) = std::env::var("GCONT") {
+        let mut guess = sol.to_guess();
+        for gs in list.split(',') {
+            let gv: f64 = gs.parse().unwrap();
+            let m2 = paper_model(gv).unwrap();
+            let o2 = PredictOptions {
+                gravity_m_s2: gv,
+                ..opts.clone()
+            };
+            let ocp2 = build_ocp(&m2, &o2, Some(guess.clone())).unwrap();
+            let s2 = InteriorPoint::new(IpmSettings {
+                mu_init: env("WMU", 1e-3),
+                bound_push: env("WPUSH", 1e-5),
+                bound_frac: env("WPUSH", 1e-5),
+                ..settings(&o2)
+            })
+            .unwrap();
+            let w = ocp2.solve(&s2, &mut NoObserver).unwrap();
+            println!(
+                "g = {gv}: {:?} {} it, {:.2} s, J = {:.6e}, T = {:.4}",
+                w.status,
+                w.nlp.iterations,
+                w.nlp.timings.total_s,
+                w.objective / opts.objective_scale,
+                2.0 * w.duration
+            );
+            guess = w.to_guess();
+        }
+    }
+    if std::env::var("WARM").is_ok() {
+        let wopts = PredictOptions {
+            mu_init: env("WMU", 1e-4),
+            ..opts.clone()
+        };
+        let wocp = build_ocp(&model, &wopts, Some(sol.to_guess())).unwrap();
+        let ws = InteriorPoint::new(IpmSettings {
+            mu_init: env("WMU", 1e-4),
+            bound_push: env("WPUSH", 1e-6),
+            bound_frac: env("WPUSH", 1e-6),
+            ..settings(&wopts)
+        })
+        .unwrap();
+        let w = wocp.solve(&ws, &mut NoObserver).unwrap();
+        println!(
+            "warm start: {:?} {} it, {:.2} s, J = {:.6e}",
+            w.status,
+            w.nlp.iterations,
+            w.nlp.timings.total_s,
+            w.objective / opts.objective_scale
+        );
+    }
     println!(
         "fine {nodes}: {:?} {} it, {:.1} s, J = {:.6e}, T = {:.4} s; total {:.1} s",
         sol.status,

@@ -5,9 +5,9 @@
 use crate::model::{GaitModel, ACT, LCE, N_MUSCLES, N_STATES, QD};
 use collocation::{Bounds, Dynamics};
 use contact::ContactModel;
-use lowlimb_dyn::Skeleton;
+use lowlimb_dyn::{Body, Skeleton};
 use musculo_core::{Muscle, MusclePath, Scalar};
-use num_dual::{DualNum, HyperDualSVec64};
+use num_dual::{DualNum, DualSVec64, HyperDualSVec64};
 
 /// Offsets in the model input `z = [x | xdot | u]` (no parameters).
 const ZQDOT: usize = N_STATES;
@@ -148,6 +148,110 @@ impl<M: Muscle, P: MusclePath, C: ContactModel> Dynamics for GaitModel<M, P, C> 
         }
         Some(s)
     }
+    /// Separate dual-number passes over the independent parts of the model, in the order of
+    /// [`Dynamics::sparsity`]: three 9-direction passes of the skeleton with contact (over `q`,
+    /// `v` and `v'`), one 6-direction pass per muscle (its contraction row and its moments in
+    /// the equations of motion; the moments' angle derivatives add to the skeleton's), one
+    /// 3-direction pass per activation row. The gaitpred tests check this against a dense
+    /// dual-number Jacobian of [`GaitModel::residual`].
+    fn residual_jacobian(
+        &self,
+        x: &[f64],
+        xdot: &[f64],
+        u: &[f64],
+        _p: &[f64],
+        values: &mut [f64],
+    ) -> bool {
+        values.iter_mut().for_each(|v| *v = 0.0);
+        // Kinematic rows q' - v: +1 on q', -1 on v.
+        for j in 0..9 {
+            values[2 * j] = 1.0;
+            values[2 * j + 1] = -1.0;
+        }
+        // Equations of motion without muscles: rows 9..18 over (q, v, v'), 27 columns each.
+        const EOM: usize = 18;
+        let col = |c: usize| if c < 18 { c } else { 18 + c - ZQDD };
+        type D9 = DualSVec64<9>;
+        let mut z: Vec<D9> = x[..18]
+            .iter()
+            .chain(&xdot[QD..QD + 9])
+            .map(|&v| D9::from(v))
+            .collect();
+        for block in 0..3 {
+            for i in 0..9 {
+                z[9 * block + i] = D9::from(z[9 * block + i].re).derivative(i);
+                if block > 0 {
+                    z[9 * (block - 1) + i] = D9::from(z[9 * (block - 1) + i].re);
+                }
+            }
+            let mut out = [D9::from(0.0); 9];
+            self.mechanical_residual(&z[..9], &z[9..18], &z[18..27], &mut out);
+            for (r, o) in out.iter().enumerate() {
+                if let Some(d) = o.eps.0.as_ref() {
+                    for i in 0..9 {
+                        let c = if block < 2 { 9 * block + i } else { ZQDD + i };
+                        values[EOM + 27 * r + col(c)] += d[i];
+                    }
+                }
+            }
+        }
+        // Muscles: 18 entries each after the 243 of the equations of motion.
+        type D6 = DualSVec64<6>;
+        type D3 = DualSVec64<3>;
+        for i in 0..N_MUSCLES {
+            let v = muscle_inputs(i);
+            let zz: Vec<f64> = v
+                .iter()
+                .map(|&k| {
+                    if k < N_STATES {
+                        x[k]
+                    } else {
+                        xdot[k - N_STATES]
+                    }
+                })
+                .collect();
+            let w: Vec<D6> = (0..6).map(|k| D6::from(zz[k]).derivative(k)).collect();
+            let pm = self.muscle(i);
+            let angles = [w[3], w[4], w[5]];
+            let lmt = pm.path.length(&angles);
+            let f = pm.muscle.force(w[0], w[1], lmt, w[2]);
+            let mut arms = [D6::from(0.0); 3];
+            pm.path.moment_arms(&angles, &mut arms);
+            let c = pm.muscle.contraction_residual(w[0], w[1], lmt, w[2]);
+            let base = EOM + 243 + 18 * i;
+            let o = if i < N_MUSCLES / 2 { 3 } else { 6 };
+            for j in 0..3 {
+                let m = -(arms[j] * f);
+                if let Some(d) = m.eps.0.as_ref() {
+                    // (leg row, lce / lce' / act) entries, then the angle columns of the
+                    // equations of motion.
+                    for k in 0..3 {
+                        values[base + 3 * j + k] += d[k];
+                    }
+                    for k in 0..3 {
+                        values[EOM + 27 * (o + j) + col(o + k)] += d[3 + k];
+                    }
+                }
+            }
+            if let Some(d) = c.eps.0.as_ref() {
+                for k in 0..6 {
+                    values[base + 9 + k] += d[k];
+                }
+            }
+            let a: Vec<D3> = [x[ACT + i], xdot[ACT + i], u[i]]
+                .iter()
+                .enumerate()
+                .map(|(k, &val)| D3::from(val).derivative(k))
+                .collect();
+            let r = pm.muscle.activation_residual(a[0], a[1], a[2]);
+            if let Some(d) = r.eps.0.as_ref() {
+                for k in 0..3 {
+                    values[base + 15 + k] += d[k];
+                }
+            }
+        }
+        true
+    }
     /// The mechanical block (`q`, `v`, `v'`, without the vanishing `v'`-`v'` and `v'`-`v`
     /// pairs), then per muscle the 6 x 6 triangle of its inputs (fibre length, its rate,
     /// activation, the three leg angles), then per activation
@@ -210,19 +314,54 @@ impl<M: Muscle, P: MusclePath, C: ContactModel> Dynamics for GaitModel<M, P, C> 
         z.extend_from_slice(xdot);
         z.extend_from_slice(u);
         let mut pos = 0;
+        // Skeleton (without contact): 9 x 9 passes over the four pairs.
         type H9 = HyperDualSVec64<9, 9>;
-        for (a, b) in MECH_PAIRS {
+        let mut block_start = [0usize; 4];
+        for (pair, (a, b)) in MECH_PAIRS.into_iter().enumerate() {
+            block_start[pair] = pos;
             let mut zz: Vec<H9> = z[..ZQDD + 9].iter().map(|&v| H9::from(v)).collect();
             for i in 0..9 {
                 zz[a + i] = zz[a + i].derivative1(i);
                 zz[b + i] = zz[b + i].derivative2(i);
             }
-            let f = self.mechanical_lagrangian(&zz[0..9], &zz[QD..QD + 9], &zz[ZQDD..], mu);
+            let f = self.skeleton_lagrangian(&zz[0..9], &zz[QD..QD + 9], &zz[ZQDD..], mu);
             for i in 0..9 {
                 for j in 0..9 {
                     if a != b || j <= i {
                         values[pos] = f.eps1eps2.0.as_ref().map_or(0.0, |d| d[(i, j)]);
                         pos += 1;
+                    }
+                }
+            }
+        }
+        // Contact of each foot: 6 x 6 passes over the six coordinates that move it (and their
+        // rates), added into the (q, q), (v, q) and (v, v) blocks.
+        type H6c = HyperDualSVec64<6, 6>;
+        let slot = |pair: usize, i: usize, j: usize| {
+            let (a, b) = MECH_PAIRS[pair];
+            if a == b {
+                let (i, j) = (i.max(j), i.min(j));
+                block_start[pair] + i * (i + 1) / 2 + j
+            } else {
+                block_start[pair] + i * 9 + j
+            }
+        };
+        for (foot, o) in [(Body::FootR, 3), (Body::FootL, 6)] {
+            let idx = [0, 1, 2, o, o + 1, o + 2];
+            for (pair, (a, b)) in MECH_PAIRS.into_iter().enumerate().take(3) {
+                let mut zz: Vec<H6c> = z[..18].iter().map(|&v| H6c::from(v)).collect();
+                for (k, &c) in idx.iter().enumerate() {
+                    zz[a + c] = zz[a + c].derivative1(k);
+                    zz[b + c] = zz[b + c].derivative2(k);
+                }
+                let f = self.contact_lagrangian(foot, &zz[0..9], &zz[QD..QD + 9], mu);
+                if let Some(d) = f.eps1eps2.0.as_ref() {
+                    for i in 0..6 {
+                        for j in 0..6 {
+                            if a != b || j <= i {
+                                values[slot(pair, idx[i], idx[j])] += d[(i, j)];
+                            }
+                        }
                     }
                 }
             }
@@ -260,18 +399,40 @@ impl<M: Muscle, P: MusclePath, C: ContactModel> Dynamics for GaitModel<M, P, C> 
 }
 
 impl<M: Muscle, P: MusclePath, C: ContactModel> GaitModel<M, P, C> {
-    /// `sum_j mu_{9+j} (D v' + C v + G - Q_passive - Q_contact)_j`: the equations of motion
-    /// without the muscles.
-    fn mechanical_lagrangian<D: Scalar>(&self, q: &[D], v: &[D], vd: &[D], mu: &[f64]) -> D {
+    /// The equations of motion without the muscles, `D v' + C v + G - Q_passive - Q_contact`
+    /// (rows 9..18 of [`GaitModel::residual`] with zero muscle forces).
+    fn mechanical_residual<D: Scalar>(&self, q: &[D], v: &[D], vd: &[D], out: &mut [D]) {
         let states = self.skeleton.body_states(q, v);
         let mut applied = vec![D::from(0.0); 9];
         self.add_contact_forces_with_states(&states, &mut applied);
-        let mut out = vec![D::from(0.0); 9];
         self.skeleton
-            .dynamics_residual_with_states(&states, q, v, vd, &applied, &mut out);
-        out.iter()
-            .zip(&mu[QD..QD + 9])
-            .fold(D::from(0.0), |s, (o, &m)| s + *o * m)
+            .dynamics_residual_with_states(&states, q, v, vd, &applied, out);
+    }
+
+    /// `sum_j mu_{9+j} (D v' + C v + G - Q_passive)_j`: the skeleton's equations of motion
+    /// (without muscles and contact) contracted with their multipliers, computed as virtual
+    /// power with the multipliers as virtual velocity ([`Skeleton::virtual_power`]) from
+    /// Jacobian-free kinematics: the same value as contracting the residual, at a fraction of the
+    /// cost in hyper-dual arithmetic.
+    fn skeleton_lagrangian<D: Scalar>(&self, q: &[D], v: &[D], vd: &[D], mu: &[f64]) -> D {
+        let virt_rate: Vec<D> = mu[QD..QD + 9].iter().map(|&m| D::from(m)).collect();
+        self.skeleton.virtual_power(q, v, vd, &virt_rate)
+    }
+
+    /// `-sum_j mu_{9+j} (Q_contact of one foot)_j = -sum_k F_k . J_k mu`: the foot's contact
+    /// forces against the virtual velocity of their points.
+    fn contact_lagrangian<D: Scalar>(&self, foot: Body, q: &[D], v: &[D], mu: &[f64]) -> D {
+        let virt_rate: Vec<D> = mu[QD..QD + 9].iter().map(|&m| D::from(m)).collect();
+        let real = self.skeleton.body_motion(q, v);
+        let virt = self.skeleton.body_motion(q, &virt_rate);
+        let mut l = D::from(0.0);
+        for (k, &local) in self.contact.points().iter().enumerate() {
+            let p = real[foot as usize].point(local);
+            let w = virt[foot as usize].point_velocity(local);
+            let f = self.contact.point_force(k, p.position, p.velocity);
+            l -= f[0] * w[0] + f[1] * w[1];
+        }
+        l
     }
 
     /// Muscle `i`'s share: its contraction row and its moments in the equations of motion,

@@ -75,11 +75,15 @@ enum Command {
         #[arg(long, default_value = "builtin")]
         guess: String,
         /// Solver tolerance on the scaled optimality error.
-        #[arg(long, default_value_t = 1e-3)]
+        #[arg(long, default_value_t = 1e-6, allow_hyphen_values = true)]
         tol: f64,
         /// Solver tolerance on the constraint violation (N, N m, rad/s, 1/s).
-        #[arg(long, default_value_t = 1e-3)]
+        #[arg(long, default_value_t = 1e-4, allow_hyphen_values = true)]
         constr_tol: f64,
+        /// Wall-clock limit of the whole prediction (s); the best iterate is written with status
+        /// `time limit`.
+        #[arg(long, allow_hyphen_values = true)]
+        time_limit: Option<f64>,
         /// Iteration limit per solve stage (coarse start and full problem).
         #[arg(long, default_value_t = 3000)]
         max_iter: usize,
@@ -187,6 +191,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             guess,
             tol,
             constr_tol,
+            time_limit,
             max_iter,
             no_figures,
             quiet,
@@ -202,6 +207,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                 exponent,
                 tolerance: tol,
                 constraint_tolerance: constr_tol,
+                time_limit_s: time_limit.unwrap_or(f64::INFINITY),
                 max_iterations: max_iter,
                 hessian: hessian.mode(),
                 coarse_nodes,

@@ -61,10 +61,13 @@ pub struct PredictOptions {
     pub nodes: usize,
     /// Exponent `e` of the activations in the objective. Default 2 (paper Eq. 35).
     pub exponent: f64,
-    /// Solver tolerance on the scaled optimality error. Default 1e-4.
+    /// Solver tolerance on the scaled optimality error (WB Eq. 5). Default 1e-6.
     pub tolerance: f64,
-    /// Solver tolerance on the constraint violation (N, N m, rad/s, 1/s). Default 1e-3.
+    /// Solver tolerance on the constraint violation (N, N m, rad/s, 1/s). Default 1e-4.
     pub constraint_tolerance: f64,
+    /// Wall-clock limit of the whole prediction (s), all stages together; the solve then ends
+    /// with status `time limit` and its best iterate. Default: none (infinite).
+    pub time_limit_s: f64,
     /// Iteration limit per solve stage. Default 3000.
     pub max_iterations: usize,
     /// Bounds of the full cycle duration (s). Default 0.4 .. 4.
@@ -87,6 +90,11 @@ pub struct PredictOptions {
     pub anchor_phase: bool,
     /// Lower bound of the excitations (default 0, paper Eq. 32).
     pub min_excitation: f64,
+    /// Lower bound of the excitations in the coarse first solve only (default 0.02; see
+    /// docs/prediction.md): it keeps the multipliers of the excitation bounds away from zero
+    /// while the solver looks for a gait from the built-in sketch; the requested solve then
+    /// has [`PredictOptions::min_excitation`].
+    pub coarse_min_excitation: f64,
 }
 
 impl Default for PredictOptions {
@@ -96,8 +104,9 @@ impl Default for PredictOptions {
             gravity_m_s2: lowlimb_dyn::MOON_GRAVITY,
             nodes: 100,
             exponent: 2.0,
-            tolerance: 1e-3,
-            constraint_tolerance: 1e-3,
+            tolerance: 1e-6,
+            constraint_tolerance: 1e-4,
+            time_limit_s: f64::INFINITY,
             max_iterations: 3000,
             duration_bounds_s: (0.4, 4.0),
             hessian: HessianMode::ExactConvexifiedFallback,
@@ -107,6 +116,7 @@ impl Default for PredictOptions {
             guess_seed: None,
             mu_init: 0.01,
             min_excitation: 0.0,
+            coarse_min_excitation: 0.02,
         }
     }
 }
@@ -155,12 +165,27 @@ impl PredictOptions {
                 return Err(invalid(f, v, "must be positive"));
             }
         }
+        for (f, v) in [
+            ("min_excitation", self.min_excitation),
+            ("coarse_min_excitation", self.coarse_min_excitation),
+        ] {
+            if !(v.is_finite() && (0.0..0.5).contains(&v)) {
+                return Err(invalid(f, v, "must be in [0, 0.5)"));
+            }
+        }
         if self.coarse_nodes != 0 && (self.coarse_nodes < 4 || !self.coarse_nodes.is_multiple_of(2))
         {
             return Err(invalid(
                 "coarse_nodes",
                 self.coarse_nodes,
                 "must be 0 (no coarse start) or an even number >= 4",
+            ));
+        }
+        if self.time_limit_s.is_nan() || self.time_limit_s < 0.0 {
+            return Err(invalid(
+                "time_limit",
+                self.time_limit_s,
+                "must be a non-negative number of seconds",
             ));
         }
         if self.max_iterations == 0 {
@@ -558,16 +583,45 @@ pub fn build_ocp<'a, M: Muscle, P: MusclePath, C: ContactModel>(
     })
 }
 
-/// The interior-point solver configured from the options.
-pub fn solver(opts: &PredictOptions) -> Result<InteriorPoint, PredictError> {
+/// How a solve starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Start {
+    /// From the built-in sketch or a coarse solution: IPOPT's defaults (barrier parameter
+    /// [`PredictOptions::mu_init`], bound push 1e-2).
+    Cold,
+    /// From a result that (nearly) satisfies this problem's constraints already: the barrier
+    /// parameter a tenth of the tolerance and a bound push of 1e-9, so that a converged guess
+    /// stays where it is and converges in a few iterations.
+    Refine,
+    /// From the result of a nearby problem (another speed or gravity: continuation): barrier
+    /// parameter and bound push 1e-3, small enough to keep the guess's structure, large enough
+    /// for the interior-point steps not to stall at the bounds.
+    Continuation,
+}
+
+/// The interior-point solver configured from the options, for a start of kind `start`, with
+/// `time_limit_s` left.
+pub fn solver(
+    opts: &PredictOptions,
+    start: Start,
+    time_limit_s: f64,
+) -> Result<InteriorPoint, PredictError> {
+    let (mu_init, push) = match start {
+        Start::Cold => (opts.mu_init, 1e-2),
+        Start::Refine => (opts.tolerance / 10.0, 1e-9),
+        Start::Continuation => (1e-3, 1e-3),
+    };
     Ok(InteriorPoint::new(IpmSettings {
         tol: opts.tolerance,
         constr_viol_tol: opts.constraint_tolerance,
         acceptable_tol: 10.0 * opts.tolerance,
         acceptable_constr_viol_tol: 10.0 * opts.constraint_tolerance,
         max_iter: opts.max_iterations,
+        time_limit_s: time_limit_s.max(0.0),
         hessian: opts.hessian,
-        mu_init: opts.mu_init,
+        mu_init,
+        bound_push: push,
+        bound_frac: push,
         ..IpmSettings::default()
     })?)
 }
@@ -598,28 +652,56 @@ pub fn solve_half_cycle<M: Muscle, P: MusclePath, C: ContactModel>(
     observer: &mut dyn Observer,
 ) -> Result<HalfCycle, PredictError> {
     opts.validate()?;
+    let t0 = std::time::Instant::now();
+    let left = |t0: std::time::Instant| opts.time_limit_s - t0.elapsed().as_secs_f64();
     let mut stages = Vec::new();
+    let mut start = Start::Cold;
+    if let Some(g) = &guess {
+        // A guess that satisfies this problem's constraints is refined, any other one continued.
+        let probe = build_ocp(model, opts, Some(g.clone()))?;
+        let nlp = probe.transcribe()?;
+        let x0 = collocation::Nlp::initial_point(&nlp);
+        let worst = nlp.violations(&x0, 1).first().map_or(0.0, |v| v.violation);
+        start = if worst <= 100.0 * opts.constraint_tolerance {
+            Start::Refine
+        } else {
+            Start::Continuation
+        };
+    }
     let mut guess = guess;
     if guess.is_none() && opts.coarse_nodes >= 4 && opts.coarse_nodes < opts.nodes {
         let coarse = PredictOptions {
             nodes: opts.coarse_nodes,
+            min_excitation: opts.coarse_min_excitation.max(opts.min_excitation),
             ..opts.clone()
         };
         let ocp = build_ocp(model, &coarse, None)?;
-        let sol = ocp.solve(&solver(&coarse)?, observer)?;
+        let mut sol = ocp.solve(&solver(&coarse, Start::Cold, left(t0))?, observer)?;
+        sol.objective /= opts.objective_scale;
         stages.push(Stage {
             nodes: coarse.nodes,
             status: status_word(&sol.status).into(),
             iterations: sol.nlp.iterations,
             time_s: sol.nlp.timings.total_s,
-            objective: sol.objective / opts.objective_scale,
+            objective: sol.objective,
         });
+        if matches!(
+            sol.status,
+            SolveStatus::TimeLimit | SolveStatus::Interrupted
+        ) {
+            // Stopped by the user's limit: the coarse stage's best iterate is the result.
+            return Ok(HalfCycle {
+                options: coarse,
+                solution: sol,
+                stages,
+            });
+        }
         if sol.status.is_success() {
             guess = Some(sol.to_guess());
         }
     }
     let ocp = build_ocp(model, opts, guess)?;
-    let mut solution = ocp.solve(&solver(opts)?, observer)?;
+    let mut solution = ocp.solve(&solver(opts, start, left(t0))?, observer)?;
     solution.objective /= opts.objective_scale;
     stages.push(Stage {
         nodes: opts.nodes,
@@ -640,6 +722,8 @@ pub fn status_word(s: &SolveStatus) -> &'static str {
     match s {
         SolveStatus::Converged => "converged",
         SolveStatus::Acceptable => "acceptable",
+        SolveStatus::TimeLimit => "time limit",
+        SolveStatus::Interrupted => "interrupted",
         _ => "failed",
     }
 }

@@ -188,4 +188,119 @@ fn transcribed_gait_hessian_matches_finite_differences() {
         }
     }
     assert!(worst.is_finite());
+    // The constraint Jacobian (the model's structured residual Jacobian through the stencil's
+    // chain rule, free T included) and the gradient against central differences.
+    let mut jv = vec![0.0; js.len()];
+    nlp.jacobian_values(&x, &mut jv);
+    let mut jd = vec![vec![0.0; nv]; nc];
+    for (k, &(r, c)) in js.iter().enumerate() {
+        jd[r][c] += jv[k];
+    }
+    let mut g = vec![0.0; nv];
+    nlp.gradient(&x, &mut g);
+    for i in 0..nv {
+        let eps = 1e-6 * (1.0 + x[i].abs());
+        let (mut xp, mut xm) = (x.clone(), x.clone());
+        xp[i] += eps;
+        xm[i] -= eps;
+        let (mut cp, mut cm) = (vec![0.0; nc], vec![0.0; nc]);
+        nlp.constraints(&xp, &mut cp);
+        nlp.constraints(&xm, &mut cm);
+        for r in 0..nc {
+            let fd = (cp[r] - cm[r]) / (2.0 * eps);
+            assert!(
+                (fd - jd[r][i]).abs() < 1e-5 * (1.0 + fd.abs()),
+                "J[{r}][{i}] ({} / {}): FD {fd} vs exact {}",
+                nlp.constraint_names()[r],
+                nlp.variable_names()[i],
+                jd[r][i]
+            );
+        }
+        let fd = (nlp.objective(&xp) - nlp.objective(&xm)) / (2.0 * eps);
+        assert!(
+            (fd - g[i]).abs() < 1e-6 * (1.0 + fd.abs()),
+            "grad {i}: FD {fd} vs {}",
+            g[i]
+        );
+    }
+}
+
+/// The structured residual Jacobian (`Dynamics::residual_jacobian`: separate dual passes over
+/// skeleton with contact, muscles and activations) against a dense dual-number Jacobian of the
+/// whole residual: same values, and no derivative outside the declared sparsity.
+#[test]
+fn structured_jacobian_equals_dense_jacobian_of_the_residual() {
+    use num_dual::DualSVec64;
+    type D8 = DualSVec64<8>;
+    let model = paper_model(9.81).unwrap();
+    let nz = 2 * N_STATES + N_MUSCLES;
+    let sparsity = model.sparsity().unwrap();
+    let mut seed = 3u64;
+    for case in 0..3 {
+        let mut z = vec![0.0; nz];
+        let q = model.skeleton.standing_pose();
+        for j in 0..9 {
+            z[j] = q[j] + 0.1 * rnd(&mut seed);
+        }
+        z[1] = q[1] - 0.01 - 0.005 * case as f64;
+        for j in 0..9 {
+            z[QD + j] = rnd(&mut seed);
+            z[N_STATES + j] = rnd(&mut seed);
+            z[N_STATES + QD + j] = 5.0 * rnd(&mut seed);
+        }
+        for i in 0..N_MUSCLES {
+            z[LCE + i] = 1.0 + 0.3 * rnd(&mut seed);
+            z[ACT + i] = 0.5 + 0.45 * rnd(&mut seed);
+            z[N_STATES + LCE + i] = 2.0 * rnd(&mut seed);
+            z[N_STATES + ACT + i] = rnd(&mut seed);
+            z[2 * N_STATES + i] = 0.5 + 0.5 * rnd(&mut seed);
+        }
+        let mut values = vec![0.0; sparsity.len()];
+        assert!(model.residual_jacobian(
+            &z[..N_STATES],
+            &z[N_STATES..2 * N_STATES],
+            &z[2 * N_STATES..],
+            &[],
+            &mut values
+        ));
+        let mut structured = vec![0.0; N_STATES * nz];
+        let mut in_pattern = vec![false; N_STATES * nz];
+        for (&(r, c), v) in sparsity.iter().zip(&values) {
+            structured[r * nz + c] += v;
+            in_pattern[r * nz + c] = true;
+        }
+        for c0 in (0..nz).step_by(8) {
+            let zz: Vec<D8> = (0..nz)
+                .map(|k| {
+                    let d = D8::from(z[k]);
+                    if k >= c0 && k < c0 + 8 {
+                        d.derivative(k - c0)
+                    } else {
+                        d
+                    }
+                })
+                .collect();
+            let mut out = vec![D8::from(0.0); N_STATES];
+            model.residual(
+                &zz[..N_STATES],
+                &zz[N_STATES..2 * N_STATES],
+                &zz[2 * N_STATES..],
+                &mut out,
+            );
+            for (r, o) in out.iter().enumerate() {
+                for k in c0..(c0 + 8).min(nz) {
+                    let dense = o.eps.0.as_ref().map_or(0.0, |d| d[k - c0]);
+                    let s = structured[r * nz + k];
+                    assert!(
+                        (dense - s).abs() <= 1e-10 * (1.0 + dense.abs()),
+                        "case {case}: d row {r} / d z[{k}]: dense {dense} vs structured {s}"
+                    );
+                    assert!(
+                        dense == 0.0 || in_pattern[r * nz + k],
+                        "case {case}: d row {r} / d z[{k}] = {dense} outside the sparsity"
+                    );
+                }
+            }
+        }
+    }
 }

@@ -27,11 +27,31 @@ fn reduced_earth_prediction_passes_physics_checks() {
     };
     let half =
         solve_half_cycle(&model, &opts, None, &mut collocation::NoObserver).expect("valid problem");
-    assert!(
-        half.solution.status.is_success(),
-        "solver status {:?} after {} iterations",
+    assert_eq!(
         half.solution.status,
+        collocation::SolveStatus::Converged,
+        "after {} iterations",
         half.solution.nlp.iterations
+    );
+    // Newton near the solution: over the last iterations the dual infeasibility falls by at
+    // least a factor of ten in one step (a linearly converging solver, as this one was before,
+    // reduced it by about 1 % per iteration).
+    let du: Vec<f64> = half
+        .solution
+        .nlp
+        .history
+        .iter()
+        .rev()
+        .take(4)
+        .map(|r| r.dual_infeasibility)
+        .collect();
+    let best_ratio = du
+        .windows(2)
+        .map(|w| w[0] / w[1].max(f64::MIN_POSITIVE))
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        best_ratio <= 0.1,
+        "last dual infeasibilities (newest first) {du:?}"
     );
     let dir = tmpdir("reduced");
     let s = write_outputs(&model, &half, &dir, true).unwrap();

@@ -29,22 +29,56 @@ pub struct BodyState<D> {
     pub angular_velocity: D,
     /// `d angle / d q` (constant for the chain's coordinates).
     pub angle_jacobian: Vec<f64>,
+    /// `(sin, cos)` of the angle, computed once.
+    sin_cos: (D, D),
 }
 
 impl<D: Scalar> BodyState<D> {
+    /// A body state; the sine and cosine of `angle` are computed here once for all points.
+    pub fn new(
+        origin: PointKinematics<D>,
+        angle: D,
+        angular_velocity: D,
+        angle_jacobian: Vec<f64>,
+    ) -> Self {
+        Self {
+            sin_cos: angle.sin_cos(),
+            origin,
+            angle,
+            angular_velocity,
+            angle_jacobian,
+        }
+    }
+
+    /// The world-frame offset `r = R(angle) local` (m) of the point at `local` from the origin.
+    pub fn offset(&self, local: [f64; 2]) -> [D; 2] {
+        let (s, c) = self.sin_cos;
+        [c * local[0] - s * local[1], s * local[0] + c * local[1]]
+    }
+
+    /// Only the velocity `v_o + w (-r_y, r_x)` (m/s) of the point at `local`: with a body
+    /// motion for other rates (`Skeleton::body_motion` of `q''` or of a virtual velocity) this
+    /// is `J q''` or `J dq`.
+    pub fn point_velocity(&self, local: [f64; 2]) -> [D; 2] {
+        let [rx, ry] = self.offset(local);
+        let w = self.angular_velocity;
+        let o = &self.origin.velocity;
+        [o[0] - w * ry, o[1] + w * rx]
+    }
+
     /// Kinematics of the point at `local` (m) in this body's frame.
     ///
     /// With `r = R(angle) local`: `p = o + r`, `v = v_o + w (-r_y, r_x)`,
     /// `J = J_o + (-r_y, r_x)^T dangle/dq`, `J'q' = J_o' q' - w^2 r` (planar rigid-body kinematics).
     pub fn point(&self, local: [f64; 2]) -> PointKinematics<D> {
-        let (s, c) = self.angle.sin_cos();
-        let rx = c * local[0] - s * local[1];
-        let ry = s * local[0] + c * local[1];
+        let [rx, ry] = self.offset(local);
         let w = self.angular_velocity;
         let o = &self.origin;
         let n = self.angle_jacobian.len();
         let mut jx = o.jacobian[0].clone();
         let mut jy = o.jacobian[1].clone();
+        // Without Jacobian rows (`Skeleton::body_motion`) there is nothing to propagate.
+        let n = if jx.is_empty() { 0 } else { n };
         for k in 0..n {
             let a = self.angle_jacobian[k];
             if a != 0.0 {

@@ -123,6 +123,13 @@ pub trait Skeleton: Send + Sync {
     fn body_inertia(&self, b: usize) -> (f64, [f64; 2], f64);
     /// Kinematic state of every body at `(q, q')`.
     fn body_states<D: Scalar>(&self, q: &[D], qd: &[D]) -> Vec<BodyState<D>>;
+    /// [`Skeleton::body_states`] without the Jacobian rows (their vectors may be empty):
+    /// positions, velocities `J q'` and velocity-product accelerations `J' q'` only. A
+    /// skeleton can override it to skip the Jacobians, which is what makes
+    /// [`Skeleton::virtual_power`] cheap. Default: [`Skeleton::body_states`].
+    fn body_motion<D: Scalar>(&self, q: &[D], qd: &[D]) -> Vec<BodyState<D>> {
+        self.body_states(q, qd)
+    }
     /// Passive joint moments as generalised forces (N m), added to `out`.
     fn add_passive_forces<D: Scalar>(&self, q: &[D], qd: &[D], out: &mut [D]);
 
@@ -224,6 +231,53 @@ pub trait Skeleton: Send + Sync {
         for ((o, p), f) in out.iter_mut().zip(&passive).zip(applied) {
             *o -= *p + *f;
         }
+    }
+
+    /// Virtual power of the equations of motion, `dq^T (D q'' + C q' + G - Q_passive)` (W), for
+    /// a virtual velocity `dq` (Jourdain's principle: the residual of
+    /// [`Skeleton::dynamics_residual`] with no applied forces, contracted with `dq`). Computed
+    /// without Jacobians or the mass matrix, from the motion at `(q, q')` and the velocities the
+    /// same kinematics give for `q''` and `dq` (velocities are linear in the rates):
+    /// `sum_b m_b (J_b'q' + J_b q'' + g e_y) . J_b dq + I_b (a_b q'') (a_b dq) - Q_passive . dq`.
+    /// With `dq` = the multipliers of the equations of motion, this is their share of the
+    /// Lagrangian, whose second derivatives an optimiser needs.
+    fn virtual_power<D: Scalar>(&self, q: &[D], qd: &[D], qdd: &[D], dq: &[D]) -> D {
+        let real = self.body_motion(q, qd);
+        let accel = self.body_motion(q, qdd);
+        let virt = self.body_motion(q, dq);
+        self.virtual_power_with(&real, &accel, &virt, q, qd, dq)
+    }
+
+    /// [`Skeleton::virtual_power`] from the body motions at `(q, q')` (`real`), `(q, q'')`
+    /// (`accel`) and `(q, dq)` (`virt`), computed by the caller (who may need them for applied
+    /// forces too).
+    fn virtual_power_with<D: Scalar>(
+        &self,
+        real: &[BodyState<D>],
+        accel: &[BodyState<D>],
+        virt: &[BodyState<D>],
+        q: &[D],
+        qd: &[D],
+        dq: &[D],
+    ) -> D {
+        let g = self.gravity_m_s2();
+        let mut p = D::from(0.0);
+        for b in 0..real.len() {
+            let (m, com, inertia) = self.body_inertia(b);
+            let r = real[b].point(com);
+            let a = accel[b].point_velocity(com);
+            let v = virt[b].point_velocity(com);
+            let ax = r.bias_acceleration[0] + a[0];
+            let ay = r.bias_acceleration[1] + a[1] + g;
+            p += (ax * v[0] + ay * v[1]) * m
+                + accel[b].angular_velocity * virt[b].angular_velocity * inertia;
+        }
+        let mut passive = vec![D::from(0.0); self.n_dof()];
+        self.add_passive_forces(q, qd, &mut passive);
+        for (f, d) in passive.iter().zip(dq) {
+            p -= *f * *d;
+        }
+        p
     }
 
     /// Accelerations `q'' = D^-1 (Q_passive + applied - C q' - G)` in f64 (Cholesky of `D`).
@@ -369,12 +423,14 @@ impl SevenSegment {
     }
 }
 
-fn fixed_origin<D: Scalar>(q: &[D], qd: &[D]) -> PointKinematics<D> {
-    let n = N_DOF;
+fn fixed_origin<D: Scalar>(q: &[D], qd: &[D], jacobian: bool) -> PointKinematics<D> {
+    let n = if jacobian { N_DOF } else { 0 };
     let mut jx = vec![D::from(0.0); n];
     let mut jy = vec![D::from(0.0); n];
-    jx[0] = D::from(1.0);
-    jy[1] = D::from(1.0);
+    if jacobian {
+        jx[0] = D::from(1.0);
+        jy[1] = D::from(1.0);
+    }
     PointKinematics {
         position: [q[0], q[1]],
         velocity: [qd[0], qd[1]],
@@ -397,12 +453,7 @@ fn body<D: Scalar>(
         angle += q[i] * c;
         rate += qd[i] * c;
     }
-    BodyState {
-        origin,
-        angle,
-        angular_velocity: rate,
-        angle_jacobian: a,
-    }
+    BodyState::new(origin, angle, rate, a)
 }
 
 impl Skeleton for SevenSegment {
@@ -432,7 +483,28 @@ impl Skeleton for SevenSegment {
     /// Chain of Appendix A (Eq. A-1...A-3) in relative joint coordinates: thigh origin at the hip,
     /// knee at `(0, -L_thigh)` in the thigh frame, ankle at `(0, -L_shank)` in the shank frame.
     fn body_states<D: Scalar>(&self, q: &[D], qd: &[D]) -> Vec<BodyState<D>> {
-        let hip = fixed_origin(q, qd);
+        self.chain(q, qd, true)
+    }
+
+    fn body_motion<D: Scalar>(&self, q: &[D], qd: &[D]) -> Vec<BodyState<D>> {
+        self.chain(q, qd, false)
+    }
+
+    fn add_passive_forces<D: Scalar>(&self, q: &[D], qd: &[D], out: &mut [D]) {
+        let p = &self.passive;
+        for side in 0..2 {
+            let o = 3 + 3 * side;
+            out[o] += self.joint_moment(q[o], qd[o], p.hip_range_rad);
+            out[o + 1] += self.joint_moment(q[o + 1], qd[o + 1], p.knee_range_rad);
+            out[o + 2] += self.joint_moment(q[o + 2], qd[o + 2], p.ankle_range_rad);
+        }
+    }
+}
+
+impl SevenSegment {
+    /// The body states, with or without the Jacobian rows.
+    fn chain<D: Scalar>(&self, q: &[D], qd: &[D], jacobian: bool) -> Vec<BodyState<D>> {
+        let hip = fixed_origin(q, qd, jacobian);
         let trunk = body(hip.clone(), &[(2, 1.0)], q, qd);
         let mut out = Vec::with_capacity(7);
         out.push(trunk);
@@ -448,15 +520,5 @@ impl Skeleton for SevenSegment {
             out.push(foot);
         }
         out
-    }
-
-    fn add_passive_forces<D: Scalar>(&self, q: &[D], qd: &[D], out: &mut [D]) {
-        let p = &self.passive;
-        for side in 0..2 {
-            let o = 3 + 3 * side;
-            out[o] += self.joint_moment(q[o], qd[o], p.hip_range_rad);
-            out[o + 1] += self.joint_moment(q[o + 1], qd[o + 1], p.knee_range_rad);
-            out[o + 2] += self.joint_moment(q[o + 2], qd[o + 2], p.ankle_range_rad);
-        }
     }
 }

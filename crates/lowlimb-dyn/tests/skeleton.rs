@@ -340,4 +340,32 @@ proptest! {
             prop_assert!((r[i] - want).abs() < 1e-9 * (1.0 + want.abs()), "row {i}: {} vs {want}", r[i]);
         }
     }
+
+    /// The virtual power, computed without Jacobians or the mass matrix, equals the virtual
+    /// velocity times the residual assembled from the mass matrix and bias forces; the
+    /// Jacobian-free body motion has the same positions, velocities and accelerations.
+    #[test]
+    fn virtual_power_equals_virtual_velocity_times_equations((q, qd) in arb_state(),
+        qdd in proptest::collection::vec(-5.0f64..5.0, 9), dq in proptest::collection::vec(-3.0f64..3.0, 9)) {
+        let m = SevenSegment::paper_default();
+        let mut d = vec![0.0; 81];
+        m.mass_matrix(&q, &mut d);
+        let mut bias = vec![0.0; 9];
+        m.bias_forces(&q, &qd, &mut bias);
+        let mut passive = vec![0.0; 9];
+        m.add_passive_forces(&q, &qd, &mut passive);
+        let want: f64 = (0..9)
+            .map(|i| dq[i] * ((0..9).map(|j| d[i * 9 + j] * qdd[j]).sum::<f64>() + bias[i] - passive[i]))
+            .sum();
+        let p = m.virtual_power(&q, &qd, &qdd, &dq);
+        prop_assert!((p - want).abs() < 1e-9 * (1.0 + want.abs()), "{p} vs {want}");
+        for (a, b) in m.body_states(&q, &qd).iter().zip(m.body_motion(&q, &qd).iter()) {
+            let (pa, pb) = (a.point([0.05, -0.1]), b.point([0.05, -0.1]));
+            for k in 0..2 {
+                prop_assert_eq!(pa.position[k], pb.position[k]);
+                prop_assert_eq!(pa.velocity[k], pb.velocity[k]);
+                prop_assert_eq!(pa.bias_acceleration[k], pb.bias_acceleration[k]);
+            }
+        }
+    }
 }

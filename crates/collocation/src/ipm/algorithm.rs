@@ -242,6 +242,12 @@ impl<'a> Ipm<'a> {
             .map(|i| if self.sc.wu[i].is_finite() { 1.0 } else { 0.0 })
             .collect();
         let lam = self.ls_multipliers(&p, &zl, &zu);
+        // Rank deficiency of the constraints is reported whether or not it stops the solve
+        // (a consistent dependency is handled by the constant regularisation alone).
+        if self.sc.m > 0 {
+            let jac = p.jac.clone();
+            self.dependent_rows = Some(self.find_dependent_rows(&jac));
+        }
         Some(Iterate { p, lam, zl, zu })
     }
 
@@ -513,10 +519,14 @@ impl<'a> Ipm<'a> {
                     let inertia =
                         self.assemble_factor(jac, primal_diag, delta_w, constraint_diag, delta_c);
                     let mut singular = inertia.zero > 0;
-                    if self.lin.inertia_ok(inertia) {
+                    let inertia_free = self.st.inertia_free_tol > 0.0;
+                    if self.lin.inertia_ok(inertia) || (inertia_free && !singular) {
                         let (sol, ratio) = self.lin.solve(rhs);
                         if ratio <= RESIDUAL_RATIO_SINGULAR && sol.iter().all(|v| v.is_finite()) {
-                            break Some(sol);
+                            if !inertia_free || self.positive_curvature(&sol) {
+                                break Some(sol);
+                            }
+                            break None;
                         }
                         singular = true;
                     }
@@ -565,6 +575,18 @@ impl<'a> Ipm<'a> {
                 return None;
             }
         }
+    }
+
+    /// The inertia-free test (Chiang & Zavala 2014): the primal part `d` of the solution has
+    /// `d^T (W + Sigma + delta_w I) d >= inertia_free_tol d^T d` with the current matrix.
+    fn positive_curvature(&self, sol: &[f64]) -> bool {
+        let nw = self.sc.nw;
+        let mut d = sol.to_vec();
+        d[nw..].iter_mut().for_each(|v| *v = 0.0);
+        let kd = self.lin.multiply(&d);
+        let curv: f64 = (0..nw).map(|i| d[i] * kd[i]).sum();
+        let dd: f64 = d[..nw].iter().map(|v| v * v).sum();
+        curv >= self.st.inertia_free_tol * dd
     }
 
     fn assemble_factor(

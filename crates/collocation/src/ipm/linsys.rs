@@ -18,6 +18,9 @@ use crate::nlp::SolveTimings;
 use super::hessian::Hessian;
 use super::problem::{inf_norm, Scaled};
 
+/// Residual ratio at which iterative refinement stops (IPOPT's `residual_ratio_max`).
+const REFINEMENT_TARGET: f64 = 1e-10;
+
 pub(crate) struct LinearSystem {
     kkt: SymmetricKkt,
     nw: usize,
@@ -123,6 +126,13 @@ impl LinearSystem {
         i
     }
 
+    /// `K x` with the current matrix.
+    pub fn multiply(&self, x: &[f64]) -> Vec<f64> {
+        let mut y = vec![0.0; x.len()];
+        self.kkt.multiply(x, &mut y);
+        y
+    }
+
     /// Whether the inertia is the one a descent direction needs: `nw` positive, `m` negative.
     pub fn inertia_ok(&self, i: Inertia) -> bool {
         i.positive == self.nw && i.negative == self.m && i.zero == 0
@@ -158,7 +168,7 @@ impl LinearSystem {
             } else {
                 break;
             }
-            if ratio <= 1e-15 || it == self.max_refinement {
+            if ratio <= REFINEMENT_TARGET || it == self.max_refinement {
                 break;
             }
             self.kkt.solve_in_place(&mut res);

@@ -73,6 +73,11 @@ pub struct IpmSettings {
     /// exact Hessian before the convexified one replaces it (in the scaled problem, whose
     /// gradients are at most `scaling_max_gradient`). Default `1`.
     pub convexify_above_delta_w: f64,
+    /// If positive, the inertia of the KKT matrix is not required: a direction is accepted when
+    /// its primal part `d` has `d^T (W + Sigma + delta_w I) d >= inertia_free_tol d^T d`
+    /// (the inertia-free test of Chiang & Zavala 2014, IPOPT's `neg_curv_test_tol`); otherwise
+    /// `delta_w` grows as in the inertia correction. Default `0` (inertia test).
+    pub inertia_free_tol: f64,
     /// Gradient-based scaling of the objective and constraint rows (WB Section 3.8). Default true.
     pub gradient_scaling: bool,
     /// Largest scaled gradient entry `g_max` (WB Section 3.8). Default `100`.
@@ -115,6 +120,7 @@ impl Default for IpmSettings {
             mu_superlinear_power: 1.5,
             hessian: HessianMode::Exact,
             convexify_above_delta_w: 1.0,
+            inertia_free_tol: 0.0,
             gradient_scaling: true,
             scaling_max_gradient: 100.0,
             variable_scaling: false,

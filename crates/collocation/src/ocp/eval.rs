@@ -131,36 +131,118 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
         }
     }
 
+    /// The model's inputs `z = [x | xdot | u | p]` (f64) of node element `e` (`k >= 1`) at the
+    /// element's local inputs `xl`, by the scheme's stencil.
+    pub fn model_point(&self, e: &Element, xl: &[f64]) -> Vec<f64> {
+        let (n, m, np) = (self.n, self.m, self.np);
+        let b = e.blk;
+        let t = xl[e.t_local];
+        let hstep = t / self.ocp.n_intervals as f64;
+        let [sa, sb, sc, sd] = self.stencil;
+        let mut z = vec![0.0; 2 * n + m + np];
+        for i in 0..n {
+            let (xc, xp) = (xl[b[2] + i], xl[b[0] + i]);
+            z[i] = sa * xc + sb * xp;
+            z[n + i] = (xc - xp) / hstep;
+        }
+        for i in 0..m {
+            let up = if b[1] != usize::MAX {
+                xl[b[1] + i]
+            } else {
+                0.0
+            };
+            z[2 * n + i] = sc * xl[b[3] + i] + sd * up;
+        }
+        z[2 * n + m..].copy_from_slice(&xl[b[4]..b[4] + np]);
+        z
+    }
+
     /// Gradient contribution (`grad`, one per local input) and Jacobian values (`jac`, the
     /// element's global nonzeros `e.jac_range`) of element `e` at the user's point `x`.
+    ///
+    /// A node's defect rows come from [`Dynamics::residual_jacobian`] through the stencil's
+    /// chain rule when the model provides it, the path rows and the cost from dual-number
+    /// passes over the inputs they depend on; otherwise the whole element is differentiated by
+    /// dual-number passes over all its inputs.
     pub fn element_derivatives(&self, e: &Element, x: &[f64], grad: &mut [f64], jac: &mut [f64]) {
-        let ni = e.vars.len();
-        let no = e.rows.len() + 1;
+        let (n, m, np) = (self.n, self.m, self.np);
         let j0 = e.jac_range.0;
-        let mut out = vec![D1::from(0.0); no];
-        let mut z: Vec<D1> = e.vars.iter().map(|&v| D1::from(x[v])).collect();
-        for c0 in (0..ni).step_by(CH) {
-            let c1 = (c0 + CH).min(ni);
-            for (q, zq) in z.iter_mut().enumerate() {
-                *zq = D1::from(x[e.vars[q]]);
-                if q >= c0 && q < c1 {
-                    *zq = zq.derivative(q - c0);
+        let xl: Vec<f64> = e.vars.iter().map(|&v| x[v]).collect();
+        let mut model_jacobian = false;
+        if matches!(e.node, Some(k) if k >= 1) {
+            let z = self.model_point(e, &xl);
+            let mut vals = vec![0.0; self.pat.res_sp.len()];
+            let (zx, rest) = z.split_at(n);
+            let (zv, rest) = rest.split_at(n);
+            let (zu, zp) = rest.split_at(m);
+            if self
+                .ocp
+                .model
+                .residual_jacobian(zx, zv, zu, &zp[..np], &mut vals)
+            {
+                model_jacobian = true;
+                let t = xl[e.t_local];
+                let smap = StencilMap {
+                    stencil: self.stencil,
+                    blk: e.blk,
+                    t_local: e.t_local,
+                    n,
+                    m,
+                };
+                let hinv = self.ocp.n_intervals as f64 / t;
+                for (s, &(_, c)) in self.pat.res_sp.iter().enumerate() {
+                    if vals[s] == 0.0 {
+                        continue;
+                    }
+                    let dxdot_dt = if c >= n && c < 2 * n { -z[c] / t } else { 0.0 };
+                    let (cols, nc) = smap.columns(c, hinv, dxdot_dt);
+                    for (q, &(_, coef)) in cols[..nc].iter().enumerate() {
+                        let target = e.defect_scatter[s][q];
+                        if target != usize::MAX {
+                            jac[target - j0] += vals[s] * coef;
+                        }
+                    }
                 }
             }
-            self.eval_element(e, &z, &mut out, true);
+        }
+        // Dual-number passes: over all inputs, or (with the model's Jacobian) over those of the
+        // path rows and the cost only.
+        let seeds: Vec<usize> = if model_jacobian {
+            e.node_active.clone()
+        } else {
+            (0..e.vars.len()).collect()
+        };
+        let first_row = if model_jacobian { n } else { 0 };
+        let no = e.rows.len() + 1;
+        let mut out = vec![D1::from(0.0); no];
+        let mut z: Vec<D1> = xl.iter().map(|&v| D1::from(v)).collect();
+        let mut slot = vec![usize::MAX; e.vars.len()];
+        for c0 in (0..seeds.len()).step_by(CH) {
+            let c1 = (c0 + CH).min(seeds.len());
+            for (q, zq) in z.iter_mut().enumerate() {
+                *zq = D1::from(xl[q]);
+                slot[q] = usize::MAX;
+            }
+            for (d, &q) in seeds[c0..c1].iter().enumerate() {
+                z[q] = z[q].derivative(d);
+                slot[q] = d;
+            }
+            self.eval_element(e, &z, &mut out, !model_jacobian);
             if let Some(d) = out[no - 1].eps.0.as_ref() {
-                for q in c0..c1 {
-                    grad[q] += d[q - c0];
+                for &q in &seeds[c0..c1] {
+                    grad[q] += d[slot[q]];
                 }
             }
             for &(r, lc, k) in &e.jac {
-                if lc >= c0 && lc < c1 {
-                    jac[k - j0] = out[r].eps.0.as_ref().map_or(0.0, |d| d[lc - c0]);
+                if r >= first_row && slot[lc] != usize::MAX {
+                    jac[k - j0] = out[r].eps.0.as_ref().map_or(0.0, |d| d[slot[lc]]);
                 }
             }
         }
     }
 
+    /// Values of the Hessian of `mu^T f(z)` at the model pattern entries: from the model if it
+    /// provides them, else by hyper-dual passes over the chunk pairs holding entries.
     fn model_hessian(&self, z: &[f64], mu: &[f64], hz: &mut [f64], dense: &mut [f64]) {
         let (n, m, np) = (self.n, self.m, self.np);
         let model = &self.ocp.model;

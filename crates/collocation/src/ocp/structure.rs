@@ -36,6 +36,9 @@ pub(crate) struct Element {
     pub node_active: Vec<usize>,
     /// Defect Jacobian entries on the current and previous state: `(row, state, previous?, nz)`.
     pub defect_state_jac: Vec<(usize, usize, bool, usize)>,
+    /// For a model-provided residual Jacobian ([`Dynamics::residual_jacobian`]): per residual
+    /// sparsity entry, the global nonzero each of its (up to three) stencil columns adds to.
+    pub defect_scatter: Vec<[usize; 3]>,
 }
 
 /// Sizes and index arithmetic of the variable vector `[x_0, u_0, ..., x_N, u_N, p, T]`.
@@ -475,6 +478,7 @@ pub(crate) fn node_elements<M: Dynamics, S: Transcription>(
         let node_active: Vec<usize> = node_set.into_iter().collect();
         let mut hs = BTreeSet::new();
         let mut defect_state_jac = Vec::new();
+        let mut defect_scatter = Vec::new();
         if k >= 1 {
             let mut scatter = |a: usize, b: usize| {
                 let ((ca, na), (cb, nb)) = (smap.columns(a, 1.0, 1.0), smap.columns(b, 1.0, 1.0));
@@ -510,6 +514,16 @@ pub(crate) fn node_elements<M: Dynamics, S: Transcription>(
                     }
                 }
             }
+            let index: std::collections::HashMap<(usize, usize), usize> =
+                jac.iter().map(|e| ((e.0, e.1), e.2)).collect();
+            for &(r, c) in &pat.res_sp {
+                let (cols, nc) = smap.columns(c, 1.0, 1.0);
+                let mut t = [usize::MAX; 3];
+                for (q, &(lc, _)) in cols[..nc].iter().enumerate() {
+                    t[q] = index.get(&(r, lc)).copied().unwrap_or(usize::MAX);
+                }
+                defect_scatter.push(t);
+            }
         }
         for &a in &node_active {
             for &b in &node_active {
@@ -529,6 +543,7 @@ pub(crate) fn node_elements<M: Dynamics, S: Transcription>(
             hess: hs.into_iter().collect(),
             node_active,
             defect_state_jac,
+            defect_scatter,
         });
     }
     Ok(elements)
@@ -653,6 +668,7 @@ pub(crate) fn endpoint_element<M: Dynamics, S: Transcription>(
         hess,
         node_active,
         defect_state_jac: Vec::new(),
+        defect_scatter: Vec::new(),
     }))
 }
 

@@ -1,0 +1,302 @@
+//! Behaviour of the interior-point method on problems built to exercise one feature each:
+//! degenerate bounds, dependent equality rows, the time limit and interrupts, and the
+//! local convergence rate; plus parallel evaluation of a transcribed problem.
+#![allow(clippy::needless_range_loop)]
+use collocation::*;
+
+/// `min sum_i (x_i - c_i)^2` over `x >= 0` with `c = (-1, 0, 1, 2)`: at the solution `x_0` and
+/// `x_1` sit at their bound 0. `x_1`'s bound multiplier is zero (the unconstrained minimiser
+/// is exactly on the bound: no strict complementarity), `x_0`'s is 2.
+struct DegenerateBound;
+const C: [f64; 4] = [-1.0, 0.0, 1.0, 2.0];
+impl Nlp for DegenerateBound {
+    fn n_variables(&self) -> usize {
+        4
+    }
+    fn n_constraints(&self) -> usize {
+        0
+    }
+    fn variable_bounds(&self) -> Bounds {
+        Bounds::uniform(4, 0.0, f64::INFINITY)
+    }
+    fn constraint_bounds(&self) -> Bounds {
+        Bounds::uniform(0, 0.0, 0.0)
+    }
+    fn initial_point(&self) -> Vec<f64> {
+        vec![1.0; 4]
+    }
+    fn objective(&self, x: &[f64]) -> f64 {
+        (0..4).map(|i| (x[i] - C[i]).powi(2)).sum()
+    }
+    fn gradient(&self, x: &[f64], g: &mut [f64]) {
+        for i in 0..4 {
+            g[i] = 2.0 * (x[i] - C[i]);
+        }
+    }
+    fn constraints(&self, _x: &[f64], _c: &mut [f64]) {}
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        Vec::new()
+    }
+    fn jacobian_values(&self, _x: &[f64], _v: &mut [f64]) {}
+    fn hessian_structure(&self) -> Option<Vec<(usize, usize)>> {
+        Some((0..4).map(|i| (i, i)).collect())
+    }
+    fn hessian_values(&self, _x: &[f64], s: f64, _l: &[f64], v: &mut [f64]) {
+        v.iter_mut().for_each(|h| *h = 2.0 * s);
+    }
+}
+
+#[test]
+fn degenerate_bound_converges_in_a_bounded_number_of_iterations() {
+    let sol = InteriorPoint::default()
+        .solve(&DegenerateBound, &mut NoObserver)
+        .unwrap();
+    assert_eq!(sol.status, SolveStatus::Converged);
+    // Known optimum: x = (0, 0, 1, 2), f = 1, z_L = (2, 0, 0, 0).
+    let want = [0.0, 0.0, 1.0, 2.0];
+    for i in 0..4 {
+        assert!((sol.x[i] - want[i]).abs() < 1e-4, "x[{i}] = {}", sol.x[i]);
+    }
+    assert!((sol.objective - 1.0).abs() < 1e-6);
+    assert!((sol.z_lower[0] - 2.0).abs() < 1e-5);
+    // The degenerate bound slows the local rate (x_1 ~ sqrt(mu)) but not without limit: the
+    // monotone barrier decrease reaches tol = 1e-8 in a fixed number of barrier problems.
+    assert!(sol.iterations <= 40, "{} iterations", sol.iterations);
+}
+
+/// `min x0^2 + x1^2 + x2^2` subject to `x0 + x1 + x2 = 3` written twice (rows 0 and 2, the
+/// second scaled by 2) and `x0 - x1 = 0`: the equality rows are linearly dependent but
+/// consistent, so the problem has the solution `(1, 1, 1)`; the KKT matrix is singular.
+struct DependentRows;
+impl Nlp for DependentRows {
+    fn n_variables(&self) -> usize {
+        3
+    }
+    fn n_constraints(&self) -> usize {
+        3
+    }
+    fn variable_bounds(&self) -> Bounds {
+        Bounds::unbounded(3)
+    }
+    fn constraint_bounds(&self) -> Bounds {
+        Bounds::fixed(&[3.0, 0.0, 6.0])
+    }
+    fn initial_point(&self) -> Vec<f64> {
+        vec![0.0, 2.0, -1.0]
+    }
+    fn objective(&self, x: &[f64]) -> f64 {
+        x.iter().map(|v| v * v).sum()
+    }
+    fn gradient(&self, x: &[f64], g: &mut [f64]) {
+        for i in 0..3 {
+            g[i] = 2.0 * x[i];
+        }
+    }
+    fn constraints(&self, x: &[f64], c: &mut [f64]) {
+        c[0] = x[0] + x[1] + x[2];
+        c[1] = x[0] - x[1];
+        c[2] = 2.0 * (x[0] + x[1] + x[2]);
+    }
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        vec![
+            (0, 0),
+            (0, 1),
+            (0, 2),
+            (1, 0),
+            (1, 1),
+            (2, 0),
+            (2, 1),
+            (2, 2),
+        ]
+    }
+    fn jacobian_values(&self, _x: &[f64], v: &mut [f64]) {
+        v.copy_from_slice(&[1.0, 1.0, 1.0, 1.0, -1.0, 2.0, 2.0, 2.0]);
+    }
+    fn hessian_structure(&self) -> Option<Vec<(usize, usize)>> {
+        Some(vec![(0, 0), (1, 1), (2, 2)])
+    }
+    fn hessian_values(&self, _x: &[f64], s: f64, _l: &[f64], v: &mut [f64]) {
+        v.iter_mut().for_each(|h| *h = 2.0 * s);
+    }
+    fn constraint_names(&self) -> Vec<String> {
+        vec!["sum".into(), "difference".into(), "twice the sum".into()]
+    }
+}
+
+#[test]
+fn dependent_equality_rows_are_solved_and_reported() {
+    let sol = InteriorPoint::new(IpmSettings {
+        gradient_scaling: false,
+        ..Default::default()
+    })
+    .unwrap()
+    .solve(&DependentRows, &mut NoObserver)
+    .unwrap();
+    assert_eq!(sol.status, SolveStatus::Converged);
+    for i in 0..3 {
+        assert!((sol.x[i] - 1.0).abs() < 1e-6, "x[{i}] = {}", sol.x[i]);
+    }
+    // The dependency is between rows 0 and 2; row 1 is independent of them.
+    let mut rows = sol.dependent_constraints.clone();
+    rows.sort_unstable();
+    assert_eq!(rows, vec![0, 2], "reported {:?}", sol.dependent_constraints);
+}
+
+/// Minimum-effort double integrator, the shape of every test OCP below.
+struct DoubleIntegrator;
+impl ExplicitDynamics for DoubleIntegrator {
+    fn n_states(&self) -> usize {
+        2
+    }
+    fn n_controls(&self) -> usize {
+        1
+    }
+    fn state_names(&self) -> Vec<String> {
+        vec!["position".into(), "velocity".into()]
+    }
+    fn control_names(&self) -> Vec<String> {
+        vec!["force".into()]
+    }
+    fn control_bounds(&self) -> Bounds {
+        Bounds::uniform(1, -10.0, 10.0)
+    }
+    fn rhs<D: num_dual::DualNum<Primitive = f64> + Copy>(
+        &self,
+        x: &[D],
+        u: &[D],
+        _p: &[D],
+        out: &mut [D],
+    ) {
+        out[0] = x[1];
+        out[1] = u[0] - x[0] * x[0] * x[1] * 0.1;
+    }
+}
+struct Effort;
+impl RunningCost for Effort {
+    fn eval<D: num_dual::DualNum<Primitive = f64> + Copy>(&self, _x: &[D], u: &[D], _p: &[D]) -> D {
+        u[0] * u[0]
+    }
+}
+
+fn transfer(n: usize, threads: usize) -> Ocp<Explicit<DoubleIntegrator>, Midpoint> {
+    Ocp::new(Explicit(DoubleIntegrator), Midpoint, n)
+        .with_duration(Duration::Free {
+            lower: 0.5,
+            upper: 4.0,
+        })
+        .add_running_cost(1.0, Effort)
+        .add_endpoint_cost(1.0, FinalTime)
+        .with_node_state(0, &[0.0, 0.0])
+        .with_node_state(n, &[1.0, 0.0])
+        .with_threads(threads)
+}
+struct FinalTime;
+impl EndpointCost for FinalTime {
+    fn eval<D: num_dual::DualNum<Primitive = f64> + Copy>(
+        &self,
+        _a: &[D],
+        _b: &[D],
+        _p: &[D],
+        t: D,
+    ) -> D {
+        t
+    }
+}
+
+#[test]
+fn time_limit_stops_with_its_status_and_the_best_iterate() {
+    let ocp = transfer(40, 1);
+    let solver = InteriorPoint::new(IpmSettings {
+        time_limit_s: 0.0,
+        ..Default::default()
+    })
+    .unwrap();
+    let sol = ocp.solve(&solver, &mut NoObserver).unwrap();
+    assert_eq!(sol.status, SolveStatus::TimeLimit);
+    assert!(sol.states.iter().flatten().all(|v| v.is_finite()));
+    assert_eq!(sol.states[0], vec![0.0, 0.0]);
+    // A solve without the limit converges, so the status above came from the limit.
+    let full = ocp
+        .solve(&InteriorPoint::default(), &mut NoObserver)
+        .unwrap();
+    assert_eq!(full.status, SolveStatus::Converged);
+}
+
+struct StopAfter(usize, usize);
+impl Observer for StopAfter {
+    fn on_iteration(&mut self, _r: &IterationRecord) {
+        self.1 += 1;
+    }
+    fn stop_requested(&mut self) -> bool {
+        self.1 > self.0
+    }
+}
+
+#[test]
+fn an_interrupt_stops_at_the_next_iteration_with_the_best_iterate() {
+    let ocp = transfer(40, 1);
+    let sol = ocp
+        .solve(&InteriorPoint::default(), &mut StopAfter(3, 0))
+        .unwrap();
+    assert_eq!(sol.status, SolveStatus::Interrupted);
+    assert_eq!(sol.nlp.iterations, 3);
+    assert!(sol.nlp.x.iter().all(|v| v.is_finite()));
+}
+
+#[test]
+fn newton_converges_superlinearly_near_the_solution() {
+    let ocp = transfer(40, 1);
+    let sol = ocp
+        .solve(&InteriorPoint::default(), &mut NoObserver)
+        .unwrap();
+    assert_eq!(sol.status, SolveStatus::Converged);
+    // At the smallest barrier parameter the dual infeasibility falls by orders of magnitude
+    // per iteration: the ratio of successive values is far below a linear rate's.
+    let h = &sol.nlp.history;
+    let last: Vec<f64> = h
+        .iter()
+        .rev()
+        .take(3)
+        .map(|r| r.dual_infeasibility)
+        .collect();
+    assert!(
+        last[0] < 1e-3 * last[2].max(1e-300) || last[0] < 1e-12,
+        "last dual infeasibilities {last:?}"
+    );
+}
+
+#[test]
+fn parallel_evaluation_is_bit_identical_to_serial() {
+    let one = transfer(40, 1);
+    let three = transfer(40, 3);
+    let (n1, n3) = (one.transcribe().unwrap(), three.transcribe().unwrap());
+    let mut x = n1.initial_point();
+    for (i, v) in x.iter_mut().enumerate() {
+        *v += 0.01 * ((i as f64) * 0.7).sin();
+    }
+    let lam: Vec<f64> = (0..n1.n_constraints())
+        .map(|j| ((j as f64) * 1.3).cos())
+        .collect();
+    let (mut g1, mut g3) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+    n1.gradient(&x, &mut g1);
+    n3.gradient(&x, &mut g3);
+    assert_eq!(g1, g3);
+    let nj = n1.jacobian_structure().len();
+    let (mut j1, mut j3) = (vec![0.0; nj], vec![0.0; nj]);
+    n1.jacobian_values(&x, &mut j1);
+    n3.jacobian_values(&x, &mut j3);
+    assert_eq!(j1, j3);
+    let nh = n1.hessian_structure().unwrap().len();
+    let (mut h1, mut h3) = (vec![0.0; nh], vec![0.0; nh]);
+    n1.hessian_values(&x, 0.7, &lam, &mut h1);
+    n3.hessian_values(&x, 0.7, &lam, &mut h3);
+    assert_eq!(h1, h3);
+    let s1 = one
+        .solve(&InteriorPoint::default(), &mut NoObserver)
+        .unwrap();
+    let s3 = three
+        .solve(&InteriorPoint::default(), &mut NoObserver)
+        .unwrap();
+    assert_eq!(s1.nlp.x, s3.nlp.x);
+    assert_eq!(s1.nlp.iterations, s3.nlp.iterations);
+}

@@ -1,0 +1,50 @@
+//! Robustness of the default prediction: the built-in guess and five seeded perturbations of
+//! it (`--perturb-seed 1..5`: cycle duration +-15 %, hip and knee amplitudes +-25 %, joint
+//! offsets +-0.08 rad, trunk +-0.05 rad, activations 0.05-0.15), 100 nodes, 1.1 m/s, default
+//! options. Prints one markdown row per start.
+//!
+//! Run: `cargo run --release -p gaitpred-cli --example robustness [earth|moon]`
+use gaitpred::model::paper_model;
+use gaitpred::predict::{solve_half_cycle, PredictOptions};
+use gaitpred::results::{derive, full_cycle, summarize};
+
+fn main() {
+    let (name, g) = match std::env::args().nth(1).as_deref() {
+        Some("moon") => ("Moon", lowlimb_dyn::MOON_GRAVITY),
+        _ => ("Earth", lowlimb_dyn::EARTH_GRAVITY),
+    };
+    let model = paper_model(g).expect("model");
+    println!("{name}, 1.1 m/s, 100 nodes, default options");
+    println!("| guess | status | iterations (coarse + fine) | time (s) | objective (Eq. 35) | cycle (s) | gait | flight |");
+    println!("|---|---|---|---|---|---|---|---|");
+    for seed in [None, Some(1), Some(2), Some(3), Some(4), Some(5)] {
+        let opts = PredictOptions {
+            gravity_m_s2: g,
+            guess_seed: seed,
+            ..PredictOptions::default()
+        };
+        let t = std::time::Instant::now();
+        let half = solve_half_cycle(&model, &opts, None, &mut collocation::NoObserver)
+            .expect("valid options");
+        let wall = t.elapsed().as_secs_f64();
+        let c = full_cycle(&model, &half);
+        let d = derive(&model, &c);
+        let s = summarize(&model, &half, &c, &d);
+        let its: Vec<String> = half
+            .stages
+            .iter()
+            .map(|st| st.iterations.to_string())
+            .collect();
+        println!(
+            "| {} | {} | {} = {} | {wall:.1} | {:.6} | {:.3} | {} | {:.0} % |",
+            seed.map_or("built-in".to_string(), |s| format!("seed {s}")),
+            s.status,
+            its.join(" + "),
+            half.stages.iter().map(|st| st.iterations).sum::<usize>(),
+            s.objective,
+            s.cycle_duration_s,
+            s.gait,
+            100.0 * s.flight_fraction
+        );
+    }
+}
