@@ -196,6 +196,8 @@ pub struct IterationRecord {
     pub regularization: f64,
     /// Number of line-search trials.
     pub line_search_trials: usize,
+    /// KKT factorisations since the previous record (inertia correction trials included).
+    pub factorizations: usize,
     /// Whether this was a feasibility-restoration iteration.
     pub restoration: bool,
     /// Whether the step to this iterate used the convexified Hessian

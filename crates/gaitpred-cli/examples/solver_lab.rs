@@ -26,6 +26,7 @@ fn main() {
         min_excitation: env("UMIN", 0.0),
         mu_init: env("MU0", 0.01),
         guess_seed: std::env::var("SEED").ok().and_then(|v| v.parse().ok()),
+        anchor_phase: env("ANCHOR", 0) == 1,
         ..PredictOptions::default()
     };
     let settings = |o: &PredictOptions| IpmSettings {
@@ -53,6 +54,7 @@ fn main() {
         convexify_above_delta_w: env("DWCVX", 1.0),
         kkt_dual_regularization: env("FLOOR", 1e-9),
         inertia_free_tol: env("IFREE", 0.0),
+        shift_from_last: env("SFL", 0) == 1,
         variable_scaling: env("VSCALE", 0) == 1,
         bound_frac: env("PUSH", 1e-2),
         ..IpmSettings::default()

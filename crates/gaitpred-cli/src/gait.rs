@@ -314,29 +314,24 @@ impl<M: Muscle, P: MusclePath, C: ContactModel> Dynamics for GaitModel<M, P, C> 
         z.extend_from_slice(xdot);
         z.extend_from_slice(u);
         let mut pos = 0;
-        // Skeleton (without contact): 9 x 9 passes over the four pairs.
-        type H9 = HyperDualSVec64<9, 9>;
+        // Skeleton (without contact). Its virtual power uses only accelerations and virtual
+        // velocities, which the root translation (hip_x, hip_y: coordinates 0, 1) and its
+        // rates do not change: their second derivatives vanish. So the (q, q), (v, q) and
+        // (v, v) blocks need 7 x 7 passes over the angles (coordinates 2..9), the (v', q) block
+        // a 9 x 7 pass; the entries of the translations stay zero. (The structured-Hessian test
+        // checks this against a dense Hessian of the whole residual.)
+        const ANG: usize = 2;
+        type H7 = HyperDualSVec64<7, 7>;
+        type H97 = HyperDualSVec64<9, 7>;
         let mut block_start = [0usize; 4];
         for (pair, (a, b)) in MECH_PAIRS.into_iter().enumerate() {
             block_start[pair] = pos;
-            let mut zz: Vec<H9> = z[..ZQDD + 9].iter().map(|&v| H9::from(v)).collect();
-            for i in 0..9 {
-                zz[a + i] = zz[a + i].derivative1(i);
-                zz[b + i] = zz[b + i].derivative2(i);
-            }
-            let f = self.skeleton_lagrangian(&zz[0..9], &zz[QD..QD + 9], &zz[ZQDD..], mu);
-            for i in 0..9 {
-                for j in 0..9 {
-                    if a != b || j <= i {
-                        values[pos] = f.eps1eps2.0.as_ref().map_or(0.0, |d| d[(i, j)]);
-                        pos += 1;
-                    }
-                }
-            }
+            let n_entries = if a == b { 45 } else { 81 };
+            values[pos..pos + n_entries]
+                .iter_mut()
+                .for_each(|v| *v = 0.0);
+            pos += n_entries;
         }
-        // Contact of each foot: 6 x 6 passes over the six coordinates that move it (and their
-        // rates), added into the (q, q), (v, q) and (v, v) blocks.
-        type H6c = HyperDualSVec64<6, 6>;
         let slot = |pair: usize, i: usize, j: usize| {
             let (a, b) = MECH_PAIRS[pair];
             if a == b {
@@ -346,6 +341,44 @@ impl<M: Muscle, P: MusclePath, C: ContactModel> Dynamics for GaitModel<M, P, C> 
                 block_start[pair] + i * 9 + j
             }
         };
+        for (pair, (a, b)) in MECH_PAIRS.into_iter().enumerate() {
+            if a == ZQDD {
+                let mut zz: Vec<H97> = z[..ZQDD + 9].iter().map(|&v| H97::from(v)).collect();
+                for i in 0..9 {
+                    zz[a + i] = zz[a + i].derivative1(i);
+                }
+                for j in 0..7 {
+                    zz[b + ANG + j] = zz[b + ANG + j].derivative2(j);
+                }
+                let f = self.skeleton_lagrangian(&zz[0..9], &zz[QD..QD + 9], &zz[ZQDD..], mu);
+                if let Some(d) = f.eps1eps2.0.as_ref() {
+                    for i in 0..9 {
+                        for j in 0..7 {
+                            values[slot(pair, i, ANG + j)] = d[(i, j)];
+                        }
+                    }
+                }
+            } else {
+                let mut zz: Vec<H7> = z[..ZQDD + 9].iter().map(|&v| H7::from(v)).collect();
+                for i in 0..7 {
+                    zz[a + ANG + i] = zz[a + ANG + i].derivative1(i);
+                    zz[b + ANG + i] = zz[b + ANG + i].derivative2(i);
+                }
+                let f = self.skeleton_lagrangian(&zz[0..9], &zz[QD..QD + 9], &zz[ZQDD..], mu);
+                if let Some(d) = f.eps1eps2.0.as_ref() {
+                    for i in 0..7 {
+                        for j in 0..7 {
+                            if a != b || j <= i {
+                                values[slot(pair, ANG + i, ANG + j)] = d[(i, j)];
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // Contact of each foot: 6 x 6 passes over the six coordinates that move it (and their
+        // rates), added into the (q, q), (v, q) and (v, v) blocks.
+        type H6c = HyperDualSVec64<6, 6>;
         for (foot, o) in [(Body::FootR, 3), (Body::FootL, 6)] {
             let idx = [0, 1, 2, o, o + 1, o + 2];
             for (pair, (a, b)) in MECH_PAIRS.into_iter().enumerate().take(3) {

@@ -92,6 +92,11 @@ enum Command {
         /// (throughout), `bfgs` (partitioned quasi-Newton). See docs/collocation.md.
         #[arg(long, value_enum, default_value_t = HessianArg::Fallback)]
         hessian: HessianArg,
+        /// Lower bound of the excitations (the paper's Eq. 32 has 0); a positive floor, e.g. the
+        /// muscle model's minimum activation 0.01, removes the degenerate bounds of inactive
+        /// muscles (docs/prediction.md).
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+        min_excitation: f64,
         /// Intervals of the coarse first solve from the built-in guess (0: none).
         #[arg(long, default_value_t = 24)]
         coarse_nodes: usize,
@@ -196,6 +201,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             no_figures,
             quiet,
             hessian,
+            min_excitation,
             coarse_nodes,
             perturb_seed,
         } => {
@@ -210,6 +216,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                 time_limit_s: time_limit.unwrap_or(f64::INFINITY),
                 max_iterations: max_iter,
                 hessian: hessian.mode(),
+                min_excitation,
                 coarse_nodes,
                 guess_seed: perturb_seed,
                 ..PredictOptions::default()

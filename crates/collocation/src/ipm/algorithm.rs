@@ -84,12 +84,16 @@ pub(crate) struct Ipm<'a> {
     pub(super) hess: Hessian,
     pub(super) lin: LinearSystem,
     delta_w_last: f64,
+    /// Whether the last accepted direction needed a shift.
+    shifted_last: bool,
     /// The Jacobian was found rank deficient in several iterations in a row: `delta_c` always.
     degenerate_jacobian: bool,
     singular_streak: usize,
     /// Rows found linearly dependent (internal row indices), reported on the solution.
     dependent_rows: Option<Vec<usize>>,
     t0: Instant,
+    /// Factorisations counted at the last record.
+    pub(super) factorizations_recorded: usize,
     pub(super) history: Vec<IterationRecord>,
     pub(super) iter: usize,
     best: Option<Best>,
@@ -122,10 +126,12 @@ impl<'a> Ipm<'a> {
             hess,
             lin,
             delta_w_last: 0.0,
+            shifted_last: false,
             degenerate_jacobian: false,
             singular_streak: 0,
             dependent_rows: None,
             t0,
+            factorizations_recorded: 0,
             history: Vec::new(),
             iter: 0,
             best: None,
@@ -359,6 +365,7 @@ impl<'a> Ipm<'a> {
             alpha_dual: info.alpha_du,
             regularization: info.delta_w,
             line_search_trials: info.trials,
+            factorizations: self.new_factorizations(),
             restoration: info.restoration,
             convexified: info.convexified,
         };
@@ -367,6 +374,14 @@ impl<'a> Ipm<'a> {
         }
         observer.on_iteration(&rec);
         self.history.push(rec);
+    }
+
+    /// Factorisations since the last call.
+    pub(super) fn new_factorizations(&mut self) -> usize {
+        let n = self.lin.timings.n_factorizations;
+        let d = n - self.factorizations_recorded;
+        self.factorizations_recorded = n;
+        d
     }
 
     /// Best iterate so far: feasible ones by optimality error, others by infeasibility.
@@ -512,7 +527,13 @@ impl<'a> Ipm<'a> {
             && !self.hess.convexified;
         loop {
             let convexified = self.hess.convexified;
-            let mut delta_w = 0.0;
+            // After a shifted step, start from a third of that shift (the unshifted matrix
+            // rarely has the right inertia again at once); otherwise from no shift.
+            let mut delta_w = if self.st.shift_from_last && self.shifted_last && !convexified {
+                DELTA_W_MIN.max(KAPPA_W_MINUS * self.delta_w_last)
+            } else {
+                0.0
+            };
             loop {
                 // One trial; a singular matrix is retried once with delta_c.
                 let sol = loop {
@@ -541,6 +562,7 @@ impl<'a> Ipm<'a> {
                     if delta_w > 0.0 {
                         self.delta_w_last = delta_w;
                     }
+                    self.shifted_last = delta_w > 0.0;
                     self.note_singular(needed_delta_c, jac);
                     return Some(Solved {
                         sol,
@@ -893,7 +915,7 @@ impl<'a> Ipm<'a> {
 /// One line per iteration (the `print` setting).
 pub(super) fn print_record(r: &IterationRecord) {
     eprintln!(
-        "{:4}{} {:14.7e} {:9.2e} {:9.2e} {:9.2e} {:8.1e} {:8.2e} {:8.2e} {:7.1e} {}{}",
+        "{:4}{} {:14.7e} {:9.2e} {:9.2e} {:9.2e} {:8.1e} {:8.2e} {:8.2e} {:7.1e} {} {}{}",
         r.iteration,
         if r.restoration { "r" } else { " " },
         r.objective,
@@ -905,6 +927,7 @@ pub(super) fn print_record(r: &IterationRecord) {
         r.alpha_dual,
         r.regularization,
         r.line_search_trials,
+        r.factorizations,
         if r.convexified { " c" } else { "" }
     );
 }

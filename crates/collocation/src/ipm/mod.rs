@@ -78,6 +78,11 @@ pub struct IpmSettings {
     /// (the inertia-free test of Chiang & Zavala 2014, IPOPT's `neg_curv_test_tol`); otherwise
     /// `delta_w` grows as in the inertia correction. Default `0` (inertia test).
     pub inertia_free_tol: f64,
+    /// After an iteration whose matrix needed a shift `delta_w`, start the next inertia
+    /// correction from a third of it instead of trying the unshifted matrix first (saves a
+    /// factorisation per iteration in stretches of negative curvature; the unshifted matrix is
+    /// tried again after an unshifted step). Default false (IPOPT's rule).
+    pub shift_from_last: bool,
     /// Gradient-based scaling of the objective and constraint rows (WB Section 3.8). Default true.
     pub gradient_scaling: bool,
     /// Largest scaled gradient entry `g_max` (WB Section 3.8). Default `100`.
@@ -121,6 +126,7 @@ impl Default for IpmSettings {
             hessian: HessianMode::Exact,
             convexify_above_delta_w: 1.0,
             inertia_free_tol: 0.0,
+            shift_from_last: false,
             gradient_scaling: true,
             scaling_max_gradient: 100.0,
             variable_scaling: false,

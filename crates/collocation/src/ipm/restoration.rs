@@ -328,6 +328,7 @@ impl Ipm<'_> {
                 alpha_dual: a_z,
                 regularization: solved.delta_w,
                 line_search_trials: trials,
+                factorizations: self.new_factorizations(),
                 restoration: true,
                 convexified: solved.convexified,
             };

@@ -243,7 +243,7 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
 
     /// Values of the Hessian of `mu^T f(z)` at the model pattern entries: from the model if it
     /// provides them, else by hyper-dual passes over the chunk pairs holding entries.
-    fn model_hessian(&self, z: &[f64], mu: &[f64], hz: &mut [f64], dense: &mut [f64]) {
+    fn model_hessian(&self, z: &[f64], mu: &[f64], hz: &mut [f64]) {
         let (n, m, np) = (self.n, self.m, self.np);
         let model = &self.ocp.model;
         let (zx, rest) = z.split_at(n);
@@ -253,6 +253,7 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
             return;
         }
         let nz = z.len();
+        let mut dense = vec![0.0; nz * nz];
         let act = &self.pat.active;
         let mut zz: Vec<D2> = z.iter().map(|&v| D2::from(v)).collect();
         let mut out = vec![D2::from(0.0); n];
@@ -335,10 +336,15 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
         let hit = second.is_some();
         let sec = second.get_or_insert_with(ElementSecond::default);
         let mut hz = vec![0.0; self.pat.pattern.len()];
-        let mut dense_z = vec![0.0; if hit { 0 } else { nz * nz }];
         let ni = e.vars.len();
         let w = self.weights(e, sigma, lambda);
-        let mut h = vec![0.0; ni * ni];
+        // Accumulate straight into the element's Hessian entries (lower triangle).
+        values.iter_mut().for_each(|v| *v = 0.0);
+        let idx = &e.hess_index;
+        let mut acc = |a: usize, b: usize, c: f64| {
+            let (a, b) = if a >= b { (a, b) } else { (b, a) };
+            values[idx[a * ni + b] as usize] += c;
+        };
         let xl: Vec<f64> = e.vars.iter().map(|&v| x[v]).collect();
         if let Some(k) = e.node {
             if k >= 1 {
@@ -366,7 +372,7 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
                 if hit {
                     hz.copy_from_slice(&sec.hz);
                 } else {
-                    self.model_hessian(&z, mu, &mut hz, &mut dense_z);
+                    self.model_hessian(&z, mu, &mut hz);
                     sec.hz = hz.clone();
                 }
                 // Chain rule: columns of J = dz/dw.
@@ -381,6 +387,8 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
                     let dxdot_dt = if a >= n && a < 2 * n { -z[a] / t } else { 0.0 };
                     smap.columns(a, 1.0 / hstep, dxdot_dt)
                 };
+                // `J^T H_z J` for one entry of `H_z` (lower triangle, `ra >= rb`): an
+                // off-diagonal entry stands for itself and its mirror.
                 let mut add = |ra: usize, rb: usize, val: f64| {
                     if val == 0.0 {
                         return;
@@ -390,9 +398,10 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
                     for &(al, fa) in &ja[..ca] {
                         for &(be, fb) in &jb[..cb] {
                             let c = val * fa * fb;
-                            h[al * ni + be] += c;
                             if ra != rb {
-                                h[be * ni + al] += c;
+                                acc(al, be, if al == be { 2.0 * c } else { c });
+                            } else if al >= be {
+                                acc(al, be, c);
                             }
                         }
                     }
@@ -443,15 +452,13 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
                     }
                     let cx = -gv / (hstep * t);
                     let (ic, ip) = (b[2] + i, b[0] + i);
-                    h[ic * ni + e.t_local] += cx;
-                    h[e.t_local * ni + ic] += cx;
-                    h[ip * ni + e.t_local] -= cx;
-                    h[e.t_local * ni + ip] -= cx;
+                    acc(e.t_local, ic, cx);
+                    acc(e.t_local, ip, -cx);
                 }
                 if cvx.is_some() {
                     tt = tt.max(0.0);
                 }
-                h[e.t_local * ni + e.t_local] += tt;
+                acc(e.t_local, e.t_local, tt);
             }
         }
         // Node part (path, running cost) or endpoint element: hyper-dual passes.
@@ -512,12 +519,11 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
             }
             for ia in 0..na {
                 for ib in 0..na {
-                    h[act[ia] * ni + act[ib]] += hn[(ia, ib)];
+                    if act[ia] >= act[ib] {
+                        acc(act[ia], act[ib], hn[(ia, ib)]);
+                    }
                 }
             }
-        }
-        for (v, &(a, b)) in values.iter_mut().zip(&e.hess) {
-            *v = h[a * ni + b];
         }
     }
 }

@@ -30,6 +30,9 @@ pub(crate) struct Element {
     pub t_local: usize,
     /// Structural nonzeros `(a, b)`, `a >= b`, of the element's Lagrangian Hessian, local indices.
     pub hess: Vec<(usize, usize)>,
+    /// Position in `hess` of local entry `(a, b)`, `a >= b`, at `a * n_inputs + b`
+    /// (`u32::MAX` where there is none).
+    pub hess_index: Vec<u32>,
     /// Local inputs of the part evaluated by generic hyper-dual passes: the path constraints and
     /// running cost of a node (its defect is handled by the model Hessian and the chain rule), or
     /// all inputs of the endpoint element.
@@ -532,6 +535,8 @@ pub(crate) fn node_elements<M: Dynamics, S: Transcription>(
                 }
             }
         }
+        let hess: Vec<(usize, usize)> = hs.into_iter().collect();
+        let hess_index = hess_index(vars.len(), &hess);
         elements.push(Element {
             vars,
             rows: erows,
@@ -540,13 +545,23 @@ pub(crate) fn node_elements<M: Dynamics, S: Transcription>(
             node: Some(k),
             blk,
             t_local,
-            hess: hs.into_iter().collect(),
+            hess,
+            hess_index,
             node_active,
             defect_state_jac,
             defect_scatter,
         });
     }
     Ok(elements)
+}
+
+/// The index of [`Element::hess_index`] for entries `hess` of an element with `ni` inputs.
+fn hess_index(ni: usize, hess: &[(usize, usize)]) -> Vec<u32> {
+    let mut idx = vec![u32::MAX; ni * ni];
+    for (q, &(a, b)) in hess.iter().enumerate() {
+        idx[a * ni + b] = q as u32;
+    }
+    idx
 }
 
 /// Linear endpoint rows `x_N[t] - sign x_0[s] - c1 T = c0`: `(row, [(var, coefficient, nz)])`.
@@ -652,11 +667,12 @@ pub(crate) fn endpoint_element<M: Dynamics, S: Transcription>(
     }
     let jac_range = (jac_start, rows.jac_structure.len());
     let node_active: Vec<usize> = active.into_iter().collect();
-    let hess = node_active
+    let hess: Vec<(usize, usize)> = node_active
         .iter()
         .enumerate()
         .flat_map(|(i, &a)| node_active[..=i].iter().map(move |&b| (a, b)))
         .collect();
+    let hess_index = hess_index(ni, &hess);
     Ok(Some(Element {
         vars,
         rows: erows,
@@ -666,6 +682,7 @@ pub(crate) fn endpoint_element<M: Dynamics, S: Transcription>(
         blk: [usize::MAX; 5],
         t_local: ni - 1,
         hess,
+        hess_index,
         node_active,
         defect_state_jac: Vec::new(),
         defect_scatter: Vec::new(),
