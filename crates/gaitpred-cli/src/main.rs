@@ -1,11 +1,12 @@
 //! The `gaitpred` command line.
 
 use clap::{Parser, Subcommand};
-use gaitpred::model::paper_model;
-use gaitpred::predict::{guess_from_full_cycle, solve_half_cycle, PredictOptions, Progress};
-use gaitpred::report::ModelReport;
-use gaitpred::results::{read_trajectory, write_outputs};
-use gaitpred::simulate::{simulate, write_simulation, SimulateOptions};
+use gait::report::ModelReport;
+use gait::{paper_model, Gravity};
+use gaitpred::predict::{solve_half_cycle, PredictOptions, Progress};
+use gaitpred::results::{load_guess, read_trajectory, result_files, write_outputs};
+use gaitpred::simulate::{figure_cycles, simulate, write_simulation, SimulateOptions};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// Predict human gait from a muscle-driven model (Wang et al.; van den Bogert's gait2d).
@@ -46,7 +47,7 @@ enum Command {
         json: bool,
         /// Gravity: `earth` (9.81), `moon` (1.62), `mars` (3.71) or a number in m/s^2.
         #[arg(long, default_value = "earth", allow_hyphen_values = true)]
-        gravity: String,
+        gravity: Gravity,
     },
     /// Predict a periodic, left/right-symmetric gait that minimises muscle effort (paper
     /// section 3.2, Eq. 35) at a prescribed speed and gravity. Writes trajectory.csv,
@@ -60,7 +61,7 @@ enum Command {
         speed: f64,
         /// Gravity: `earth` (9.81), `moon` (1.62), `mars` (3.71) or a number in m/s^2.
         #[arg(long, default_value = "moon", allow_hyphen_values = true)]
-        gravity: String,
+        gravity: Gravity,
         /// Collocation intervals over the full gait cycle (even; a half cycle is solved).
         #[arg(long, default_value_t = 100)]
         nodes: usize,
@@ -70,10 +71,10 @@ enum Command {
         /// Output directory (created if needed).
         #[arg(long, default_value = "out/predict")]
         out: std::path::PathBuf,
-        /// Initial guess: `builtin`, or a directory (or trajectory.csv) of a previous result to
-        /// warm-start from (it is interpolated to --nodes).
-        #[arg(long, default_value = "builtin")]
-        guess: String,
+        /// Initial guess: a directory (or trajectory.csv) of a previous result to warm-start from
+        /// (it is interpolated to --nodes); without it, the built-in sketch.
+        #[arg(long)]
+        guess: Option<PathBuf>,
         /// Solver tolerance on the scaled optimality error.
         #[arg(long, default_value_t = 1e-6, allow_hyphen_values = true)]
         tol: f64,
@@ -149,33 +150,17 @@ enum Command {
         /// Gravity of the model (must match the prediction's): earth, moon, mars or m/s^2.
         /// Default: read from the prediction's summary.json, else earth.
         #[arg(long, allow_hyphen_values = true)]
-        gravity: Option<String>,
+        gravity: Option<Gravity>,
         /// Do not draw figures.
         #[arg(long)]
         no_figures: bool,
     },
 }
 
-/// Parses a gravity option: a named body or a finite, non-negative number (m/s^2).
-fn parse_gravity(s: &str) -> Result<f64, String> {
-    match s.to_ascii_lowercase().as_str() {
-        "earth" => Ok(lowlimb_dyn::EARTH_GRAVITY),
-        "moon" => Ok(lowlimb_dyn::MOON_GRAVITY),
-        "mars" => Ok(lowlimb_dyn::MARS_GRAVITY),
-        other => match other.parse::<f64>() {
-            Ok(g) if g.is_finite() && g >= 0.0 => Ok(g),
-            _ => Err(format!(
-                "--gravity: expected earth, moon, mars or a non-negative number in m/s^2, got '{s}'"
-            )),
-        },
-    }
-}
-
 fn run(cli: Cli) -> Result<ExitCode, String> {
     match cli.command {
         Command::Model { json, gravity } => {
-            let g = parse_gravity(&gravity)?;
-            let model = paper_model(g).map_err(|e| e.to_string())?;
+            let model = paper_model(gravity.m_s2()).map_err(|e| e.to_string())?;
             let report = ModelReport::new(&model);
             if json {
                 println!(
@@ -205,7 +190,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             coarse_nodes,
             perturb_seed,
         } => {
-            let g = parse_gravity(&gravity)?;
+            let g = gravity.m_s2();
             let opts = PredictOptions {
                 speed_m_s: speed,
                 gravity_m_s2: g,
@@ -223,29 +208,25 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             };
             opts.validate().map_err(|e| e.to_string())?;
             let model = paper_model(g).map_err(|e| e.to_string())?;
-            let initial = if guess == "builtin" {
-                None
-            } else {
-                let mut p = std::path::PathBuf::from(&guess);
-                if p.is_dir() {
-                    p = p.join("trajectory.csv");
-                }
-                let tr = read_trajectory(&model, &p).map_err(|e| format!("--guess: {e}"))?;
-                let duration = tr.times[tr.times.len() - 1] - tr.times[0];
-                Some(
-                    guess_from_full_cycle(&tr.states, &tr.controls, duration)
-                        .map_err(|e| format!("--guess {}: {e}", p.display()))?,
-                )
+            let initial = match &guess {
+                None => None,
+                Some(p) => Some(load_guess(&model, p).map_err(|e| format!("--guess: {e}"))?),
             };
             if !quiet {
                 eprintln!(
-                    "predicting: {speed} m/s, g = {g} m/s^2, {nodes} nodes, exponent {exponent}, guess {guess}"
+                    "predicting: {speed} m/s, g = {g} m/s^2, {nodes} nodes, exponent {exponent}, guess {}",
+                    guess.as_ref().map_or("built-in".to_string(), |p| p.display().to_string())
                 );
             }
             let mut progress = Progress { every: 10, quiet };
             let half = solve_half_cycle(&model, &opts, initial, &mut progress)
                 .map_err(|e| e.to_string())?;
-            let summary = write_outputs(&model, &half, &out, !no_figures)?;
+            let written = write_outputs(&model, &half, &out)?;
+            if !no_figures {
+                gaitpred_plot::save_all(&model, &out, &written.cycle, &written.derived, None)
+                    .map_err(|e| format!("figures in {}: {e}", out.display()))?;
+            }
+            let summary = written.summary;
             out_text(&format!(
                 "{}outputs: {}\n",
                 summary.to_text(),
@@ -271,19 +252,10 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             gravity,
             no_figures,
         } => {
-            let (csv, dir) = if results.is_dir() {
-                (results.join("trajectory.csv"), Some(results.clone()))
-            } else {
-                (results.clone(), results.parent().map(|p| p.to_path_buf()))
-            };
+            let (csv, recorded) = result_files(&results);
             let g = match gravity {
-                Some(g) => parse_gravity(&g)?,
-                None => dir
-                    .map(|d| d.join("summary.json"))
-                    .and_then(|p| std::fs::read_to_string(p).ok())
-                    .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-                    .and_then(|v| v["gravity_m_s2"].as_f64())
-                    .unwrap_or(lowlimb_dyn::EARTH_GRAVITY),
+                Some(g) => g.m_s2(),
+                None => recorded.unwrap_or(Gravity::Earth.m_s2()),
             };
             let model = paper_model(g).map_err(|e| e.to_string())?;
             let tr = read_trajectory(&model, &csv)?;
@@ -298,7 +270,19 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                 ..SimulateOptions::default()
             };
             let sim = simulate(&model, &tr, &opts)?;
-            write_simulation(&model, &sim, &tr, &out, !no_figures)?;
+            write_simulation(&model, &sim, &out)?;
+            if !no_figures {
+                if let Some([(first, d), (pred, dp)]) = figure_cycles(&model, &sim, &tr) {
+                    gaitpred_plot::save_all(
+                        &model,
+                        &out,
+                        &first,
+                        &d,
+                        Some(("prediction", &pred, &dp)),
+                    )
+                    .map_err(|e| format!("figures in {}: {e}", out.display()))?;
+                }
+            }
             out_text(&format!(
                 "{}outputs: {}\n",
                 sim.summary.to_text(),
@@ -320,7 +304,20 @@ fn out_text(s: &str) {
 }
 
 fn main() -> ExitCode {
-    match run(Cli::parse()) {
+    // Bad input, whether clap or the library finds it, exits with 1 (2 is a failed solve);
+    // --help and --version exit with 0.
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() {
+                ExitCode::FAILURE
+            } else {
+                ExitCode::SUCCESS
+            };
+        }
+    };
+    match run(cli) {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e}");

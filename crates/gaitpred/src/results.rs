@@ -2,10 +2,10 @@
 //! joint angles, ground reaction forces, muscle forces and elongations, gait metrics, physics
 //! checks and the comparison with Winter's measured walking (docs/outputs.md).
 
-use crate::model::{GaitModel, ACT, LCE, N_MUSCLES, N_STATES, QD};
 use crate::predict::{mirror, mirror_muscle, status_word, HalfCycle};
 use collocation::SolveStatus;
 use contact::ContactModel;
+use gait::model::{GaitModel, ACT, LCE, N_MUSCLES, N_STATES, QD};
 use lowlimb_dyn::Skeleton;
 use musculo_core::{Muscle, MusclePath};
 use serde::Serialize;
@@ -739,14 +739,57 @@ pub fn read_trajectory<M: Muscle, P: MusclePath, C: ContactModel>(
     Ok(tr)
 }
 
-/// Writes `trajectory.csv`, `summary.json` and the figures of a solved half cycle into `dir`
-/// (created if needed) and returns the summary. Files are written completely or not at all.
+/// The starting guess from a previous result: a result directory (its `trajectory.csv`) or
+/// the file itself; the first half of its full cycle, to be interpolated to the new mesh.
+pub fn load_guess<M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<M, P, C>,
+    path: &Path,
+) -> Result<collocation::Guess, String> {
+    let p = if path.is_dir() {
+        path.join("trajectory.csv")
+    } else {
+        path.to_path_buf()
+    };
+    let tr = read_trajectory(model, &p)?;
+    let duration = tr.times[tr.times.len() - 1] - tr.times[0];
+    crate::predict::guess_from_full_cycle(&tr.states, &tr.controls, duration)
+        .map_err(|e| format!("{}: {e}", p.display()))
+}
+
+/// The trajectory file of a result (a directory's `trajectory.csv`, or the file itself) and the
+/// gravity (m/s^2) recorded in the result's `summary.json`, if there is one.
+pub fn result_files(path: &Path) -> (std::path::PathBuf, Option<f64>) {
+    let (csv, dir) = if path.is_dir() {
+        (path.join("trajectory.csv"), Some(path.to_path_buf()))
+    } else {
+        (path.to_path_buf(), path.parent().map(|p| p.to_path_buf()))
+    };
+    let g = dir
+        .map(|d| d.join("summary.json"))
+        .and_then(|p| std::fs::read_to_string(p).ok())
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v["gravity_m_s2"].as_f64());
+    (csv, g)
+}
+
+/// A written prediction: its summary and the full cycle with its derived quantities (what the
+/// figures of `gaitpred-plot` draw).
+pub struct Written {
+    /// The `summary.json` content.
+    pub summary: Summary,
+    /// The full cycle.
+    pub cycle: FullCycle,
+    /// Its derived quantities.
+    pub derived: Derived,
+}
+
+/// Writes `trajectory.csv` and `summary.json` of a solved half cycle into `dir` (created if
+/// needed) and returns them with the full cycle. Files are written completely or not at all.
 pub fn write_outputs<M: Muscle, P: MusclePath, C: ContactModel>(
     model: &GaitModel<M, P, C>,
     half: &HalfCycle,
     dir: &Path,
-    figures: bool,
-) -> Result<Summary, String> {
+) -> Result<Written, String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     let c = full_cycle(model, half);
     let d = derive(model, &c);
@@ -759,11 +802,11 @@ pub fn write_outputs<M: Muscle, P: MusclePath, C: ContactModel>(
     .map_err(io)?;
     let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
     write_atomic(&dir.join("summary.json"), json.as_bytes()).map_err(io)?;
-    if figures {
-        crate::figures::save_all(model, dir, &c, &d, None)
-            .map_err(|e| format!("figures in {}: {e}", dir.display()))?;
-    }
-    Ok(summary)
+    Ok(Written {
+        summary,
+        cycle: c,
+        derived: d,
+    })
 }
 
 impl Summary {

@@ -272,3 +272,57 @@ impl<M: Muscle, P: MusclePath, C: ContactModel> GaitModel<M, P, C> {
 pub fn is_builtin_muscle(name: &str) -> bool {
     MUSCLE_NAMES.contains(&name)
 }
+
+/// A gravitational acceleration: a named body or a value in m/s^2. Parses from `earth`,
+/// `moon`, `mars` (any case) or a finite, non-negative number.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Gravity {
+    /// 9.81 m/s^2.
+    Earth,
+    /// 1.62 m/s^2 (the paper's low-gravity case).
+    Moon,
+    /// 3.71 m/s^2.
+    Mars,
+    /// Any other value (m/s^2).
+    Custom(f64),
+}
+
+impl Gravity {
+    /// The acceleration (m/s^2).
+    pub fn m_s2(self) -> f64 {
+        match self {
+            Gravity::Earth => lowlimb_dyn::EARTH_GRAVITY,
+            Gravity::Moon => lowlimb_dyn::MOON_GRAVITY,
+            Gravity::Mars => lowlimb_dyn::MARS_GRAVITY,
+            Gravity::Custom(g) => g,
+        }
+    }
+}
+
+impl std::str::FromStr for Gravity {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "earth" => Ok(Gravity::Earth),
+            "moon" => Ok(Gravity::Moon),
+            "mars" => Ok(Gravity::Mars),
+            other => match other.parse::<f64>() {
+                Ok(g) if g.is_finite() && g >= 0.0 => Ok(Gravity::Custom(g)),
+                _ => Err(format!(
+                    "gravity: expected earth, moon, mars or a non-negative number in m/s^2, got '{s}'"
+                )),
+            },
+        }
+    }
+}
+
+impl std::fmt::Display for Gravity {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Gravity::Earth => write!(f, "earth"),
+            Gravity::Moon => write!(f, "moon"),
+            Gravity::Mars => write!(f, "mars"),
+            Gravity::Custom(g) => write!(f, "{g}"),
+        }
+    }
+}

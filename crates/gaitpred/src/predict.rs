@@ -14,13 +14,13 @@
 //!   No term tracks measured data.
 //! * Speed: the average speed is imposed through the shift `v T/2` of the hip over the half cycle.
 
-use crate::model::{GaitModel, ACT, LCE, N_MUSCLES, N_STATES, QD};
 use collocation::{
     BackwardEuler, Duration, Dynamics, EndpointConstraint, Guess, HessianMode, InteriorPoint,
     IpmSettings, IterationRecord, LinearEndpointConstraint, NlpSolution, Observer, Ocp,
     OcpSolution, RunningCost, SolveStatus,
 };
 use contact::ContactModel;
+use gait::model::{GaitModel, ACT, LCE, N_MUSCLES, N_STATES, QD};
 use lowlimb_dyn::{Body, Skeleton};
 use musculo_core::{Muscle, MusclePath};
 use num_dual::DualNum;

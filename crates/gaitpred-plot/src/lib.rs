@@ -2,9 +2,11 @@
 //! joint angles of both legs (Figs. 7-9) with Winter's mean +- SD at Earth gravity, ground
 //! reaction forces, and a stick-figure strip. Each file is written completely or not at all.
 
-use crate::model::{GaitModel, ACT, N_MUSCLES};
-use crate::results::{angle_deg, muscle_short_names, write_atomic, Derived, FullCycle, Reference};
 use contact::ContactModel;
+use gait::model::{GaitModel, ACT, N_MUSCLES};
+use gaitpred::results::{
+    angle_deg, muscle_short_names, write_atomic, Derived, FullCycle, Reference,
+};
 use lowlimb_dyn::{Body, Skeleton};
 use musculo_core::{Muscle, MusclePath};
 use plotters::coord::Shift;

@@ -1,7 +1,7 @@
 //! The composed model: standing on the soles at Earth and lunar gravity, and exact derivatives of
 //! the 50-row implicit dynamics.
 
-use gaitpred::model::{paper_model, GaitModel, ACT, LCE, N_STATES, QD};
+use gait::model::{paper_model, GaitModel, ACT, LCE, N_STATES, QD};
 use lowlimb_dyn::{Skeleton, EARTH_GRAVITY, MOON_GRAVITY};
 use musculo_core::{HillMuscle, LinearPath};
 use num_dual::Dual64;

@@ -54,23 +54,7 @@ fn reduced_earth_prediction_passes_physics_checks() {
         "last dual infeasibilities (newest first) {du:?}"
     );
     let dir = tmpdir("reduced");
-    let s = write_outputs(&model, &half, &dir, true).unwrap();
-    // The figures exist as SVG and PNG (PNG signature, SVG root element, with text drawn).
-    for stem in [
-        "excitations",
-        "elongations",
-        "joint_angles",
-        "grf",
-        "stick_figures",
-    ] {
-        let png = std::fs::read(dir.join(format!("{stem}.png"))).unwrap();
-        assert!(
-            png.len() > 10_000 && png.starts_with(b"\x89PNG"),
-            "{stem}.png"
-        );
-        let svg = std::fs::read_to_string(dir.join(format!("{stem}.svg"))).unwrap();
-        assert!(svg.contains("<svg") && svg.contains("<text"), "{stem}.svg");
-    }
+    let s = write_outputs(&model, &half, &dir).unwrap().summary;
     // Physics checks (docs/validation.md).
     assert!(
         (s.physics.mean_vertical_grf_bw - 1.0).abs() <= 0.02,

@@ -2,10 +2,10 @@
 //! excitations, open loop or with joint-angle feedback, integrated by BDF2
 //! ([`collocation::integrate()`]); see docs/simulation.md.
 
-use crate::model::{GaitModel, N_MUSCLES, N_STATES, QD};
 use crate::results::{derive, interp, write_atomic, Derived, FullCycle, Trajectory};
 use collocation::{integrate, BdfOrder, IntegratorSettings, StopReason};
 use contact::ContactModel;
+use gait::model::{GaitModel, N_MUSCLES, N_STATES, QD};
 use lowlimb_dyn::Skeleton;
 use musculo_core::{Muscle, MusclePath, Scalar};
 use serde::Serialize;
@@ -584,13 +584,11 @@ pub fn first_cycle_at_nodes(sim: &Simulation, tr: &Trajectory) -> FullCycle {
     }
 }
 
-/// Writes `trajectory.csv`, `summary.json` and figures (first cycle, prediction overlaid).
+/// Writes `trajectory.csv` and `summary.json` of a simulation into `dir` (created if needed).
 pub fn write_simulation<M: Muscle, P: MusclePath, C: ContactModel>(
     model: &GaitModel<M, P, C>,
     sim: &Simulation,
-    tr: &Trajectory,
     dir: &Path,
-    figures: bool,
 ) -> Result<(), String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     let io = |e: std::io::Error| format!("writing to {}: {e}", dir.display());
@@ -601,25 +599,33 @@ pub fn write_simulation<M: Muscle, P: MusclePath, C: ContactModel>(
     .map_err(io)?;
     let json = serde_json::to_string_pretty(&sim.summary).map_err(|e| e.to_string())?;
     write_atomic(&dir.join("summary.json"), json.as_bytes()).map_err(io)?;
-    if figures {
-        let first = first_cycle_at_nodes(sim, tr);
-        if first.states.len() >= 3 {
-            let d = derive(model, &first);
-            let pred = FullCycle {
-                duration_s: tr.times[tr.times.len() - 1] - tr.times[0],
-                times: tr.times.clone(),
-                states: tr.states.clone(),
-                controls: tr.controls.clone(),
-                speed_m_s: sim.run.speed_m_s,
-                rotated_by: 0,
-                periodic: true,
-            };
-            let dp = derive(model, &pred);
-            crate::figures::save_all(model, dir, &first, &d, Some(("prediction", &pred, &dp)))
-                .map_err(|e| format!("figures in {}: {e}", dir.display()))?;
-        }
-    }
     Ok(())
+}
+
+/// What the figures of a simulation show: its first cycle at the prediction's node times and
+/// the prediction, each with its derived quantities; `None` if less than a cycle's three nodes
+/// were simulated.
+pub fn figure_cycles<M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<M, P, C>,
+    sim: &Simulation,
+    tr: &Trajectory,
+) -> Option<[(FullCycle, Derived); 2]> {
+    let first = first_cycle_at_nodes(sim, tr);
+    if first.states.len() < 3 {
+        return None;
+    }
+    let d = derive(model, &first);
+    let pred = FullCycle {
+        duration_s: tr.times[tr.times.len() - 1] - tr.times[0],
+        times: tr.times.clone(),
+        states: tr.states.clone(),
+        controls: tr.controls.clone(),
+        speed_m_s: sim.run.speed_m_s,
+        rotated_by: 0,
+        periodic: true,
+    };
+    let dp = derive(model, &pred);
+    Some([(first, d), (pred, dp)])
 }
 
 impl SimulationSummary {

@@ -1,0 +1,17 @@
+//! # gaitpred: gait prediction from a muscle-driven model
+//!
+//! The library behind the `gaitpred` command: with the gait model of the `gait` crate and the
+//! `collocation` crate it predicts gait (paper section 3.2), reconstructs and summarises the
+//! result, compares it with measured walking and drives the model forward (section 3.3). No
+//! command-line parsing, no figures (those are in `gaitpred-plot`). See `README.md` and
+//! `docs/`.
+//!
+//! * [`predict`]: the optimal-control problem of section 3.2 and its solution.
+//! * [`results`]: full cycle, derived quantities, summary, comparison with measured data, files.
+//! * [`simulate`]: forward simulation of a prediction, open and closed loop.
+
+pub mod predict;
+pub mod results;
+pub mod simulate;
+
+pub use gait::model;
