@@ -27,17 +27,6 @@ impl Dynamics for Chain {
     fn control_names(&self) -> Vec<String> {
         (0..NU).map(|i| format!("torque {i}")).collect()
     }
-    fn state_bounds(&self) -> Bounds {
-        let mut b = Bounds::uniform(2 * NM, -3.0, 3.0);
-        for i in NM..2 * NM {
-            b.lower[i] = -50.0;
-            b.upper[i] = 50.0;
-        }
-        b
-    }
-    fn control_bounds(&self) -> Bounds {
-        Bounds::uniform(NU, -20.0, 20.0)
-    }
     fn residual<D: DualNum<Primitive = f64> + Copy>(
         &self,
         x: &[D],
@@ -101,7 +90,14 @@ fn main() {
     let target: Vec<f64> = (0..2 * NM)
         .map(|i| if i < NM { 0.5 } else { 0.0 })
         .collect();
+    let mut states = Bounds::uniform(2 * NM, -3.0, 3.0);
+    for i in NM..2 * NM {
+        states.lower[i] = -50.0;
+        states.upper[i] = 50.0;
+    }
     let ocp = Ocp::new(Chain, BackwardEuler, n)
+        .with_state_bounds(states)
+        .with_control_bounds(Bounds::uniform(NU, -20.0, 20.0))
         .with_duration(Duration::Free {
             lower: 0.5,
             upper: 2.0,

@@ -29,14 +29,6 @@ pub trait Dynamics: Sync {
     fn parameter_names(&self) -> Vec<String> {
         (0..self.n_parameters()).map(|i| format!("p{i}")).collect()
     }
-    /// State bounds (applied at every node; may be all infinite).
-    fn state_bounds(&self) -> Bounds;
-    /// Control bounds (applied at every node).
-    fn control_bounds(&self) -> Bounds;
-    /// Parameter bounds (default unbounded).
-    fn parameter_bounds(&self) -> Bounds {
-        Bounds::unbounded(self.n_parameters())
-    }
     /// Names of the residual rows (default: "residual of `<state name>`").
     fn residual_names(&self) -> Vec<String> {
         self.state_names()
@@ -137,15 +129,6 @@ impl<T: Dynamics> Dynamics for &T {
     fn parameter_names(&self) -> Vec<String> {
         (**self).parameter_names()
     }
-    fn state_bounds(&self) -> Bounds {
-        (**self).state_bounds()
-    }
-    fn control_bounds(&self) -> Bounds {
-        (**self).control_bounds()
-    }
-    fn parameter_bounds(&self) -> Bounds {
-        (**self).parameter_bounds()
-    }
     fn residual_names(&self) -> Vec<String> {
         (**self).residual_names()
     }
@@ -209,18 +192,6 @@ pub trait ExplicitDynamics: Sync {
     fn parameter_names(&self) -> Vec<String> {
         (0..self.n_parameters()).map(|i| format!("p{i}")).collect()
     }
-    /// State bounds.
-    fn state_bounds(&self) -> Bounds {
-        Bounds::unbounded(self.n_states())
-    }
-    /// Control bounds.
-    fn control_bounds(&self) -> Bounds {
-        Bounds::unbounded(self.n_controls())
-    }
-    /// Parameter bounds.
-    fn parameter_bounds(&self) -> Bounds {
-        Bounds::unbounded(self.n_parameters())
-    }
     /// `xdot = g(x, u, p)` into `out` (length `n_states`).
     fn rhs<D: DualNum<Primitive = f64> + Copy>(&self, x: &[D], u: &[D], p: &[D], out: &mut [D]);
     /// Structural nonzeros of `d g / d [x | u | p]`; `None` = dense.
@@ -251,15 +222,6 @@ impl<E: ExplicitDynamics> Dynamics for Explicit<E> {
     }
     fn parameter_names(&self) -> Vec<String> {
         self.0.parameter_names()
-    }
-    fn state_bounds(&self) -> Bounds {
-        self.0.state_bounds()
-    }
-    fn control_bounds(&self) -> Bounds {
-        self.0.control_bounds()
-    }
-    fn parameter_bounds(&self) -> Bounds {
-        self.0.parameter_bounds()
     }
     fn residual_names(&self) -> Vec<String> {
         self.0

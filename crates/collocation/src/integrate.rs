@@ -339,7 +339,7 @@ fn iteration_matrix<M: Dynamics>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dynamics::{Bounds, Dynamics};
+    use crate::dynamics::Dynamics;
     use num_dual::DualNum;
 
     struct Decay(f64);
@@ -355,12 +355,6 @@ mod tests {
         }
         fn control_names(&self) -> Vec<String> {
             vec![]
-        }
-        fn state_bounds(&self) -> Bounds {
-            Bounds::unbounded(1)
-        }
-        fn control_bounds(&self) -> Bounds {
-            Bounds::unbounded(0)
         }
         fn residual<D: DualNum<Primitive = f64> + Copy>(
             &self,

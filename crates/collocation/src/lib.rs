@@ -29,7 +29,6 @@
 //!     fn n_controls(&self) -> usize { 1 }
 //!     fn state_names(&self) -> Vec<String> { vec!["position".into(), "velocity".into()] }
 //!     fn control_names(&self) -> Vec<String> { vec!["force".into()] }
-//!     fn control_bounds(&self) -> Bounds { Bounds::uniform(1, -1.0, 1.0) }
 //!     fn rhs<D: DualNum<Primitive = f64> + Copy>(&self, x: &[D], u: &[D], _p: &[D], out: &mut [D]) {
 //!         out[0] = x[1];
 //!         out[1] = u[0];
@@ -42,6 +41,7 @@
 //!
 //! let n = 20;
 //! let ocp = Ocp::new(Explicit(DoubleIntegrator), BackwardEuler, n)
+//!     .with_control_bounds(Bounds::uniform(1, -1.0, 1.0))
 //!     .with_duration(Duration::Free { lower: 0.5, upper: 10.0 })
 //!     .add_endpoint_cost(1.0, MinTime)
 //!     .with_node_state(0, &[0.0, 0.0])

@@ -20,12 +20,6 @@ impl Dynamics for Cart {
     fn control_names(&self) -> Vec<String> {
         vec!["u".into(), "v".into()]
     }
-    fn state_bounds(&self) -> Bounds {
-        Bounds::unbounded(3)
-    }
-    fn control_bounds(&self) -> Bounds {
-        Bounds::unbounded(2)
-    }
     fn residual<D: DualNum<Primitive = f64> + Copy>(
         &self,
         x: &[D],
@@ -303,12 +297,6 @@ fn convexified_hessian_is_psd_and_exact_where_convex() {
         }
         fn control_names(&self) -> Vec<String> {
             vec!["u".into()]
-        }
-        fn state_bounds(&self) -> Bounds {
-            Bounds::unbounded(2)
-        }
-        fn control_bounds(&self) -> Bounds {
-            Bounds::unbounded(1)
         }
         fn residual<D: DualNum<Primitive = f64> + Copy>(
             &self,

@@ -18,12 +18,6 @@ impl Dynamics for Oscillator {
     fn control_names(&self) -> Vec<String> {
         vec!["u".into()]
     }
-    fn state_bounds(&self) -> Bounds {
-        Bounds::unbounded(2)
-    }
-    fn control_bounds(&self) -> Bounds {
-        Bounds::unbounded(1)
-    }
     fn residual<D: DualNum<Primitive = f64> + Copy>(
         &self,
         x: &[D],
@@ -52,12 +46,6 @@ impl Dynamics for Decay {
     }
     fn control_names(&self) -> Vec<String> {
         vec!["u".into()]
-    }
-    fn state_bounds(&self) -> Bounds {
-        Bounds::unbounded(1)
-    }
-    fn control_bounds(&self) -> Bounds {
-        Bounds::unbounded(1)
     }
     fn residual<D: DualNum<Primitive = f64> + Copy>(
         &self,

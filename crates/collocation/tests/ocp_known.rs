@@ -5,6 +5,7 @@ use num_dual::DualNum;
 
 /// Double integrator: pos' = vel, vel' = u.
 struct DoubleIntegrator {
+    #[allow(dead_code)]
     u_max: f64,
 }
 impl ExplicitDynamics for DoubleIntegrator {
@@ -19,9 +20,6 @@ impl ExplicitDynamics for DoubleIntegrator {
     }
     fn control_names(&self) -> Vec<String> {
         vec!["acceleration".into()]
-    }
-    fn control_bounds(&self) -> Bounds {
-        Bounds::uniform(1, -self.u_max, self.u_max)
     }
     fn rhs<D: DualNum<Primitive = f64> + Copy>(&self, x: &[D], u: &[D], _p: &[D], out: &mut [D]) {
         out[0] = x[1];
@@ -96,6 +94,7 @@ fn min_effort_double_integrator_cubic() {
 fn min_time_double_integrator_bang_bang() {
     let n = 40;
     let ocp = Ocp::new(Explicit(DoubleIntegrator { u_max: 1.0 }), BackwardEuler, n)
+        .with_control_bounds(Bounds::uniform(1, -1.0, 1.0))
         .with_duration(Duration::Free {
             lower: 0.5,
             upper: 10.0,
@@ -136,9 +135,6 @@ impl ExplicitDynamics for Brachistochrone {
     fn control_names(&self) -> Vec<String> {
         vec!["theta".into()]
     }
-    fn control_bounds(&self) -> Bounds {
-        Bounds::uniform(1, 0.0, std::f64::consts::PI)
-    }
     fn rhs<D: DualNum<Primitive = f64> + Copy>(&self, x: &[D], u: &[D], _p: &[D], out: &mut [D]) {
         let (s, c) = u[0].sin_cos();
         out[0] = x[2] * s;
@@ -156,6 +152,7 @@ fn brachistochrone_cycloid_time() {
     let n = 40;
     let xf = std::f64::consts::PI * r;
     let ocp = Ocp::new(Explicit(Brachistochrone), Midpoint, n)
+        .with_control_bounds(Bounds::uniform(1, 0.0, std::f64::consts::PI))
         .with_duration(Duration::Free {
             lower: 0.1,
             upper: 5.0,
@@ -206,9 +203,6 @@ impl ExplicitDynamics for Pendulum {
     fn control_names(&self) -> Vec<String> {
         vec!["torque".into()]
     }
-    fn control_bounds(&self) -> Bounds {
-        Bounds::uniform(1, -5.0, 5.0)
-    }
     fn rhs<D: DualNum<Primitive = f64> + Copy>(&self, x: &[D], u: &[D], _p: &[D], out: &mut [D]) {
         out[0] = x[1];
         out[1] = -x[0].sin() * 9.81 + u[0];
@@ -220,6 +214,7 @@ fn pendulum_swing_up_from_zero_guess() {
     let n = 60;
     let pi = std::f64::consts::PI;
     let ocp = Ocp::new(Explicit(Pendulum), BackwardEuler, n)
+        .with_control_bounds(Bounds::uniform(1, -5.0, 5.0))
         .with_duration(Duration::Fixed(5.0))
         .add_running_cost(1.0, Effort)
         .with_node_state(0, &[0.0, 0.0])

@@ -157,9 +157,6 @@ impl ExplicitDynamics for DoubleIntegrator {
     fn control_names(&self) -> Vec<String> {
         vec!["force".into()]
     }
-    fn control_bounds(&self) -> Bounds {
-        Bounds::uniform(1, -10.0, 10.0)
-    }
     fn rhs<D: num_dual::DualNum<Primitive = f64> + Copy>(
         &self,
         x: &[D],
@@ -180,6 +177,7 @@ impl RunningCost for Effort {
 
 fn transfer(n: usize, threads: usize) -> Ocp<Explicit<DoubleIntegrator>, Midpoint> {
     Ocp::new(Explicit(DoubleIntegrator), Midpoint, n)
+        .with_control_bounds(Bounds::uniform(1, -10.0, 10.0))
         .with_duration(Duration::Free {
             lower: 0.5,
             upper: 4.0,

@@ -1,29 +1,21 @@
-//! The gait model: the 7-segment skeleton, 16 muscles and two soles composed into one implicit
-//! dynamical system (paper section 3.2, Eq. 25-28). The physics crates below know nothing of each
-//! other; this module is where they meet.
+//! The gait model: a skeleton, muscles on each leg and a ground contact model composed into one
+//! implicit dynamical system (paper section 3.2, Eq. 25-28). The physics crates below know
+//! nothing of each other; this module is where they meet.
 //!
-//! State `x` (50): `q` (9, [`lowlimb_dyn::COORDINATE_NAMES`]), `q'` (9), normalised fibre lengths
-//! `lce` (16), activations `a` (16); controls `u` (16 excitations). Muscles are ordered right leg
-//! then left leg, each in [`musculo_core::builtin::MUSCLE_NAMES`] order.
+//! The composition is generic over the [`Skeleton`]: the skeleton describes its legs
+//! ([`Skeleton::legs`]: which coordinates are the hip, knee and ankle of which side, which
+//! bodies touch the ground), and the model's [`Layout`] follows from it. With the paper's
+//! skeleton ([`SevenSegment`]) the state `x` has 50 entries: `q` (9,
+//! [`lowlimb_dyn::COORDINATE_NAMES`]), `q'` (9), normalised fibre lengths `lce` (16),
+//! activations `a` (16); the controls `u` are the 16 excitations. Muscles are ordered leg by
+//! leg (right, then left), each in the order of the leg's muscle list
+//! ([`musculo_core::builtin::MUSCLE_NAMES`] for the paper's).
 
 use contact::{ContactModel, SoleContact, SoleContactParams};
-use lowlimb_dyn::{Body, SevenSegment, Skeleton};
+use lowlimb_dyn::{Leg, SevenSegment, Skeleton};
 use musculo_core::builtin::{paper_leg, MUSCLE_NAMES};
 use musculo_core::{HillMuscle, LinearPath, Muscle, MusclePath, PathedMuscle, Scalar};
 use thiserror::Error;
-
-/// Number of muscles (8 per leg).
-pub const N_MUSCLES: usize = 16;
-/// Number of states.
-pub const N_STATES: usize = 2 * lowlimb_dyn::N_DOF + 2 * N_MUSCLES;
-/// Offsets of the state blocks.
-pub const Q: usize = 0;
-/// Offset of the generalised velocities.
-pub const QD: usize = 9;
-/// Offset of the normalised fibre lengths.
-pub const LCE: usize = 18;
-/// Offset of the activations.
-pub const ACT: usize = 34;
 
 /// Errors building a model.
 #[derive(Debug, Error)]
@@ -37,26 +29,118 @@ pub enum ModelError {
     /// Contact data.
     #[error(transparent)]
     Contact(#[from] contact::ContactError),
-    /// Wrong number of muscles.
-    #[error("a leg needs {expected} muscles, got {got}")]
-    MuscleCount {
-        /// Expected.
-        expected: usize,
-        /// Given.
-        got: usize,
-    },
+    /// No muscles on a leg.
+    #[error("a leg needs at least one muscle")]
+    NoMuscles,
+    /// A skeleton whose legs the composition cannot use.
+    #[error("skeleton legs: {0}")]
+    Legs(String),
 }
 
-/// Skeleton + muscles + contact. Generic over the muscle `M`, path `P` and contact `C` models so
-/// that each can be swapped (docs/extending.md).
+/// Where the parts of the state and controls are, from the skeleton's description.
+///
+/// `x = [q (n_dof) | q' (n_dof) | lce (n_muscles) | a (n_muscles)]`, `u = excitations
+/// (n_muscles)`; muscle `i` belongs to leg `i / muscles_per_leg`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Layout {
+    /// Generalised coordinates.
+    pub n_dof: usize,
+    /// Muscles per leg (the same set on every leg).
+    pub muscles_per_leg: usize,
+    /// The skeleton's legs.
+    pub legs: Vec<Leg>,
+    /// The skeleton's root translations ([`Skeleton::root_translations`]).
+    pub root_translations: Vec<usize>,
+    /// For every contact body, the coordinates that move it.
+    pub contact_body_coordinates: Vec<(usize, Vec<usize>)>,
+}
+
+impl Layout {
+    /// Number of muscles.
+    pub fn n_muscles(&self) -> usize {
+        self.legs.len() * self.muscles_per_leg
+    }
+    /// Number of states.
+    pub fn n_states(&self) -> usize {
+        2 * self.n_dof + 2 * self.n_muscles()
+    }
+    /// Offset of the generalised velocities in the state.
+    pub fn qd(&self) -> usize {
+        self.n_dof
+    }
+    /// Offset of the normalised fibre lengths.
+    pub fn lce(&self) -> usize {
+        2 * self.n_dof
+    }
+    /// Offset of the activations.
+    pub fn act(&self) -> usize {
+        2 * self.n_dof + self.n_muscles()
+    }
+    /// The leg of muscle `i`.
+    pub fn leg_of(&self, muscle: usize) -> &Leg {
+        &self.legs[muscle / self.muscles_per_leg]
+    }
+    /// Hip, knee and ankle coordinates of the leg of muscle `i` (the inputs of its path).
+    pub fn angles_of(&self, muscle: usize) -> [usize; 3] {
+        let l = self.leg_of(muscle);
+        [l.hip, l.knee, l.ankle]
+    }
+    /// The horizontal (forward) root translation, if the skeleton declares it.
+    pub fn forward(&self) -> Option<usize> {
+        self.root_translations.first().copied()
+    }
+    /// The vertical root translation, if the skeleton declares it.
+    pub fn vertical(&self) -> Option<usize> {
+        self.root_translations.get(1).copied()
+    }
+    /// The trunk angle: the first coordinate that is neither a root translation nor a leg
+    /// joint (coordinate 2 of the paper's skeleton), if there is one.
+    pub fn trunk(&self) -> Option<usize> {
+        (0..self.n_dof).find(|j| {
+            !self.root_translations.contains(j) && !self.legs.iter().any(|l| l.joints().contains(j))
+        })
+    }
+    /// The left/right twin of coordinate `j` (itself for the root and trunk).
+    pub fn mirror_coordinate(&self, j: usize) -> usize {
+        let (a, b) = (self.legs[0].joints(), self.legs[1].joints());
+        if let Some(k) = a.iter().position(|&c| c == j) {
+            b[k]
+        } else if let Some(k) = b.iter().position(|&c| c == j) {
+            a[k]
+        } else {
+            j
+        }
+    }
+    /// The left/right twin of muscle (or excitation) `i`.
+    pub fn mirror_muscle(&self, i: usize) -> usize {
+        (i + self.muscles_per_leg) % self.n_muscles()
+    }
+    /// The left/right twin of state `i`.
+    pub fn mirror_state(&self, i: usize) -> usize {
+        let n = self.n_dof;
+        if i < n {
+            self.mirror_coordinate(i)
+        } else if i < 2 * n {
+            n + self.mirror_coordinate(i - n)
+        } else if i < self.act() {
+            self.lce() + self.mirror_muscle(i - self.lce())
+        } else {
+            self.act() + self.mirror_muscle(i - self.act())
+        }
+    }
+}
+
+/// Skeleton + muscles + contact. Generic over the skeleton `S`, the muscle `M`, path `P` and
+/// contact `C` models so that each can be swapped (docs/extending.md).
 #[derive(Debug, Clone)]
-pub struct GaitModel<M = HillMuscle, P = LinearPath, C = SoleContact> {
+pub struct GaitModel<S = SevenSegment, M = HillMuscle, P = LinearPath, C = SoleContact> {
     /// The skeleton (holds gravity).
-    pub skeleton: SevenSegment,
-    /// The eight muscles of a leg; both legs use the same data.
+    pub skeleton: S,
+    /// The muscles of a leg; every leg uses the same data.
     pub leg_muscles: Vec<PathedMuscle<M, P>>,
-    /// Contact model of each foot (same for both).
+    /// Contact model of every contact body.
     pub contact: C,
+    layout: Layout,
 }
 
 /// The default model: [`SevenSegment::paper_default`] at gravity `g` (m/s^2), the paper's 8 Hill
@@ -72,117 +156,194 @@ pub fn paper_model(gravity_m_s2: f64) -> Result<GaitModel, ModelError> {
     GaitModel::new(skeleton, paper_leg()?, contact)
 }
 
-/// Ground reaction of one foot: total force (N) and the point forces.
+/// Ground reaction of one contact body: total force (N) and the point forces.
 #[derive(Debug, Clone)]
 pub struct FootForces<D> {
-    /// Sum of the point forces `[f_x, f_y]` (N), ground on foot.
+    /// Sum of the point forces `[f_x, f_y]` (N), ground on body.
     pub total: [D; 2],
     /// Each contact point's world position (m) and force (N).
     pub points: Vec<([D; 2], [D; 2])>,
 }
 
-impl<M: Muscle, P: MusclePath, C: ContactModel> GaitModel<M, P, C> {
-    /// Composes a model; each leg needs 8 muscles whose paths read 3 joint angles
-    /// (hip flexion, knee flexion, ankle dorsiflexion).
+/// The coordinates that move body `b` (its origin or its angle), found from its Jacobian at a
+/// generic configuration (small distinct angles, so that no entry vanishes by coincidence).
+fn moving_coordinates<S: Skeleton>(skeleton: &S, b: usize) -> Vec<usize> {
+    let n = skeleton.n_dof();
+    let q: Vec<f64> = (0..n).map(|i| 0.1 + 0.037 * i as f64).collect();
+    let st = skeleton.body_states(&q, &vec![0.0; n]);
+    let body = &st[b];
+    (0..n)
+        .filter(|&k| {
+            body.angle_jacobian[k] != 0.0
+                || body.origin.jacobian[0][k] != 0.0
+                || body.origin.jacobian[1][k] != 0.0
+        })
+        .collect()
+}
+
+impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, C> {
+    /// Composes a model. The skeleton must have two legs (right, left) with the same number of
+    /// joints, distinct coordinates and at least one contact body each; every leg gets the
+    /// muscles `leg_muscles`, whose paths read the leg's hip, knee and ankle angles.
     pub fn new(
-        skeleton: SevenSegment,
+        skeleton: S,
         leg_muscles: Vec<PathedMuscle<M, P>>,
         contact: C,
     ) -> Result<Self, ModelError> {
-        if leg_muscles.len() != N_MUSCLES / 2 {
-            return Err(ModelError::MuscleCount {
-                expected: N_MUSCLES / 2,
-                got: leg_muscles.len(),
-            });
+        if leg_muscles.is_empty() {
+            return Err(ModelError::NoMuscles);
         }
+        let n = skeleton.n_dof();
+        let legs = skeleton.legs();
+        if legs.len() != 2 {
+            return Err(ModelError::Legs(format!(
+                "two legs are needed (right, left), the skeleton has {}",
+                legs.len()
+            )));
+        }
+        if legs[0].joints().len() != legs[1].joints().len() {
+            return Err(ModelError::Legs(
+                "the legs have different numbers of joints".into(),
+            ));
+        }
+        let mut seen = vec![false; n];
+        for leg in &legs {
+            for j in leg.joints() {
+                if j >= n || seen[j] {
+                    return Err(ModelError::Legs(format!(
+                        "leg {}: coordinate {j} is out of range or used twice",
+                        leg.side
+                    )));
+                }
+                seen[j] = true;
+            }
+            let n_bodies = skeleton.body_names().len();
+            if leg.contact_bodies.is_empty() || leg.contact_bodies.iter().any(|&b| b >= n_bodies) {
+                return Err(ModelError::Legs(format!(
+                    "leg {}: needs contact bodies among the {n_bodies} bodies",
+                    leg.side
+                )));
+            }
+        }
+        if skeleton.coordinate_bounds().len() != n {
+            return Err(ModelError::Legs(format!(
+                "coordinate_bounds has {} entries for {n} coordinates",
+                skeleton.coordinate_bounds().len()
+            )));
+        }
+        let contact_body_coordinates = legs
+            .iter()
+            .flat_map(|l| l.contact_bodies.iter())
+            .map(|&b| (b, moving_coordinates(&skeleton, b)))
+            .collect();
+        let layout = Layout {
+            n_dof: n,
+            muscles_per_leg: leg_muscles.len(),
+            root_translations: skeleton.root_translations(),
+            legs,
+            contact_body_coordinates,
+        };
         Ok(Self {
             skeleton,
             leg_muscles,
             contact,
+            layout,
         })
+    }
+
+    /// Where the parts of the state are.
+    pub fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
+    /// Number of muscles (all legs).
+    pub fn n_muscles(&self) -> usize {
+        self.layout.n_muscles()
+    }
+
+    /// Number of states.
+    pub fn n_states(&self) -> usize {
+        self.layout.n_states()
     }
 
     /// Muscle names with side suffix, e.g. `vasti_r`, in state order.
     pub fn muscle_names(&self) -> Vec<String> {
-        ["r", "l"]
+        self.layout
+            .legs
             .iter()
-            .flat_map(|s| {
+            .flat_map(|leg| {
                 self.leg_muscles
                     .iter()
-                    .map(move |m| format!("{}_{s}", m.muscle.name()))
+                    .map(move |m| format!("{}_{}", m.muscle.name(), leg.side))
             })
             .collect()
     }
 
-    /// The muscle (mechanics and path) of global muscle index `i` (0..16).
+    /// The muscle (mechanics and path) of global muscle index `i`.
     pub fn muscle(&self, i: usize) -> &PathedMuscle<M, P> {
-        &self.leg_muscles[i % (N_MUSCLES / 2)]
+        &self.leg_muscles[i % self.layout.muscles_per_leg]
     }
 
     /// The three joint angles of the leg of muscle `i`.
-    fn leg_angles<D: Scalar>(q: &[D], i: usize) -> [D; 3] {
-        let o = if i < N_MUSCLES / 2 { 3 } else { 6 };
-        [q[o], q[o + 1], q[o + 2]]
+    fn leg_angles<D: Scalar>(&self, q: &[D], i: usize) -> [D; 3] {
+        self.layout.angles_of(i).map(|j| q[j])
     }
 
-    /// Muscle-tendon lengths (m) of all 16 muscles (paper Eq. 1).
+    /// Muscle-tendon lengths (m) of all muscles (paper Eq. 1).
     pub fn muscle_lengths<D: Scalar>(&self, q: &[D]) -> Vec<D> {
-        (0..N_MUSCLES)
-            .map(|i| self.muscle(i).path.length(&Self::leg_angles(q, i)))
+        (0..self.n_muscles())
+            .map(|i| self.muscle(i).path.length(&self.leg_angles(q, i)))
             .collect()
     }
 
     /// Muscle forces (N) for state `x` and fibre velocities `lce_dot` (L_ceopt/s).
     pub fn muscle_forces<D: Scalar>(&self, x: &[D], lce_dot: &[D]) -> Vec<D> {
-        self.forces_at_lengths(x, lce_dot, &self.muscle_lengths(&x[Q..Q + 9]))
-    }
-
-    /// Muscle forces (N) with the muscle-tendon lengths `lmt` (m) already computed.
-    fn forces_at_lengths<D: Scalar>(&self, x: &[D], lce_dot: &[D], lmt: &[D]) -> Vec<D> {
-        (0..N_MUSCLES)
+        let lmt = self.muscle_lengths(&x[..self.layout.n_dof]);
+        let (lce, act) = (self.layout.lce(), self.layout.act());
+        (0..self.n_muscles())
             .map(|i| {
                 self.muscle(i)
                     .muscle
-                    .force(x[LCE + i], lce_dot[i], lmt[i], x[ACT + i])
+                    .force(x[lce + i], lce_dot[i], lmt[i], x[act + i])
             })
             .collect()
     }
 
     /// Generalised forces (N m) of the muscle forces `f` (N): `Q_j = sum_i r_ij f_i` with moment
-    /// arms `r_ij = -dL_i/dphi_j` (paper Eq. 19-21 for a linear path).
+    /// arms `r_ij = -dL_i/dphi_j` (paper Eq. 19-21 for a linear path), added to `out`.
     pub fn muscle_generalised_forces<D: Scalar>(&self, q: &[D], f: &[D], out: &mut [D]) {
         for (i, &fi) in f.iter().enumerate() {
-            let angles = Self::leg_angles(q, i);
+            let angles = self.leg_angles(q, i);
             let mut arms = [D::from(0.0); 3];
             self.muscle(i).path.moment_arms(&angles, &mut arms);
-            let o = if i < N_MUSCLES / 2 { 3 } else { 6 };
-            for j in 0..3 {
-                out[o + j] += arms[j] * fi;
+            for (j, c) in self.layout.angles_of(i).into_iter().enumerate() {
+                out[c] += arms[j] * fi;
             }
         }
     }
 
-    /// Ground reaction forces of the right and left foot at `(q, q')`.
-    pub fn foot_forces<D: Scalar>(&self, q: &[D], qd: &[D]) -> [FootForces<D>; 2] {
+    /// Ground reaction forces of each leg's contact bodies (summed per leg: right, left) at
+    /// `(q, q')`.
+    pub fn foot_forces<D: Scalar>(&self, q: &[D], qd: &[D]) -> Vec<FootForces<D>> {
         let st = self.skeleton.body_states(q, qd);
-        [Body::FootR, Body::FootL].map(|b| {
-            let foot = &st[b as usize];
-            let mut total = [D::from(0.0); 2];
-            let points = self
-                .contact
-                .points()
-                .iter()
-                .enumerate()
-                .map(|(k, &local)| {
-                    let p = foot.point(local);
-                    let f = self.contact.point_force(k, p.position, p.velocity);
-                    total[0] += f[0];
-                    total[1] += f[1];
-                    (p.position, f)
-                })
-                .collect();
-            FootForces { total, points }
-        })
+        self.layout
+            .legs
+            .iter()
+            .map(|leg| {
+                let mut total = [D::from(0.0); 2];
+                let mut points = Vec::new();
+                for &b in &leg.contact_bodies {
+                    for (k, &local) in self.contact.points().iter().enumerate() {
+                        let p = st[b].point(local);
+                        let f = self.contact.point_force(k, p.position, p.velocity);
+                        total[0] += f[0];
+                        total[1] += f[1];
+                        points.push((p.position, f));
+                    }
+                }
+                FootForces { total, points }
+            })
+            .collect()
     }
 
     /// Generalised contact forces `sum_k J_k^T f_k` (paper Eq. 22, `E'(q) F_ext`), added to `out`.
@@ -197,10 +358,9 @@ impl<M: Muscle, P: MusclePath, C: ContactModel> GaitModel<M, P, C> {
         st: &[lowlimb_dyn::BodyState<D>],
         out: &mut [D],
     ) {
-        for b in [Body::FootR, Body::FootL] {
-            let foot = &st[b as usize];
+        for &(b, _) in &self.layout.contact_body_coordinates {
             for (k, &local) in self.contact.points().iter().enumerate() {
-                let p = foot.point(local);
+                let p = st[b].point(local);
                 let f = self.contact.point_force(k, p.position, p.velocity);
                 for (o, (jx, jy)) in out.iter_mut().zip(p.jacobian[0].iter().zip(&p.jacobian[1])) {
                     *o += *jx * f[0] + *jy * f[1];
@@ -209,28 +369,31 @@ impl<M: Muscle, P: MusclePath, C: ContactModel> GaitModel<M, P, C> {
         }
     }
 
-    /// The implicit dynamics `f(x, x', u) = 0` (50 rows, paper Eq. 25-28 in the implicit form of
-    /// van den Bogert et al. 2011):
-    /// * rows 0-8: `q' - v` (Eq. 25), in rad/s or m/s;
-    /// * rows 9-17: `D(q) v' + C v + G - Q_passive - Q_muscle - Q_contact` (Eq. 22/26), N or N m;
-    /// * rows 18-33: contraction residuals (Eq. 3/27), units of F_max;
-    /// * rows 34-49: activation residuals `a' - g(a, u)` (Eq. 28), 1/s.
+    /// The implicit dynamics `f(x, x', u) = 0` (paper Eq. 25-28 in the implicit form of van den
+    /// Bogert et al. 2011), with `n` coordinates and `m` muscles (50 rows for the paper's model):
+    /// * rows `0..n`: `q' - v` (Eq. 25), in rad/s or m/s;
+    /// * rows `n..2n`: `D(q) v' + C v + G - Q_passive - Q_muscle - Q_contact` (Eq. 22/26), N or
+    ///   N m;
+    /// * rows `2n..2n+m`: contraction residuals (Eq. 3/27), units of F_max;
+    /// * rows `2n+m..2n+2m`: activation residuals `a' - g(a, u)` (Eq. 28), 1/s.
     pub fn residual<D: Scalar>(&self, x: &[D], xdot: &[D], u: &[D], out: &mut [D]) {
-        let q = &x[Q..Q + 9];
-        let qd = &x[QD..QD + 9];
-        for i in 0..9 {
-            out[i] = xdot[Q + i] - qd[i];
+        let l = &self.layout;
+        let (n, nm, lce, act) = (l.n_dof, l.n_muscles(), l.lce(), l.act());
+        let q = &x[..n];
+        let qd = &x[n..2 * n];
+        for i in 0..n {
+            out[i] = xdot[i] - qd[i];
         }
-        let lce_dot = &xdot[LCE..LCE + N_MUSCLES];
+        let lce_dot = &xdot[lce..lce + nm];
         let lmt = self.muscle_lengths(q);
-        let f: Vec<D> = (0..N_MUSCLES)
+        let f: Vec<D> = (0..nm)
             .map(|i| {
                 self.muscle(i)
                     .muscle
-                    .force(x[LCE + i], lce_dot[i], lmt[i], x[ACT + i])
+                    .force(x[lce + i], lce_dot[i], lmt[i], x[act + i])
             })
             .collect();
-        let mut applied = vec![D::from(0.0); 9];
+        let mut applied = vec![D::from(0.0); n];
         self.muscle_generalised_forces(q, &f, &mut applied);
         let states = self.skeleton.body_states(q, qd);
         self.add_contact_forces_with_states(&states, &mut applied);
@@ -238,14 +401,14 @@ impl<M: Muscle, P: MusclePath, C: ContactModel> GaitModel<M, P, C> {
             &states,
             q,
             qd,
-            &xdot[QD..QD + 9],
+            &xdot[n..2 * n],
             &applied,
-            &mut out[9..18],
+            &mut out[n..2 * n],
         );
-        for i in 0..N_MUSCLES {
+        for i in 0..nm {
             let m = &self.muscle(i).muscle;
-            out[LCE + i] = m.contraction_residual(x[LCE + i], lce_dot[i], lmt[i], x[ACT + i]);
-            out[ACT + i] = m.activation_residual(x[ACT + i], xdot[ACT + i], u[i]);
+            out[lce + i] = m.contraction_residual(x[lce + i], lce_dot[i], lmt[i], x[act + i]);
+            out[act + i] = m.activation_residual(x[act + i], xdot[act + i], u[i]);
         }
     }
 
@@ -266,7 +429,32 @@ impl<M: Muscle, P: MusclePath, C: ContactModel> GaitModel<M, P, C> {
             .chain(muscles.iter().map(|m| format!("act_{m}")))
             .collect()
     }
+
+    /// The model's natural state bounds for an optimiser: the skeleton's coordinate and rate
+    /// boxes ([`Skeleton::coordinate_bounds`]), fibre lengths in [0.1, 2.5] `L_ceopt`,
+    /// activations in [0, 1].
+    pub fn state_bounds(&self) -> collocation::Bounds {
+        let b = self.skeleton.coordinate_bounds();
+        let nm = self.n_muscles();
+        let mut lower: Vec<f64> = b.iter().map(|c| c[0].0).collect();
+        let mut upper: Vec<f64> = b.iter().map(|c| c[0].1).collect();
+        lower.extend(b.iter().map(|c| c[1].0));
+        upper.extend(b.iter().map(|c| c[1].1));
+        lower.extend(std::iter::repeat_n(FIBER_LENGTH_BOUNDS.0, nm));
+        upper.extend(std::iter::repeat_n(FIBER_LENGTH_BOUNDS.1, nm));
+        lower.extend(std::iter::repeat_n(0.0, nm));
+        upper.extend(std::iter::repeat_n(1.0, nm));
+        collocation::Bounds { lower, upper }
+    }
+
+    /// Excitations in [0, 1] (paper Eq. 32).
+    pub fn excitation_bounds(&self) -> collocation::Bounds {
+        collocation::Bounds::uniform(self.n_muscles(), 0.0, 1.0)
+    }
 }
+
+/// Normalised fibre length bounds (units of `L_ceopt`).
+const FIBER_LENGTH_BOUNDS: (f64, f64) = (0.1, 2.5);
 
 /// Built-in muscle name check (for configuration files and CLI options).
 pub fn is_builtin_muscle(name: &str) -> bool {

@@ -2,7 +2,7 @@
 
 use crate::model::GaitModel;
 use contact::ContactModel;
-use lowlimb_dyn::{Skeleton, BODY_NAMES};
+use lowlimb_dyn::{SevenSegment, Skeleton, BODY_NAMES};
 use musculo_core::builtin::TABLE2;
 use musculo_core::{HillMuscle, LinearPath, Muscle, MusclePath};
 use serde::Serialize;
@@ -77,7 +77,7 @@ pub struct ModelReport {
 
 impl ModelReport {
     /// Describes a model built with the paper's Hill muscles and linear paths.
-    pub fn new<C: ContactModel>(m: &GaitModel<HillMuscle, LinearPath, C>) -> Self {
+    pub fn new<C: ContactModel>(m: &GaitModel<SevenSegment, HillMuscle, LinearPath, C>) -> Self {
         let sk = &m.skeleton;
         let segments = (0..7)
             .map(|b| {

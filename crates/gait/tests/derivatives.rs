@@ -1,9 +1,14 @@
 //! The gait model's structured Hessian (`Dynamics::lagrangian_hessian`, separate hyper-dual passes
 //! over skeleton, muscles and activations) against a dense hyper-dual Hessian of the whole
-//! residual: same values, and no second derivative outside the declared pattern.
+//! residual: same values, and no second derivative outside the declared pattern. Every check runs
+//! on the paper's model and on the same model with its coordinates renumbered
+//! ([`lowlimb_dyn::Permuted`]), so the structured passes cannot rely on the paper's numbering.
 
 use collocation::Dynamics;
-use gait::model::{paper_model, ACT, LCE, N_MUSCLES, N_STATES, QD};
+use contact::ContactModel;
+use gait::model::{paper_model, GaitModel};
+use lowlimb_dyn::{Permuted, SevenSegment, Skeleton};
+use musculo_core::{Muscle, MusclePath};
 use num_dual::HyperDualSVec64;
 
 type H = HyperDualSVec64<8, 8>;
@@ -16,40 +21,87 @@ fn rnd(seed: &mut u64) -> f64 {
     ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
 }
 
+/// A coordinate order unlike the paper's.
+const ORDER: [usize; 9] = [4, 0, 8, 2, 6, 1, 3, 7, 5];
+
+/// The paper's model with its coordinates renumbered by [`ORDER`]; with `hide_roots`, its
+/// skeleton declares no root translations (the passes' general path).
+fn permuted_model(hide_roots: bool) -> GaitModel<Permuted<SevenSegment>> {
+    let paper = paper_model(9.81).unwrap();
+    let mut skeleton = Permuted::new(paper.skeleton.clone(), ORDER.to_vec()).unwrap();
+    if hide_roots {
+        skeleton = skeleton.hiding_root_translations();
+    }
+    GaitModel::new(skeleton, paper.leg_muscles, paper.contact).unwrap()
+}
+
+/// `(x, x', u)` stacked: both soles pressed into the ground (so contact forces and their
+/// curvature are active) from the standing pose `q` (in the model's numbering, `vertical` the
+/// hip height coordinate), random speeds, fibre lengths, activations and rates.
+fn random_point<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
+    q: &[f64],
+    vertical: usize,
+    case: usize,
+    seed: &mut u64,
+) -> Vec<f64> {
+    let l = model.layout();
+    let (n, ns, nm) = (l.n_dof, l.n_states(), l.n_muscles());
+    let mut z = vec![0.0; 2 * ns + nm];
+    for j in 0..n {
+        z[j] = q[j] + 0.1 * rnd(seed);
+    }
+    z[vertical] = q[vertical] - 0.01 - 0.005 * case as f64;
+    for j in 0..n {
+        z[l.qd() + j] = rnd(seed);
+        z[ns + j] = rnd(seed);
+        z[ns + l.qd() + j] = 5.0 * rnd(seed);
+    }
+    for i in 0..nm {
+        z[l.lce() + i] = 1.0 + 0.3 * rnd(seed);
+        z[l.act() + i] = 0.5 + 0.45 * rnd(seed);
+        z[ns + l.lce() + i] = 2.0 * rnd(seed);
+        z[ns + l.act() + i] = rnd(seed);
+        z[2 * ns + i] = 0.5 + 0.5 * rnd(seed);
+    }
+    z
+}
+
+/// The standing pose and hip-height coordinate of the permuted model.
+fn permuted_standing(m: &GaitModel<Permuted<SevenSegment>>) -> (Vec<f64>, usize) {
+    let q = m.skeleton.from_inner(&m.skeleton.inner().standing_pose());
+    (q, ORDER.iter().position(|&i| i == 1).unwrap())
+}
+
 #[test]
 fn structured_hessian_equals_dense_hessian_of_the_residual() {
-    let model = paper_model(9.81).unwrap();
-    let nz = 2 * N_STATES + N_MUSCLES;
+    let paper = paper_model(9.81).unwrap();
+    check_hessian(&paper, &paper.skeleton.standing_pose(), 1);
+    for hide_roots in [false, true] {
+        let permuted = permuted_model(hide_roots);
+        let (q, vertical) = permuted_standing(&permuted);
+        check_hessian(&permuted, &q, vertical);
+    }
+}
+
+fn check_hessian<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
+    q: &[f64],
+    vertical: usize,
+) {
+    let ns = model.n_states();
+    let nz = 2 * ns + model.n_muscles();
     let pattern = model.hessian_sparsity().unwrap();
     let mut seed = 7u64;
     for case in 0..3 {
-        // A state with both soles pressed into the ground (so contact forces and their
-        // curvature are active), random speeds, fibre lengths, activations and rates.
-        let mut z = vec![0.0; nz];
-        let q = model.skeleton.standing_pose();
-        for j in 0..9 {
-            z[j] = q[j] + 0.1 * rnd(&mut seed);
-        }
-        z[1] = q[1] - 0.01 - 0.005 * case as f64;
-        for j in 0..9 {
-            z[QD + j] = rnd(&mut seed);
-            z[N_STATES + j] = rnd(&mut seed);
-            z[N_STATES + QD + j] = 5.0 * rnd(&mut seed);
-        }
-        for i in 0..N_MUSCLES {
-            z[LCE + i] = 1.0 + 0.3 * rnd(&mut seed);
-            z[ACT + i] = 0.5 + 0.45 * rnd(&mut seed);
-            z[N_STATES + LCE + i] = 2.0 * rnd(&mut seed);
-            z[N_STATES + ACT + i] = rnd(&mut seed);
-            z[2 * N_STATES + i] = 0.5 + 0.5 * rnd(&mut seed);
-        }
-        let mu: Vec<f64> = (0..N_STATES).map(|_| rnd(&mut seed)).collect();
+        let z = random_point(model, q, vertical, case, &mut seed);
+        let mu: Vec<f64> = (0..ns).map(|_| rnd(&mut seed)).collect();
         // Structured values, summed into a dense matrix.
         let mut values = vec![0.0; pattern.len()];
         assert!(model.lagrangian_hessian(
-            &z[..N_STATES],
-            &z[N_STATES..2 * N_STATES],
-            &z[2 * N_STATES..],
+            &z[..ns],
+            &z[ns..2 * ns],
+            &z[2 * ns..],
             &[],
             &mu,
             &mut values
@@ -78,13 +130,8 @@ fn structured_hessian_equals_dense_hessian_of_the_residual() {
                         v
                     })
                     .collect();
-                let mut out = vec![H::from(0.0); N_STATES];
-                model.residual(
-                    &zz[..N_STATES],
-                    &zz[N_STATES..2 * N_STATES],
-                    &zz[2 * N_STATES..],
-                    &mut out,
-                );
+                let mut out = vec![H::from(0.0); ns];
+                model.residual(&zz[..ns], &zz[ns..2 * ns], &zz[2 * ns..], &mut out);
                 let s = out
                     .iter()
                     .zip(&mu)
@@ -126,41 +173,32 @@ fn structured_hessian_equals_dense_hessian_of_the_residual() {
 /// whole residual: same values, and no derivative outside the declared sparsity.
 #[test]
 fn structured_jacobian_equals_dense_jacobian_of_the_residual() {
+    let paper = paper_model(9.81).unwrap();
+    check_jacobian(&paper, &paper.skeleton.standing_pose(), 1);
+    for hide_roots in [false, true] {
+        let permuted = permuted_model(hide_roots);
+        let (q, vertical) = permuted_standing(&permuted);
+        check_jacobian(&permuted, &q, vertical);
+    }
+}
+
+fn check_jacobian<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
+    q: &[f64],
+    vertical: usize,
+) {
     use num_dual::DualSVec64;
     type D8 = DualSVec64<8>;
-    let model = paper_model(9.81).unwrap();
-    let nz = 2 * N_STATES + N_MUSCLES;
+    let ns = model.n_states();
+    let nz = 2 * ns + model.n_muscles();
     let sparsity = model.sparsity().unwrap();
     let mut seed = 3u64;
     for case in 0..3 {
-        let mut z = vec![0.0; nz];
-        let q = model.skeleton.standing_pose();
-        for j in 0..9 {
-            z[j] = q[j] + 0.1 * rnd(&mut seed);
-        }
-        z[1] = q[1] - 0.01 - 0.005 * case as f64;
-        for j in 0..9 {
-            z[QD + j] = rnd(&mut seed);
-            z[N_STATES + j] = rnd(&mut seed);
-            z[N_STATES + QD + j] = 5.0 * rnd(&mut seed);
-        }
-        for i in 0..N_MUSCLES {
-            z[LCE + i] = 1.0 + 0.3 * rnd(&mut seed);
-            z[ACT + i] = 0.5 + 0.45 * rnd(&mut seed);
-            z[N_STATES + LCE + i] = 2.0 * rnd(&mut seed);
-            z[N_STATES + ACT + i] = rnd(&mut seed);
-            z[2 * N_STATES + i] = 0.5 + 0.5 * rnd(&mut seed);
-        }
+        let z = random_point(model, q, vertical, case, &mut seed);
         let mut values = vec![0.0; sparsity.len()];
-        assert!(model.residual_jacobian(
-            &z[..N_STATES],
-            &z[N_STATES..2 * N_STATES],
-            &z[2 * N_STATES..],
-            &[],
-            &mut values
-        ));
-        let mut structured = vec![0.0; N_STATES * nz];
-        let mut in_pattern = vec![false; N_STATES * nz];
+        assert!(model.residual_jacobian(&z[..ns], &z[ns..2 * ns], &z[2 * ns..], &[], &mut values));
+        let mut structured = vec![0.0; ns * nz];
+        let mut in_pattern = vec![false; ns * nz];
         for (&(r, c), v) in sparsity.iter().zip(&values) {
             structured[r * nz + c] += v;
             in_pattern[r * nz + c] = true;
@@ -176,13 +214,8 @@ fn structured_jacobian_equals_dense_jacobian_of_the_residual() {
                     }
                 })
                 .collect();
-            let mut out = vec![D8::from(0.0); N_STATES];
-            model.residual(
-                &zz[..N_STATES],
-                &zz[N_STATES..2 * N_STATES],
-                &zz[2 * N_STATES..],
-                &mut out,
-            );
+            let mut out = vec![D8::from(0.0); ns];
+            model.residual(&zz[..ns], &zz[ns..2 * ns], &zz[2 * ns..], &mut out);
             for (r, o) in out.iter().enumerate() {
                 for k in c0..(c0 + 8).min(nz) {
                     let dense = o.eps.0.as_ref().map_or(0.0, |d| d[k - c0]);

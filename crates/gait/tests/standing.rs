@@ -1,10 +1,36 @@
 //! The composed model: standing on the soles at Earth and lunar gravity, and exact derivatives of
 //! the 50-row implicit dynamics.
 
-use gait::model::{paper_model, GaitModel, ACT, LCE, N_STATES, QD};
-use lowlimb_dyn::{Skeleton, EARTH_GRAVITY, MOON_GRAVITY};
-use musculo_core::{HillMuscle, LinearPath};
+use gait::model::{paper_model, GaitModel};
+use lowlimb_dyn::{BodyParams, Permuted, SevenSegment, Skeleton, EARTH_GRAVITY, MOON_GRAVITY};
 use num_dual::Dual64;
+
+/// A coordinate order unlike the paper's: the checks also run on the paper's model renumbered,
+/// so the composition cannot rely on the paper's numbering.
+const ORDER: [usize; 9] = [4, 0, 8, 2, 6, 1, 3, 7, 5];
+
+/// The paper's model renumbered by [`ORDER`], with the skeleton `body` (the paper's when `None`).
+fn permuted_model(g: f64, body: Option<BodyParams>) -> GaitModel<Permuted<SevenSegment>> {
+    let paper = paper_model(g).unwrap();
+    let inner = match body {
+        Some(b) => SevenSegment::new(b, paper.skeleton.passive().clone(), g).unwrap(),
+        None => paper.skeleton.clone(),
+    };
+    let skeleton = Permuted::new(inner, ORDER.to_vec()).unwrap();
+    GaitModel::new(skeleton, paper.leg_muscles, paper.contact).unwrap()
+}
+
+/// A paper-numbered configuration, state or state derivative in the permuted model's numbering.
+fn permute_state(x: &[f64]) -> Vec<f64> {
+    let mut out = x.to_vec();
+    for k in 0..9 {
+        out[k] = x[ORDER[k]];
+        if x.len() > 9 {
+            out[9 + k] = x[9 + ORDER[k]];
+        }
+    }
+    out
+}
 
 /// Lets the skeleton settle on its soles, posture held by stiff joint springs standing in for the
 /// muscles (no muscle forces), and returns (sum of vertical sole forces, sum of fore-aft forces,
@@ -14,27 +40,38 @@ use num_dual::Dual64;
 /// to the legs) so that the whole-body CM lies above the middle of the feet, as in human quiet
 /// standing; with the CM straight above the ankle (all angles zero) this compliant sole lets the
 /// body roll back onto the heels.
-fn settle(model: &GaitModel<HillMuscle, LinearPath>, seconds: f64) -> (f64, f64, f64) {
-    const LEAN: f64 = 0.06;
-    let sk = &model.skeleton;
-    let body = sk.body();
+const LEAN: f64 = 0.06;
+
+/// The leaning start posture, paper numbering, for a body of weight `weight` (N).
+fn lean_pose(body: &BodyParams, weight: f64) -> Vec<f64> {
     let leg = body.thigh.length_m + body.shank.length_m;
-    let weight = sk.total_mass_kg() * sk.gravity_m_s2();
     // static sole penetration estimate: body weight shared by 20 points (Eq. 29 at rest)
     let depth = (weight / 20.0 / 5.0e7f64).cbrt();
-    let target = [0.0, 0.0, LEAN, 0.0, 0.0, LEAN];
     let mut q = vec![0.0; 9];
     q[0] = leg * LEAN.sin();
     q[1] = leg * LEAN.cos() - body.sole.sole_y_m - depth;
     q[2] = -LEAN;
     q[5] = LEAN;
     q[8] = LEAN;
-    let mut x: Vec<f64> = q.into_iter().chain([0.0; 9]).collect();
+    q
+}
+
+fn settle<S: Skeleton>(model: &GaitModel<S>, q0: Vec<f64>, seconds: f64) -> (f64, f64, f64) {
+    let sk = &model.skeleton;
+    let n = sk.n_dof();
+    // joint springs towards the leaning posture, on the joints the skeleton names as leg joints
+    let targets: Vec<(usize, f64)> = model
+        .layout()
+        .legs
+        .iter()
+        .flat_map(|l| [(l.hip, 0.0), (l.knee, 0.0), (l.ankle, LEAN)])
+        .collect();
+    let mut x: Vec<f64> = q0.into_iter().chain(vec![0.0; n]).collect();
     let rhs = |x: &[f64]| -> Vec<f64> {
-        let (q, qd) = (&x[..9], &x[9..]);
-        let mut applied = vec![0.0; 9];
-        for j in 3..9 {
-            applied[j] = -3000.0 * (q[j] - target[j - 3]) - 100.0 * qd[j];
+        let (q, qd) = (&x[..n], &x[n..]);
+        let mut applied = vec![0.0; n];
+        for &(j, target) in &targets {
+            applied[j] = -3000.0 * (q[j] - target) - 100.0 * qd[j];
         }
         model.add_contact_generalised_forces(q, qd, &mut applied);
         let acc = sk.forward_dynamics(q, qd, &applied).unwrap();
@@ -46,9 +83,10 @@ fn settle(model: &GaitModel<HillMuscle, LinearPath>, seconds: f64) -> (f64, f64,
     for step in 0..steps {
         if step >= steps - (1.0 / dt) as usize {
             // average over the last second: the sway averages out
-            let feet = model.foot_forces(&x[..9], &x[9..]);
-            mean_fy += feet[0].total[1] + feet[1].total[1];
-            mean_fx += feet[0].total[0] + feet[1].total[0];
+            for foot in model.foot_forces(&x[..n], &x[n..]) {
+                mean_fy += foot.total[1];
+                mean_fx += foot.total[0];
+            }
             n_avg += 1.0;
         }
         let k1 = rhs(&x);
@@ -58,12 +96,12 @@ fn settle(model: &GaitModel<HillMuscle, LinearPath>, seconds: f64) -> (f64, f64,
         let k3 = rhs(&x3);
         let x4: Vec<f64> = x.iter().zip(&k3).map(|(a, k)| a + dt * k).collect();
         let k4 = rhs(&x4);
-        for i in 0..18 {
+        for i in 0..2 * n {
             x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
     }
     let (fy, fx) = (mean_fy / n_avg, mean_fx / n_avg);
-    let vmax = x[9..].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let vmax = x[n..].iter().fold(0.0f64, |m, v| m.max(v.abs()));
     (fy, fx, vmax)
 }
 
@@ -72,7 +110,25 @@ fn sole_forces_carry_body_weight_on_earth_and_moon() {
     for g in [EARTH_GRAVITY, MOON_GRAVITY] {
         let model = paper_model(g).unwrap();
         let weight = 70.0 * g;
-        let (fy, fx, vmax) = settle(&model, 4.0);
+        let q0 = lean_pose(model.skeleton.body(), weight);
+        let (fy, fx, vmax) = settle(&model, q0.clone(), 4.0);
+        if g == EARTH_GRAVITY {
+            // a second skeleton: renumbered, with heavier thighs and longer shanks
+            let mut body = BodyParams::paper_default();
+            body.thigh.mass_kg += 4.0;
+            body.shank.length_m += 0.03;
+            let permuted = permuted_model(g, Some(body.clone()));
+            let w = permuted.skeleton.total_mass_kg() * g;
+            assert!((w - 78.0 * g).abs() < 1e-9, "{w}");
+            let (pfy, pfx, pv) = settle(&permuted, permute_state(&lean_pose(&body, w)), 4.0);
+            eprintln!("second skeleton: vertical {pfy:.3} N, weight {w:.3} N, fore-aft {pfx:.3} N");
+            assert!(pv < 0.05, "second skeleton: moving at {pv}: fell?");
+            assert!(
+                (pfy / w - 1.0).abs() < 1e-3,
+                "second skeleton: {pfy} N vs {w} N"
+            );
+            assert!(pfx.abs() < 5e-3 * w, "second skeleton: fore-aft {pfx} N");
+        }
         eprintln!("g = {g}: vertical {fy:.3} N, weight {weight:.3} N, fore-aft {fx:.3} N, max speed {vmax:.2e}");
         // the rigid-body rocking mode on the compliant soles is lightly damped: it still sways at a
         // few mm/s after 4 s, but the model stands (a fall reaches m/s within a second)
@@ -88,6 +144,10 @@ fn sole_forces_carry_body_weight_on_earth_and_moon() {
 #[test]
 fn implicit_dynamics_dual_jacobian_matches_fd() {
     let model = paper_model(EARTH_GRAVITY).unwrap();
+    const N_STATES: usize = 50;
+    const QD: usize = 9;
+    const LCE: usize = 18;
+    const ACT: usize = 34;
     // a mid-stance-like state: right foot on the ground slightly loaded, left in swing
     let mut x = vec![0.0; N_STATES];
     x[1] = model.skeleton.body().standing_hip_height_m() - 0.004;
@@ -108,8 +168,31 @@ fn implicit_dynamics_dual_jacobian_matches_fd() {
         .map(|i| 0.3 * ((i * 7 % 11) as f64 - 5.0))
         .collect();
     let u: Vec<f64> = (0..16).map(|i| (i as f64) / 20.0).collect();
+    check_jacobian_fd(&model, &x, &xdot, &u);
+    // the renumbered model: the same residual rows, renumbered, and the same derivative check
+    let permuted = permuted_model(EARTH_GRAVITY, None);
+    let (px, pxdot) = (permute_state(&x), permute_state(&xdot));
+    let mut r = vec![0.0; N_STATES];
+    model.residual(&x, &xdot, &u, &mut r);
+    let mut pr = vec![0.0; N_STATES];
+    permuted.residual(&px, &pxdot, &u, &mut pr);
+    let want = permute_state(&r);
+    for i in 0..N_STATES {
+        assert!(
+            (pr[i] - want[i]).abs() <= 1e-10 * (1.0 + want[i].abs()),
+            "row {i}: {} vs {}",
+            pr[i],
+            want[i]
+        );
+    }
+    check_jacobian_fd(&permuted, &px, &pxdot, &u);
+}
+
+fn check_jacobian_fd<S: Skeleton>(model: &GaitModel<S>, x: &[f64], xdot: &[f64], u: &[f64]) {
+    let ns = model.n_states();
+    let (x, xdot, u) = (x.to_vec(), xdot.to_vec(), u.to_vec());
     let eval = |x: &[f64], xd: &[f64], u: &[f64]| {
-        let mut r = vec![0.0; N_STATES];
+        let mut r = vec![0.0; ns];
         model.residual(x, xd, u, &mut r);
         r
     };
@@ -118,12 +201,12 @@ fn implicit_dynamics_dual_jacobian_matches_fd() {
     let lift = |v: &[f64]| v.iter().map(|&a| Dual64::from(a)).collect::<Vec<_>>();
     let mut worst = 0.0f64;
     for block in 0..3 {
-        let len = if block == 2 { 16 } else { N_STATES };
+        let len = if block == 2 { u.len() } else { ns };
         for k in 0..len {
             let (mut xs, mut xds, mut us) = (lift(&x), lift(&xdot), lift(&u));
             let v = [&x, &xdot, &u][block][k];
             [&mut xs, &mut xds, &mut us][block][k] = Dual64::new(v, 1.0);
-            let mut r = vec![Dual64::from(0.0); N_STATES];
+            let mut r = vec![Dual64::from(0.0); ns];
             model.residual(&xs, &xds, &us, &mut r);
             let h = 1e-6 * v.abs().max(1.0);
             let mut p = [x.clone(), xdot.clone(), u.clone()];
@@ -131,7 +214,7 @@ fn implicit_dynamics_dual_jacobian_matches_fd() {
             p[block][k] += h;
             m[block][k] -= h;
             let (rp, rm) = (eval(&p[0], &p[1], &p[2]), eval(&m[0], &m[1], &m[2]));
-            for i in 0..N_STATES {
+            for i in 0..ns {
                 let fd = (rp[i] - rm[i]) / (2.0 * h);
                 let d = r[i].eps;
                 let tol = 1e-6 * d.abs().max(fd.abs()).max(1.0) + 1e-15 * rp[i].abs() / h;

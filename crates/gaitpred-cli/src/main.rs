@@ -5,7 +5,7 @@ use gait::report::ModelReport;
 use gait::{paper_model, Gravity};
 use gaitpred::predict::{solve_half_cycle, PredictOptions, Progress};
 use gaitpred::results::{load_guess, read_trajectory, result_files, write_outputs};
-use gaitpred::simulate::{figure_cycles, simulate, write_simulation, SimulateOptions};
+use gaitpred::simulate::{figure_cycles, simulate, write_simulation, Outcome, SimulateOptions};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -221,7 +221,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             let mut progress = Progress { every: 10, quiet };
             let half = solve_half_cycle(&model, &opts, initial, &mut progress)
                 .map_err(|e| e.to_string())?;
-            let written = write_outputs(&model, &half, &out)?;
+            let written = write_outputs(&model, &half, &out).map_err(|e| e.to_string())?;
             if !no_figures {
                 gaitpred_plot::save_all(&model, &out, &written.cycle, &written.derived, None)
                     .map_err(|e| format!("figures in {}: {e}", out.display()))?;
@@ -232,7 +232,8 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                 summary.to_text(),
                 out.display()
             ));
-            Ok(if summary.status == "failed" {
+            // 2: no usable prediction (the best iterate is written all the same)
+            Ok(if !summary.status.is_success() {
                 ExitCode::from(2)
             } else {
                 ExitCode::SUCCESS
@@ -258,7 +259,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                 None => recorded.unwrap_or(Gravity::Earth.m_s2()),
             };
             let model = paper_model(g).map_err(|e| e.to_string())?;
-            let tr = read_trajectory(&model, &csv)?;
+            let tr = read_trajectory(&model, &csv).map_err(|e| e.to_string())?;
             let opts = SimulateOptions {
                 strides,
                 step_s: step,
@@ -269,8 +270,8 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                 placement: [cd, cv],
                 ..SimulateOptions::default()
             };
-            let sim = simulate(&model, &tr, &opts)?;
-            write_simulation(&model, &sim, &out)?;
+            let sim = simulate(&model, &tr, &opts).map_err(|e| e.to_string())?;
+            write_simulation(&model, &sim, &out).map_err(|e| e.to_string())?;
             if !no_figures {
                 if let Some([(first, d), (pred, dp)]) = figure_cycles(&model, &sim, &tr) {
                     gaitpred_plot::save_all(
@@ -288,7 +289,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                 sim.summary.to_text(),
                 out.display()
             ));
-            Ok(if sim.summary.outcome == "integration_failure" {
+            Ok(if sim.summary.outcome == Outcome::IntegrationFailure {
                 ExitCode::from(2)
             } else {
                 ExitCode::SUCCESS

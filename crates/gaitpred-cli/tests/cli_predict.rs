@@ -54,7 +54,7 @@ fn a_failed_solve_still_writes_its_best_iterate() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(s["status"], "failed");
+    assert_eq!(s["status"], "max_iterations");
     assert!(s["status_detail"]
         .as_str()
         .unwrap()
@@ -66,7 +66,8 @@ fn a_failed_solve_still_writes_its_best_iterate() {
         let name = e.unwrap().file_name().to_string_lossy().to_string();
         assert!(!name.contains(".tmp"), "left {name}");
     }
-    // simulate reads the result back (a short run; it may fall, it must not fail to start)
+    // simulate reads the result back (a short run of a 3-iteration iterate: it may fall); the
+    // exit status says whether the integration failed: 2 exactly when the summary says so
     let sim = dir.join("sim");
     let o = gaitpred(&[
         "simulate",
@@ -75,11 +76,18 @@ fn a_failed_solve_still_writes_its_best_iterate() {
         sim.to_str().unwrap(),
         "--no-figures",
     ]);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(sim.join("summary.json")).unwrap()).unwrap();
+    let outcome = s["outcome"].as_str().unwrap();
     assert!(
-        o.status.code() == Some(0) || o.status.code() == Some(2),
-        "{}",
-        stderr(&o)
+        ["completed", "fell", "integration_failure"].contains(&outcome),
+        "{outcome}"
     );
-    assert!(sim.join("summary.json").exists());
+    let want = if outcome == "integration_failure" {
+        2
+    } else {
+        0
+    };
+    assert_eq!(o.status.code(), Some(want), "{outcome}: {}", stderr(&o));
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -1,18 +1,89 @@
 //! Figures as SVG and PNG (plotters): excitations (paper Fig. 3), muscle elongations (Fig. 6),
 //! joint angles of both legs (Figs. 7-9) with Winter's mean +- SD at Earth gravity, ground
 //! reaction forces, and a stick-figure strip. Each file is written completely or not at all.
+//!
+//! The figures read the state layout from the cycle ([`FullCycle::layout`]), so they draw any
+//! skeleton's results; the stick figures need the skeleton to say how it is drawn
+//! ([`StickFigure`], implemented for the paper's [`SevenSegment`] and for a renumbered
+//! skeleton).
 
 use contact::ContactModel;
-use gait::model::{GaitModel, ACT, N_MUSCLES};
+use gait::model::GaitModel;
 use gaitpred::results::{
-    angle_deg, muscle_short_names, write_atomic, Derived, FullCycle, Reference,
+    angle_deg, muscle_short_names, write_atomic, Derived, FullCycle, Joint, Reference,
 };
-use lowlimb_dyn::{Body, Skeleton};
+use lowlimb_dyn::{Body, Permuted, SevenSegment, Skeleton};
 use musculo_core::{Muscle, MusclePath};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::Once;
+
+/// Why a figure could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// A file that cannot be written.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The system's reason.
+        source: std::io::Error,
+    },
+    /// The drawing backend failed.
+    #[error("drawing {stem}: {reason}")]
+    Draw {
+        /// The figure.
+        stem: String,
+        /// The backend's reason.
+        reason: String,
+    },
+}
+
+/// How a skeleton is drawn: polylines in world coordinates (m) at the configuration `q`, each
+/// with the leg it belongs to (`None`: trunk and other bodies).
+pub trait StickFigure: Skeleton {
+    /// The lines of the figure at `q`.
+    fn stick_lines(&self, q: &[f64]) -> Vec<(Option<usize>, Vec<[f64; 2]>)>;
+}
+
+impl StickFigure for SevenSegment {
+    fn stick_lines(&self, q: &[f64]) -> Vec<(Option<usize>, Vec<[f64; 2]>)> {
+        let st = self.body_states(q, &vec![0.0; q.len()]);
+        let body = self.body();
+        let p = |b: Body, local: [f64; 2]| st[b as usize].point(local).position;
+        let hip = p(Body::Trunk, [0.0, 0.0]);
+        let mut lines = vec![(None, vec![hip, p(Body::Trunk, [0.0, body.trunk.length_m])])];
+        for (leg, (thigh, shank, foot)) in [
+            (Body::ThighR, Body::ShankR, Body::FootR),
+            (Body::ThighL, Body::ShankL, Body::FootL),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let ankle = p(shank, [0.0, -body.shank.length_m]);
+            lines.push((
+                Some(leg),
+                vec![
+                    hip,
+                    p(thigh, [0.0, -body.thigh.length_m]),
+                    ankle,
+                    p(foot, [body.sole.heel_x_m, body.sole.sole_y_m]),
+                    p(foot, [body.sole.toe_x_m, body.sole.sole_y_m]),
+                    ankle,
+                ],
+            ));
+        }
+        lines
+    }
+}
+
+impl<S: StickFigure> StickFigure for Permuted<S> {
+    fn stick_lines(&self, q: &[f64]) -> Vec<(Option<usize>, Vec<[f64; 2]>)> {
+        // the legs of the inner skeleton are the same legs, in the same order
+        self.inner().stick_lines(&self.to_inner(q))
+    }
+}
 
 static FONT: Once = Once::new();
 
@@ -78,6 +149,55 @@ pub struct Panel {
 }
 
 type DrawResult = Result<(), Box<dyn std::error::Error>>;
+
+/// A drawing error of figure `stem` as a [`PlotError`].
+fn drawing(stem: &str) -> impl Fn(Box<dyn std::error::Error>) -> PlotError + '_ {
+    move |e| PlotError::Draw {
+        stem: stem.into(),
+        reason: e.to_string(),
+    }
+}
+
+/// Writes `bytes` to `path` completely or not at all.
+fn write_file(path: &Path, bytes: &[u8]) -> Result<(), PlotError> {
+    write_atomic(path, bytes).map_err(|source| PlotError::Io {
+        path: path.into(),
+        source,
+    })
+}
+
+/// Something drawn on any backend.
+trait Figure {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static;
+}
+
+/// Renders `fig` to `<dir>/<stem>.svg` and `<dir>/<stem>.png`, each written completely or not
+/// at all.
+fn save_figure(
+    dir: &Path,
+    stem: &str,
+    size: (u32, u32),
+    fig: &impl Figure,
+) -> Result<(), PlotError> {
+    register_font();
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        fig.draw(&root).map_err(drawing(stem))?;
+        root.present().map_err(|e| drawing(stem)(Box::new(e)))?;
+    }
+    write_file(&dir.join(format!("{stem}.svg")), svg.as_bytes())?;
+    let tmp = dir.join(format!("{stem}.tmp.png"));
+    {
+        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+        fig.draw(&root).map_err(drawing(stem))?;
+        root.present().map_err(|e| drawing(stem)(Box::new(e)))?;
+    }
+    let png = dir.join(format!("{stem}.png"));
+    std::fs::rename(&tmp, &png).map_err(|source| PlotError::Io { path: png, source })
+}
 
 fn draw_panels<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
@@ -161,6 +281,21 @@ where
     Ok(())
 }
 
+struct Panels<'a> {
+    title: &'a str,
+    panels: &'a [Panel],
+    cols: usize,
+}
+
+impl Figure for Panels<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        draw_panels(root, self.title, self.panels, self.cols)
+    }
+}
+
 /// Renders the panels to `<dir>/<stem>.svg` and `<dir>/<stem>.png`.
 pub fn save_panels(
     dir: &Path,
@@ -168,25 +303,19 @@ pub fn save_panels(
     title: &str,
     panels: &[Panel],
     cols: usize,
-) -> DrawResult {
-    register_font();
+) -> Result<(), PlotError> {
     let rows = panels.len().div_ceil(cols) as u32;
     let size = (420 * cols as u32, 300 * rows + 40);
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-        draw_panels(&root, title, panels, cols)?;
-        root.present()?;
-    }
-    write_atomic(&dir.join(format!("{stem}.svg")), svg.as_bytes())?;
-    let tmp = dir.join(format!("{stem}.tmp.png"));
-    {
-        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
-        draw_panels(&root, title, panels, cols)?;
-        root.present()?;
-    }
-    std::fs::rename(&tmp, dir.join(format!("{stem}.png")))?;
-    Ok(())
+    save_figure(
+        dir,
+        stem,
+        size,
+        &Panels {
+            title,
+            panels,
+            cols,
+        },
+    )
 }
 
 const RIGHT: RGBColor = RGBColor(200, 30, 30);
@@ -210,14 +339,15 @@ fn measured_band(r: &Reference, col: &str) -> Option<(Vec<f64>, Vec<f64>, Vec<f6
 
 /// All figures of a cycle into `dir`; `overlay` adds a second cycle (e.g. the prediction under
 /// a simulation) drawn as points. Returns the file stems written.
-pub fn save_all<M: Muscle, P: MusclePath, C: ContactModel>(
-    model: &GaitModel<M, P, C>,
+pub fn save_all<S: StickFigure, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
     dir: &Path,
     c: &FullCycle,
     d: &Derived,
     overlay: Option<(&str, &FullCycle, &Derived)>,
-) -> Result<Vec<String>, Box<dyn std::error::Error>> {
+) -> Result<Vec<String>, PlotError> {
     let pct = percent(c);
+    let act = c.layout.act();
     let names = muscle_short_names(model);
     let earth = (model.skeleton.gravity_m_s2() - lowlimb_dyn::EARTH_GRAVITY).abs() < 0.05;
     let reference = Reference::winter();
@@ -226,7 +356,7 @@ pub fn save_all<M: Muscle, P: MusclePath, C: ContactModel>(
     let ov_pct = overlay.map(|(_, oc, _)| percent(oc));
 
     // Excitations and activations of the right leg (paper Fig. 3).
-    let panels: Vec<Panel> = (0..N_MUSCLES / 2)
+    let panels: Vec<Panel> = (0..c.layout.muscles_per_leg)
         .map(|i| {
             let mut series = vec![
                 Series::line(
@@ -239,7 +369,7 @@ pub fn save_all<M: Muscle, P: MusclePath, C: ContactModel>(
                     "activation",
                     OTHER,
                     pct.clone(),
-                    c.states.iter().map(|x| x[ACT + i]).collect(),
+                    c.states.iter().map(|x| x[act + i]).collect(),
                 ),
             ];
             if let (Some((lab, oc, _)), Some(op)) = (overlay, &ov_pct) {
@@ -247,7 +377,7 @@ pub fn save_all<M: Muscle, P: MusclePath, C: ContactModel>(
                     format!("activation ({lab})"),
                     LEFT,
                     op.clone(),
-                    oc.states.iter().map(|x| x[ACT + i]).collect(),
+                    oc.states.iter().map(|x| x[oc.layout.act() + i]).collect(),
                 ));
             }
             Panel {
@@ -268,7 +398,7 @@ pub fn save_all<M: Muscle, P: MusclePath, C: ContactModel>(
     written.push("excitations".into());
 
     // Elongations (paper Fig. 6).
-    let panels: Vec<Panel> = (0..N_MUSCLES / 2)
+    let panels: Vec<Panel> = (0..c.layout.muscles_per_leg)
         .map(|i| {
             let mut series = vec![Series::line(
                 "right",
@@ -302,32 +432,28 @@ pub fn save_all<M: Muscle, P: MusclePath, C: ContactModel>(
     written.push("elongations".into());
 
     // Joint angles (Figs. 7-9).
-    let joints = [
-        ("hip flexion", 3, "hip_flexion_deg"),
-        ("knee flexion", 4, "knee_flexion_deg"),
-        ("ankle dorsiflexion", 5, "ankle_dorsiflexion_deg"),
-    ];
-    let panels: Vec<Panel> = joints
+    let panels: Vec<Panel> = Joint::ALL
         .iter()
-        .map(|&(title, j, col)| {
+        .map(|&j| {
+            let col = format!("{}_deg", j.name());
             let mut series = vec![
-                Series::line("right", RIGHT, pct.clone(), angle_deg(c, j)),
-                Series::line("left", LEFT, pct.clone(), angle_deg(c, j + 3)),
+                Series::line("right", RIGHT, pct.clone(), angle_deg(c, 0, j)),
+                Series::line("left", LEFT, pct.clone(), angle_deg(c, 1, j)),
             ];
             if let (Some((lab, oc, _)), Some(op)) = (overlay, &ov_pct) {
                 series.push(Series::points(
                     format!("right ({lab})"),
                     OTHER,
                     op.clone(),
-                    angle_deg(oc, j),
+                    angle_deg(oc, 0, j),
                 ));
             }
             Panel {
-                title: title.into(),
+                title: j.name().replace('_', " "),
                 ylabel: "angle (deg)".into(),
                 series,
                 band: if earth {
-                    measured_band(&reference, col)
+                    measured_band(&reference, &col)
                 } else {
                     None
                 },
@@ -408,9 +534,23 @@ pub fn save_all<M: Muscle, P: MusclePath, C: ContactModel>(
     Ok(written)
 }
 
-fn draw_sticks<DB: DrawingBackend, M: Muscle, P: MusclePath, C: ContactModel>(
+struct Sticks<'a, S: StickFigure, M: Muscle, P: MusclePath, C: ContactModel> {
+    model: &'a GaitModel<S, M, P, C>,
+    c: &'a FullCycle,
+}
+
+impl<S: StickFigure, M: Muscle, P: MusclePath, C: ContactModel> Figure for Sticks<'_, S, M, P, C> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        draw_sticks(root, self.model, self.c)
+    }
+}
+
+fn draw_sticks<DB: DrawingBackend, S: StickFigure, M: Muscle, P: MusclePath, C: ContactModel>(
     root: &DrawingArea<DB, Shift>,
-    model: &GaitModel<M, P, C>,
+    model: &GaitModel<S, M, P, C>,
     c: &FullCycle,
 ) -> DrawResult
 where
@@ -419,7 +559,7 @@ where
     root.fill(&WHITE)?;
     let n = c.states.len() - 1;
     let frames = 10;
-    let x_end = c.states[n][0] + 0.6;
+    let x_end = c.forward_position(n) + 0.6;
     let mut chart = ChartBuilder::on(root)
         .caption(
             format!(
@@ -442,32 +582,20 @@ where
         vec![(-0.6, 0.0), (x_end, 0.0)],
         BLACK,
     )))?;
-    let zero = vec![0.0; 9];
-    let body = model.skeleton.body();
+    let nq = c.layout.n_dof;
     for f in 0..=frames {
         let k = (f * n) / frames;
-        let q = &c.states[k][..9];
-        let st = model.skeleton.body_states(q, &zero);
-        let p = |b: Body, local: [f64; 2]| {
-            let pk = st[b as usize].point(local);
-            (pk.position[0], pk.position[1])
-        };
-        let hip = (q[0], q[1]);
-        let trunk_top = p(Body::Trunk, [0.0, body.trunk.length_m]);
-        chart.draw_series(std::iter::once(PathElement::new(
-            vec![hip, trunk_top],
-            ShapeStyle::from(&BLACK).stroke_width(2),
-        )))?;
-        for (thigh, shank, foot, color) in [
-            (Body::ThighL, Body::ShankL, Body::FootL, LEFT),
-            (Body::ThighR, Body::ShankR, Body::FootR, RIGHT),
-        ] {
-            let knee = p(thigh, [0.0, -body.thigh.length_m]);
-            let ankle = p(shank, [0.0, -body.shank.length_m]);
-            let heel = p(foot, [body.sole.heel_x_m, body.sole.sole_y_m]);
-            let toe = p(foot, [body.sole.toe_x_m, body.sole.sole_y_m]);
+        // left leg first, so that the right one is drawn over it
+        let mut lines = model.skeleton.stick_lines(&c.states[k][..nq]);
+        lines.sort_by_key(|(leg, _)| std::cmp::Reverse(leg.map(|l| l as i64).unwrap_or(i64::MAX)));
+        for (leg, pts) in lines {
+            let color = match leg {
+                None => BLACK,
+                Some(0) => RIGHT,
+                Some(_) => LEFT,
+            };
             chart.draw_series(std::iter::once(PathElement::new(
-                vec![hip, knee, ankle, heel, toe, ankle],
+                pts.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>(),
                 ShapeStyle::from(&color).stroke_width(2),
             )))?;
         }
@@ -476,28 +604,12 @@ where
 }
 
 /// The stick-figure strip, `stick_figures.svg` and `.png`.
-pub fn stick_figures<M: Muscle, P: MusclePath, C: ContactModel>(
-    model: &GaitModel<M, P, C>,
+pub fn stick_figures<S: StickFigure, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
     dir: &Path,
     c: &FullCycle,
-) -> DrawResult {
-    register_font();
+) -> Result<(), PlotError> {
     let n = c.states.len() - 1;
-    let width = ((c.states[n][0] + 1.2) * 500.0).clamp(600.0, 4000.0) as u32;
-    let size = (width, 560);
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-        draw_sticks(&root, model, c)?;
-        root.present()?;
-    }
-    write_atomic(&dir.join("stick_figures.svg"), svg.as_bytes())?;
-    let tmp = dir.join("stick_figures.tmp.png");
-    {
-        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
-        draw_sticks(&root, model, c)?;
-        root.present()?;
-    }
-    std::fs::rename(&tmp, dir.join("stick_figures.png"))?;
-    Ok(())
+    let width = ((c.forward_position(n) + 1.2) * 500.0).clamp(600.0, 4000.0) as u32;
+    save_figure(dir, "stick_figures", (width, 560), &Sticks { model, c })
 }

@@ -8,7 +8,7 @@ use gaitpred::results::{derive, FullCycle};
 #[test]
 fn every_figure_is_written_as_png_and_svg() {
     let model = paper_model(9.81).unwrap();
-    let g = builtin_guess(&model, &PredictOptions::default());
+    let g = builtin_guess(&model, &PredictOptions::default()).unwrap();
     let n = g.states.len();
     let cycle = FullCycle {
         duration_s: 2.0 * g.duration,
@@ -20,6 +20,7 @@ fn every_figure_is_written_as_png_and_svg() {
         speed_m_s: 1.1,
         rotated_by: 0,
         periodic: false,
+        layout: model.layout().clone(),
     };
     let d = derive(&model, &cycle);
     let dir = std::env::temp_dir().join(format!("gaitpred-plot-{}", std::process::id()));

@@ -4,7 +4,7 @@
 //!
 //! Run: `cargo run --release -p gaitpred-cli --example bench_model`
 use collocation::Dynamics;
-use gaitpred::model::{paper_model, N_MUSCLES, N_STATES};
+use gaitpred::model::paper_model;
 use gaitpred::predict::{builtin_guess, PredictOptions};
 use num_dual::DualSVec64;
 use std::time::Instant;
@@ -26,7 +26,8 @@ fn main() {
         nodes: 24,
         ..PredictOptions::default()
     };
-    let g = builtin_guess(&model, &opts);
+    let g = builtin_guess(&model, &opts).unwrap();
+    let (n_states, n_muscles) = (model.n_states(), model.n_muscles());
     let x = g.states[3].clone();
     let xd: Vec<f64> = g.states[4]
         .iter()
@@ -34,13 +35,13 @@ fn main() {
         .map(|(a, b)| (a - b) / 0.05)
         .collect();
     let u = g.controls[3].clone();
-    let mut out = vec![0.0; N_STATES];
+    let mut out = vec![0.0; n_states];
     time("residual, f64", 20000, || {
         Dynamics::residual(&model, &x, &xd, &u, &[], &mut out)
     });
-    let nz = 2 * N_STATES + N_MUSCLES;
+    let nz = 2 * n_states + n_muscles;
     type D8 = DualSVec64<8>;
-    let mut o8 = vec![D8::from(0.0); N_STATES];
+    let mut o8 = vec![D8::from(0.0); n_states];
     let z: Vec<f64> = x.iter().chain(&xd).chain(&u).copied().collect();
     time("Jacobian, dense (15 passes of 8 directions)", 500, || {
         for c0 in (0..nz).step_by(8) {
@@ -56,9 +57,9 @@ fn main() {
                 .collect();
             Dynamics::residual(
                 &model,
-                &zz[..N_STATES],
-                &zz[N_STATES..2 * N_STATES],
-                &zz[2 * N_STATES..],
+                &zz[..n_states],
+                &zz[n_states..2 * n_states],
+                &zz[2 * n_states..],
                 &[],
                 &mut o8,
             );
@@ -68,7 +69,7 @@ fn main() {
     time("Jacobian, structured (residual_jacobian)", 2000, || {
         model.residual_jacobian(&x, &xd, &u, &[], &mut jv);
     });
-    let mu: Vec<f64> = (0..N_STATES).map(|i| 1.0 + 0.01 * i as f64).collect();
+    let mu: Vec<f64> = (0..n_states).map(|i| 1.0 + 0.01 * i as f64).collect();
     let mut hv = vec![0.0; model.hessian_sparsity().unwrap().len()];
     time(
         "Hessian of mu^T f, structured (lagrangian_hessian)",

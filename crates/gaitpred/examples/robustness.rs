@@ -27,7 +27,7 @@ fn main() {
         let half = solve_half_cycle(&model, &opts, None, &mut collocation::NoObserver)
             .expect("valid options");
         let wall = t.elapsed().as_secs_f64();
-        let c = full_cycle(&model, &half);
+        let c = full_cycle(&model, &half).expect("paper model");
         let d = derive(&model, &c);
         let s = summarize(&model, &half, &c, &d);
         let its: Vec<String> = half

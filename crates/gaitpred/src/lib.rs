@@ -10,8 +10,10 @@
 //! * [`results`]: full cycle, derived quantities, summary, comparison with measured data, files.
 //! * [`simulate`]: forward simulation of a prediction, open and closed loop.
 
+mod error;
 pub mod predict;
 pub mod results;
 pub mod simulate;
 
+pub use error::Error;
 pub use gait::model;

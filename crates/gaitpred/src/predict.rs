@@ -1,52 +1,43 @@
 //! The gait prediction of the paper's section 3.2 as an optimal-control problem.
 //!
-//! * Dynamics: the 50-state implicit gait model ([`crate::model`]), backward Euler
-//!   (paper Eq. 24) on equal intervals of a free duration.
+//! * Dynamics: the implicit gait model ([`gait::model`], 50 states with the paper's skeleton),
+//!   backward Euler (paper Eq. 24) on equal intervals of a free duration. Everything below
+//!   reads the state layout from the model's [`gait::model::Layout`], so any [`Skeleton`] with
+//!   two legs and declared root translations works.
 //! * Symmetry: one **half** gait cycle is solved, from a state `x_0` to `x_{N/2}`, with the left
 //!   and right sides swapped at the end: `x_{N/2} = S x_0 + (v T/2) e_x`, where `S` swaps every
 //!   right-side state (joint angles and speeds, fibre lengths, activations) with its left twin
-//!   and `e_x` is the horizontal hip position. The mirrored half then completes the full cycle,
+//!   and `e_x` is the horizontal root position. The mirrored half then completes the full cycle,
 //!   which satisfies the paper's periodicity (Eq. 33-34) by construction, with `N` intervals
 //!   of `h = T/N` over the full cycle as in the paper (100 by default). This halves the problem
-//!   (the gait2d and opty codes do the same, `docs/predict.md`).
+//!   (van den Bogert's gait2d and the opty examples do the same; docs/prediction.md).
 //! * Objective: Eq. 35, the volume-weighted mean over the cycle of `a_i^e` (`e = 2` in the
 //!   paper; other exponents as in Ackermann & van den Bogert 2010), with `V_i ~ F_max L_ceopt`.
 //!   No term tracks measured data.
 //! * Speed: the average speed is imposed through the shift `v T/2` of the hip over the half cycle.
 
+use crate::Error;
 use collocation::{
-    BackwardEuler, Duration, Dynamics, EndpointConstraint, Guess, HessianMode, InteriorPoint,
-    IpmSettings, IterationRecord, LinearEndpointConstraint, NlpSolution, Observer, Ocp,
-    OcpSolution, RunningCost, SolveStatus,
+    BackwardEuler, Duration, EndpointConstraint, Guess, HessianMode, InteriorPoint, IpmSettings,
+    IterationRecord, LinearEndpointConstraint, NlpSolution, Observer, Ocp, OcpSolution,
+    RunningCost, SolveStatus,
 };
 use contact::ContactModel;
-use gait::model::{GaitModel, ACT, LCE, N_MUSCLES, N_STATES, QD};
-use lowlimb_dyn::{Body, Skeleton};
+use gait::model::{GaitModel, Layout};
+use lowlimb_dyn::Skeleton;
 use musculo_core::{Muscle, MusclePath};
 use num_dual::DualNum;
 use std::f64::consts::PI;
-use thiserror::Error;
 
-/// Errors of the prediction (bad options or guesses; a failed solve is not an error but a
-/// [`SolveStatus`] on the result).
-#[derive(Debug, Error)]
-pub enum PredictError {
-    /// An option out of range.
-    #[error("invalid option {field} = {value}: {reason}")]
-    InvalidOption {
-        /// Option name.
-        field: String,
-        /// Given value.
-        value: String,
-        /// Why.
-        reason: String,
-    },
-    /// A guess that does not fit the model.
-    #[error("invalid initial guess: {0}")]
-    InvalidGuess(String),
-    /// The transcription rejected the problem.
-    #[error(transparent)]
-    Collocation(#[from] collocation::CollocationError),
+/// The horizontal root coordinate of the model (the first declared root translation).
+pub fn forward_coordinate(layout: &Layout) -> Result<usize, Error> {
+    layout.root_translations.first().copied().ok_or_else(|| {
+        Error::Model(
+            "the skeleton declares no root translations; a gait prediction needs the \
+             horizontal one (Skeleton::root_translations)"
+                .into(),
+        )
+    })
 }
 
 /// Options of a prediction. Units: m/s, m/s^2, s.
@@ -121,20 +112,12 @@ impl Default for PredictOptions {
     }
 }
 
-fn invalid(field: &str, value: impl ToString, reason: &str) -> PredictError {
-    PredictError::InvalidOption {
-        field: field.into(),
-        value: value.to_string(),
-        reason: reason.into(),
-    }
-}
-
 impl PredictOptions {
     /// Checks every option; the error names the option and its value.
-    pub fn validate(&self) -> Result<(), PredictError> {
+    pub fn validate(&self) -> Result<(), Error> {
         let s = self.speed_m_s;
         if !(s.is_finite() && s > 0.0 && s <= 5.0) {
-            return Err(invalid(
+            return Err(Error::invalid(
                 "speed",
                 s,
                 "must be a walking or running speed in (0, 5] m/s",
@@ -142,10 +125,10 @@ impl PredictOptions {
         }
         let g = self.gravity_m_s2;
         if !(g.is_finite() && g > 0.0 && g <= 30.0) {
-            return Err(invalid("gravity", g, "must be in (0, 30] m/s^2"));
+            return Err(Error::invalid("gravity", g, "must be in (0, 30] m/s^2"));
         }
         if self.nodes < 4 || !self.nodes.is_multiple_of(2) || self.nodes > 2000 {
-            return Err(invalid(
+            return Err(Error::invalid(
                 "nodes",
                 self.nodes,
                 "must be an even number from 4 to 2000 (a half cycle is solved)",
@@ -153,7 +136,7 @@ impl PredictOptions {
         }
         let e = self.exponent;
         if !(e.is_finite() && (1.0..=20.0).contains(&e)) {
-            return Err(invalid("exponent", e, "must be in [1, 20]"));
+            return Err(Error::invalid("exponent", e, "must be in [1, 20]"));
         }
         for (f, v) in [
             ("tolerance", self.tolerance),
@@ -162,7 +145,7 @@ impl PredictOptions {
             ("mu_init", self.mu_init),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(invalid(f, v, "must be positive"));
+                return Err(Error::invalid(f, v, "must be positive"));
             }
         }
         for (f, v) in [
@@ -170,30 +153,30 @@ impl PredictOptions {
             ("coarse_min_excitation", self.coarse_min_excitation),
         ] {
             if !(v.is_finite() && (0.0..0.5).contains(&v)) {
-                return Err(invalid(f, v, "must be in [0, 0.5)"));
+                return Err(Error::invalid(f, v, "must be in [0, 0.5)"));
             }
         }
         if self.coarse_nodes != 0 && (self.coarse_nodes < 4 || !self.coarse_nodes.is_multiple_of(2))
         {
-            return Err(invalid(
+            return Err(Error::invalid(
                 "coarse_nodes",
                 self.coarse_nodes,
                 "must be 0 (no coarse start) or an even number >= 4",
             ));
         }
         if self.time_limit_s.is_nan() || self.time_limit_s < 0.0 {
-            return Err(invalid(
+            return Err(Error::invalid(
                 "time_limit",
                 self.time_limit_s,
                 "must be a non-negative number of seconds",
             ));
         }
         if self.max_iterations == 0 {
-            return Err(invalid("max_iterations", 0, "must be at least 1"));
+            return Err(Error::invalid("max_iterations", 0, "must be at least 1"));
         }
         let (lo, hi) = self.duration_bounds_s;
         if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo < hi) {
-            return Err(invalid(
+            return Err(Error::invalid(
                 "duration_bounds",
                 format!("{lo}..{hi}"),
                 "need 0 < lower < upper (s)",
@@ -215,21 +198,24 @@ pub struct Effort {
     pub weights: Vec<f64>,
     /// Exponent `e`.
     pub exponent: f64,
+    /// Index of the first activation in the state.
+    pub activation_offset: usize,
 }
 
 impl Effort {
     /// Weights from the model's muscle volumes (`Muscle::volume_weight`, `F_max L_ceopt`).
-    pub fn new<M: Muscle, P: MusclePath, C: ContactModel>(
-        model: &GaitModel<M, P, C>,
+    pub fn new<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+        model: &GaitModel<S, M, P, C>,
         exponent: f64,
     ) -> Self {
-        let v: Vec<f64> = (0..N_MUSCLES)
+        let v: Vec<f64> = (0..model.n_muscles())
             .map(|i| model.muscle(i).muscle.volume_weight())
             .collect();
         let total: f64 = v.iter().sum();
         Self {
             weights: v.iter().map(|w| w / total).collect(),
             exponent,
+            activation_offset: model.layout().act(),
         }
     }
     /// The integrand for activations `a` (f64).
@@ -246,7 +232,7 @@ impl RunningCost for Effort {
         let int = self.exponent.fract() == 0.0;
         let mut s = D::from(0.0);
         for (i, w) in self.weights.iter().enumerate() {
-            let a = x[ACT + i];
+            let a = x[self.activation_offset + i];
             let p = if int {
                 a.powi(self.exponent as i32)
             } else {
@@ -257,50 +243,41 @@ impl RunningCost for Effort {
         s
     }
     fn dependencies(&self) -> Option<Vec<usize>> {
-        Some((ACT..ACT + N_MUSCLES).collect())
+        let a = self.activation_offset;
+        Some((a..a + self.weights.len()).collect())
     }
 }
 
-/// The left/right twin of state `i` (itself for hip position, height and trunk).
-pub fn mirror_state(i: usize) -> usize {
-    let side = |j: usize| -> usize {
-        // j within a 9-coordinate block
-        match j {
-            3..=5 => j + 3,
-            6..=8 => j - 3,
-            _ => j,
-        }
-    };
-    if i < QD {
-        side(i)
-    } else if i < LCE {
-        QD + side(i - QD)
-    } else if i < ACT {
-        LCE + (i - LCE + N_MUSCLES / 2) % N_MUSCLES
-    } else {
-        ACT + (i - ACT + N_MUSCLES / 2) % N_MUSCLES
-    }
-}
-
-/// The left/right twin of muscle (or control) `i`.
-pub fn mirror_muscle(i: usize) -> usize {
-    (i + N_MUSCLES / 2) % N_MUSCLES
-}
-
-/// The mirror image of a state, shifted forward by `dx` (m).
-pub fn mirror(x: &[f64], dx: f64) -> Vec<f64> {
-    let mut y: Vec<f64> = (0..N_STATES).map(|i| x[mirror_state(i)]).collect();
-    y[0] += dx;
+/// The mirror image of a state (right and left swapped, [`Layout::mirror_state`]), shifted
+/// forward by `dx` (m) along the horizontal root coordinate `forward`.
+pub fn mirror(layout: &Layout, forward: usize, x: &[f64], dx: f64) -> Vec<f64> {
+    let mut y: Vec<f64> = (0..layout.n_states())
+        .map(|i| x[layout.mirror_state(i)])
+        .collect();
+    y[forward] += dx;
     y
 }
 
+/// The mirror image of the excitations (right and left swapped).
+pub fn mirror_controls(layout: &Layout, u: &[f64]) -> Vec<f64> {
+    (0..layout.n_muscles())
+        .map(|i| u[layout.mirror_muscle(i)])
+        .collect()
+}
+
 /// The symmetry constraint of the half cycle: `x_{N/2} = S x_0 + (v T_half) e_x`.
-pub fn symmetry_constraint(speed_m_s: f64) -> LinearEndpointConstraint {
+pub fn symmetry_constraint(
+    layout: &Layout,
+    forward: usize,
+    speed_m_s: f64,
+) -> LinearEndpointConstraint {
     LinearEndpointConstraint::signed_permutation(
         "symmetry",
-        (0..N_STATES).map(|i| (i, mirror_state(i), 1.0)).collect(),
+        (0..layout.n_states())
+            .map(|i| (i, layout.mirror_state(i), 1.0))
+            .collect(),
     )
-    .with_shift(0, 0.0, speed_m_s)
+    .with_shift(forward, 0.0, speed_m_s)
 }
 
 /// Phase anchor: right and left hip flexion are equal at the start of the half cycle (the legs
@@ -309,7 +286,22 @@ pub fn symmetry_constraint(speed_m_s: f64) -> LinearEndpointConstraint {
 /// it. Every left/right-symmetric gait has such an instant: `d = hip_r - hip_l` changes sign
 /// over a half cycle because `d(T/2) = -d(0)`.
 #[derive(Clone, Copy, Debug)]
-pub struct PhaseAnchor;
+pub struct PhaseAnchor {
+    /// Right hip flexion coordinate.
+    pub hip_r: usize,
+    /// Left hip flexion coordinate.
+    pub hip_l: usize,
+}
+
+impl PhaseAnchor {
+    /// The anchor on the hips of the model's two legs.
+    pub fn new(layout: &Layout) -> Self {
+        Self {
+            hip_r: layout.legs[0].hip,
+            hip_l: layout.legs[1].hip,
+        }
+    }
+}
 
 impl EndpointConstraint for PhaseAnchor {
     fn n_rows(&self) -> usize {
@@ -329,10 +321,10 @@ impl EndpointConstraint for PhaseAnchor {
         _t: D,
         out: &mut [D],
     ) {
-        out[0] = x0[3] - x0[6];
+        out[0] = x0[self.hip_r] - x0[self.hip_l];
     }
     fn dependencies(&self) -> Option<Vec<usize>> {
-        Some(vec![3, 6])
+        Some(vec![self.hip_r, self.hip_l])
     }
 }
 
@@ -343,10 +335,20 @@ impl EndpointConstraint for PhaseAnchor {
 /// static equilibrium at activation 0.05; excitations 0.05. With `opts.guess_seed`, the cycle
 /// duration (+-15 %), hip and knee amplitudes (+-25 %), joint offsets (+-0.08 rad), trunk angle
 /// (+-0.05 rad) and activations (0.05..0.15) are perturbed by seeded uniform numbers.
-pub fn builtin_guess<M: Muscle, P: MusclePath, C: ContactModel>(
-    model: &GaitModel<M, P, C>,
+pub fn builtin_guess<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
     opts: &PredictOptions,
-) -> Guess {
+) -> Result<Guess, Error> {
+    let layout = model.layout();
+    let forward = forward_coordinate(layout)?;
+    let vertical = *layout.root_translations.get(1).ok_or_else(|| {
+        Error::Model(
+            "the built-in guess needs the vertical root translation \
+             (the second of Skeleton::root_translations)"
+                .into(),
+        )
+    })?;
+    let (n, nm) = (layout.n_dof, layout.n_muscles());
     // Optional seeded perturbation (robustness studies): uniform numbers in [-1, 1].
     let mut state = opts
         .guess_seed
@@ -370,40 +372,53 @@ pub fn builtin_guess<M: Muscle, P: MusclePath, C: ContactModel>(
     let trunk = 0.05 * r();
     let act = 0.1 + 0.05 * r();
     let nh = opts.half_intervals();
-    let body = model.skeleton.body();
-    let leg = body.thigh.length_m + body.shank.length_m;
+    // Leg length: depth of the first contact body's origin (the ankle) below the root in the
+    // all-zero pose.
+    let zero = vec![0.0; n];
+    let foot = layout.legs[0].contact_bodies[0];
+    let leg = -model.skeleton.body_states(&zero, &zero)[foot]
+        .origin
+        .position[1];
     let step = opts.speed_m_s * t_full / 2.0;
     let amp = (0.5 * step / leg).clamp(0.05, 0.6).asin();
     let weight = model.skeleton.total_mass_kg() * model.skeleton.gravity_m_s2();
     let n_points = model.contact.points().len().max(1) as f64;
     // Static depth of one sole carrying the body on all its points (Eq. 29 at rest, a = 5e7).
     let depth = (weight / n_points / 5.0e7).cbrt().min(0.02);
-    let angles = |phase: f64| -> [f64; 6] {
-        let side = |ph: f64| -> [f64; 3] {
-            let hip = hip_gain * amp * (2.0 * PI * ph).cos() + offsets[0];
-            // periodic distance of the phase to mid-swing (0.73)
-            let d = (ph - 0.73 + 0.5).rem_euclid(1.0) - 0.5;
-            let knee = 0.1 + knee_gain * 0.9 * (-(d / 0.12).powi(2)).exp() + offsets[1];
-            [hip, knee, offsets[2]]
-        };
-        let r = side(phase);
-        let l = side(phase + 0.5);
-        [r[0], r[1], r[2], l[0], l[1], l[2]]
+    let side = |ph: f64| -> [f64; 3] {
+        let hip = hip_gain * amp * (2.0 * PI * ph).cos() + offsets[0];
+        // periodic distance of the phase to mid-swing (0.73)
+        let d = (ph - 0.73 + 0.5).rem_euclid(1.0) - 0.5;
+        let knee = 0.1 + knee_gain * 0.9 * (-(d / 0.12).powi(2)).exp() + offsets[1];
+        [hip, knee, offsets[2]]
     };
     let pose = |t: f64| -> Vec<f64> {
-        let a = angles(t / t_full);
-        let mut q = vec![opts.speed_m_s * t, 0.0, trunk];
-        q.extend_from_slice(&a);
-        // hip height: lowest contact point of either foot at -depth
-        let zero = vec![0.0; 9];
-        let st = model.skeleton.body_states(&q, &zero);
-        let mut lowest = f64::INFINITY;
-        for b in [Body::FootR, Body::FootL] {
-            for &p in model.contact.points() {
-                lowest = lowest.min(st[b as usize].point(p).position[1]);
+        // trunk (every coordinate that is neither a root translation nor a leg joint) at
+        // `trunk`, further leg joints at zero
+        let mut q = vec![trunk; n];
+        q[forward] = opts.speed_m_s * t;
+        q[vertical] = 0.0;
+        for (k, leg) in layout.legs.iter().enumerate() {
+            let [hip, knee, ankle] = side(t / t_full + 0.5 * k as f64);
+            (q[leg.hip], q[leg.knee], q[leg.ankle]) = (hip, knee, ankle);
+            for &j in &leg.other_joints {
+                q[j] = 0.0;
             }
         }
-        q[1] = -lowest - depth;
+        for &j in &layout.root_translations[2..] {
+            q[j] = 0.0;
+        }
+        // root height: lowest contact point of any contact body at -depth
+        let st = model.skeleton.body_states(&q, &zero);
+        let mut lowest = f64::INFINITY;
+        for leg in &layout.legs {
+            for &b in &leg.contact_bodies {
+                for &p in model.contact.points() {
+                    lowest = lowest.min(st[b].point(p).position[1]);
+                }
+            }
+        }
+        q[vertical] = -lowest - depth;
         q
     };
     let dt = 1e-4;
@@ -413,58 +428,61 @@ pub fn builtin_guess<M: Muscle, P: MusclePath, C: ContactModel>(
         let t = t_full / 2.0 * k as f64 / nh as f64;
         let q = pose(t);
         let (qp, qm) = (pose(t + dt), pose(t - dt));
-        let mut x = vec![0.0; N_STATES];
-        x[..9].copy_from_slice(&q);
-        for j in 0..9 {
-            x[QD + j] = (qp[j] - qm[j]) / (2.0 * dt);
+        let mut x = vec![0.0; layout.n_states()];
+        x[..n].copy_from_slice(&q);
+        for j in 0..n {
+            x[layout.qd() + j] = (qp[j] - qm[j]) / (2.0 * dt);
         }
         let lmt = model.muscle_lengths(&q);
-        for i in 0..N_MUSCLES {
+        for i in 0..nm {
             let m = &model.muscle(i).muscle;
-            x[LCE + i] = m.static_fiber_length(lmt[i], act).unwrap_or(1.0);
-            x[ACT + i] = act;
+            x[layout.lce() + i] = m.static_fiber_length(lmt[i], act).unwrap_or(1.0);
+            x[layout.act() + i] = act;
         }
         states.push(x);
     }
-    Guess {
+    Ok(Guess {
         states,
-        controls: vec![vec![act; N_MUSCLES]; nh + 1],
+        controls: vec![vec![act; nm]; nh + 1],
         duration: t_full / 2.0,
         parameters: vec![],
-    }
+    })
 }
 
 /// A guess from a previous full-cycle result: its first half (`nodes/2 + 1` rows of the full
 /// cycle of `states`, `controls`, duration `full_duration_s`), interpolated to the new node
 /// count by the solver.
 pub fn guess_from_full_cycle(
+    layout: &Layout,
     states: &[Vec<f64>],
     controls: &[Vec<f64>],
     full_duration_s: f64,
-) -> Result<Guess, PredictError> {
+) -> Result<Guess, Error> {
     let n = states.len();
     if n < 3 || n.is_multiple_of(2) || controls.len() != n {
-        return Err(PredictError::InvalidGuess(format!(
+        return Err(Error::InvalidGuess(format!(
             "need an odd number (>= 3) of full-cycle rows with states and controls, got {} and {}",
             n,
             controls.len()
         )));
     }
     if !(full_duration_s.is_finite() && full_duration_s > 0.0) {
-        return Err(PredictError::InvalidGuess(format!(
+        return Err(Error::InvalidGuess(format!(
             "cycle duration {full_duration_s} s is not positive"
         )));
     }
     for (k, (x, u)) in states.iter().zip(controls).enumerate() {
-        if x.len() != N_STATES || u.len() != N_MUSCLES {
-            return Err(PredictError::InvalidGuess(format!(
-                "row {k}: {} states and {} controls, expected {N_STATES} and {N_MUSCLES}",
+        if x.len() != layout.n_states() || u.len() != layout.n_muscles() {
+            return Err(Error::InvalidGuess(format!(
+                "row {k}: {} states and {} controls, expected {} and {}",
                 x.len(),
-                u.len()
+                u.len(),
+                layout.n_states(),
+                layout.n_muscles()
             )));
         }
         if x.iter().chain(u).any(|v| !v.is_finite()) {
-            return Err(PredictError::InvalidGuess(format!(
+            return Err(Error::InvalidGuess(format!(
                 "row {k} has a non-finite value"
             )));
         }
@@ -539,25 +557,37 @@ pub struct HalfCycle {
     pub stages: Vec<Stage>,
 }
 
+/// The optimal-control problem of a prediction: the gait model, transcribed by backward Euler.
+pub type PredictionOcp<'a, S, M, P, C> = Ocp<&'a GaitModel<S, M, P, C>, BackwardEuler>;
+
 /// The optimal-control problem of a prediction, ready to transcribe or solve.
-pub fn build_ocp<'a, M: Muscle, P: MusclePath, C: ContactModel>(
-    model: &'a GaitModel<M, P, C>,
+pub fn build_ocp<'a, S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &'a GaitModel<S, M, P, C>,
     opts: &PredictOptions,
     guess: Option<Guess>,
-) -> Result<Ocp<&'a GaitModel<M, P, C>, BackwardEuler>, PredictError> {
+) -> Result<PredictionOcp<'a, S, M, P, C>, Error> {
     opts.validate()?;
+    let layout = model.layout();
+    let forward = forward_coordinate(layout)?;
     let nh = opts.half_intervals();
     let guess = match guess {
         Some(g) => g,
-        None => builtin_guess(model, opts),
+        None => builtin_guess(model, opts)?,
     };
     let (lo, hi) = opts.duration_bounds_s;
     // The dynamics do not depend on the horizontal position: fix it at the start (x_0 = 0),
     // or the problem has a free direction and a singular KKT matrix.
     let mut start = model.state_bounds();
-    start.lower[0] = 0.0;
-    start.upper[0] = 0.0;
+    start.lower[forward] = 0.0;
+    start.upper[forward] = 0.0;
+    let excitations = if opts.min_excitation > 0.0 {
+        collocation::Bounds::uniform(model.n_muscles(), opts.min_excitation, 1.0)
+    } else {
+        model.excitation_bounds()
+    };
     let ocp = Ocp::new(model, BackwardEuler, nh)
+        .with_state_bounds(model.state_bounds())
+        .with_control_bounds(excitations)
         .with_node_state_bounds(0, start)
         .with_duration(Duration::Free {
             lower: lo / 2.0,
@@ -565,19 +595,10 @@ pub fn build_ocp<'a, M: Muscle, P: MusclePath, C: ContactModel>(
         })
         .add_running_cost(opts.objective_scale, Effort::new(model, opts.exponent))
         .with_time_averaged_running_cost(true)
-        .add_linear_endpoint_constraint(symmetry_constraint(opts.speed_m_s))
+        .add_linear_endpoint_constraint(symmetry_constraint(layout, forward, opts.speed_m_s))
         .with_guess(guess);
-    let ocp = if opts.min_excitation > 0.0 {
-        ocp.with_control_bounds(collocation::Bounds::uniform(
-            N_MUSCLES,
-            opts.min_excitation,
-            1.0,
-        ))
-    } else {
-        ocp
-    };
     Ok(if opts.anchor_phase {
-        ocp.add_endpoint_constraint(PhaseAnchor)
+        ocp.add_endpoint_constraint(PhaseAnchor::new(layout))
     } else {
         ocp
     })
@@ -605,7 +626,7 @@ pub fn solver(
     opts: &PredictOptions,
     start: Start,
     time_limit_s: f64,
-) -> Result<InteriorPoint, PredictError> {
+) -> Result<InteriorPoint, Error> {
     let (mu_init, push) = match start {
         Start::Cold => (opts.mu_init, 1e-2),
         Start::Refine => (opts.tolerance / 10.0, 1e-9),
@@ -631,8 +652,8 @@ pub fn solver(
 pub struct Stage {
     /// Intervals over the full cycle.
     pub nodes: usize,
-    /// converged / acceptable / failed.
-    pub status: String,
+    /// How the stage's solve ended.
+    pub status: Status,
     /// Solver iterations.
     pub iterations: usize,
     /// Wall-clock time (s).
@@ -645,12 +666,12 @@ pub struct Stage {
 /// first on `coarse_nodes` intervals (if fewer than `nodes`), whose solution, interpolated,
 /// then starts the full problem (mesh continuation: the coarse problem is cheap and forgiving,
 /// and a dynamically consistent start is what the fine one needs).
-pub fn solve_half_cycle<M: Muscle, P: MusclePath, C: ContactModel>(
-    model: &GaitModel<M, P, C>,
+pub fn solve_half_cycle<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
     opts: &PredictOptions,
     guess: Option<Guess>,
     observer: &mut dyn Observer,
-) -> Result<HalfCycle, PredictError> {
+) -> Result<HalfCycle, Error> {
     opts.validate()?;
     let t0 = std::time::Instant::now();
     let left = |t0: std::time::Instant| opts.time_limit_s - t0.elapsed().as_secs_f64();
@@ -680,7 +701,7 @@ pub fn solve_half_cycle<M: Muscle, P: MusclePath, C: ContactModel>(
         sol.objective /= opts.objective_scale;
         stages.push(Stage {
             nodes: coarse.nodes,
-            status: status_word(&sol.status).into(),
+            status: Status::from(&sol.status),
             iterations: sol.nlp.iterations,
             time_s: sol.nlp.timings.total_s,
             objective: sol.objective,
@@ -705,7 +726,7 @@ pub fn solve_half_cycle<M: Muscle, P: MusclePath, C: ContactModel>(
     solution.objective /= opts.objective_scale;
     stages.push(Stage {
         nodes: opts.nodes,
-        status: status_word(&solution.status).into(),
+        status: Status::from(&solution.status),
         iterations: solution.nlp.iterations,
         time_s: solution.nlp.timings.total_s,
         objective: solution.objective,
@@ -717,13 +738,63 @@ pub fn solve_half_cycle<M: Muscle, P: MusclePath, C: ContactModel>(
     })
 }
 
-/// Whether a status counts as a usable prediction.
-pub fn status_word(s: &SolveStatus) -> &'static str {
-    match s {
-        SolveStatus::Converged => "converged",
-        SolveStatus::Acceptable => "acceptable",
-        SolveStatus::TimeLimit => "time limit",
-        SolveStatus::Interrupted => "interrupted",
-        _ => "failed",
+/// How a prediction's solve ended: the solver's [`SolveStatus`] under stable names (the
+/// `status` of `summary.json`, serialised in snake case: `converged`, `acceptable`,
+/// `max_iterations`, `locally_infeasible`, `time_limit`, `interrupted`, `numerical_failure`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// Converged to the requested tolerances.
+    Converged,
+    /// Stopped at the acceptable tolerances (10x the requested ones).
+    Acceptable,
+    /// The iteration limit was reached.
+    MaxIterations,
+    /// Converged to a point of locally minimal constraint violation.
+    LocallyInfeasible,
+    /// The wall-clock limit was reached.
+    TimeLimit,
+    /// Stopped by the observer (the user).
+    Interrupted,
+    /// A numerical failure (non-finite values, no acceptable step).
+    NumericalFailure,
+}
+
+impl Status {
+    /// Whether the result is a usable prediction (converged or acceptable).
+    pub fn is_success(self) -> bool {
+        matches!(self, Status::Converged | Status::Acceptable)
+    }
+    /// The stable name (as in `summary.json`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Status::Converged => "converged",
+            Status::Acceptable => "acceptable",
+            Status::MaxIterations => "max_iterations",
+            Status::LocallyInfeasible => "locally_infeasible",
+            Status::TimeLimit => "time_limit",
+            Status::Interrupted => "interrupted",
+            Status::NumericalFailure => "numerical_failure",
+        }
+    }
+}
+
+impl From<&SolveStatus> for Status {
+    fn from(s: &SolveStatus) -> Self {
+        match s {
+            SolveStatus::Converged => Status::Converged,
+            SolveStatus::Acceptable => Status::Acceptable,
+            SolveStatus::MaxIterations => Status::MaxIterations,
+            SolveStatus::LocallyInfeasible => Status::LocallyInfeasible,
+            SolveStatus::TimeLimit => Status::TimeLimit,
+            SolveStatus::Interrupted => Status::Interrupted,
+            SolveStatus::NumericalFailure { .. } => Status::NumericalFailure,
+        }
+    }
+}
+
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
     }
 }

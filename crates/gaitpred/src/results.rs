@@ -2,10 +2,11 @@
 //! joint angles, ground reaction forces, muscle forces and elongations, gait metrics, physics
 //! checks and the comparison with Winter's measured walking (docs/outputs.md).
 
-use crate::predict::{mirror, mirror_muscle, status_word, HalfCycle};
+use crate::predict::{forward_coordinate, mirror, mirror_controls, HalfCycle, Status};
+use crate::Error;
 use collocation::SolveStatus;
 use contact::ContactModel;
-use gait::model::{GaitModel, ACT, LCE, N_MUSCLES, N_STATES, QD};
+use gait::model::{GaitModel, Layout};
 use lowlimb_dyn::Skeleton;
 use musculo_core::{Muscle, MusclePath};
 use serde::Serialize;
@@ -34,15 +35,26 @@ pub struct FullCycle {
     /// Whether the rows are one periodic cycle (a prediction) rather than an open-ended run
     /// (a simulation, possibly over several cycles of `duration_s`).
     pub periodic: bool,
+    /// Where the parts of the states are (the model's [`Layout`]).
+    pub layout: Layout,
+}
+
+impl FullCycle {
+    /// The horizontal root position (m) at row `k`.
+    pub fn forward_position(&self, k: usize) -> f64 {
+        self.layout.forward().map_or(0.0, |f| self.states[k][f])
+    }
 }
 
 /// Builds the full cycle from the half cycle and its mirror image, then rotates it so that
 /// node 0 is a right heel strike (the first node at which the right foot's vertical force rises
 /// through [`CONTACT_THRESHOLD_BW`]).
-pub fn full_cycle<M: Muscle, P: MusclePath, C: ContactModel>(
-    model: &GaitModel<M, P, C>,
+pub fn full_cycle<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
     half: &HalfCycle,
-) -> FullCycle {
+) -> Result<FullCycle, Error> {
+    let layout = model.layout();
+    let fwd = forward_coordinate(layout)?;
     let sol = &half.solution;
     let v = half.options.speed_m_s;
     let nh = sol.states.len() - 1;
@@ -51,17 +63,16 @@ pub fn full_cycle<M: Muscle, P: MusclePath, C: ContactModel>(
     let shift = v * th;
     let mut states = sol.states.clone();
     let mut controls = sol.controls.clone();
-    let mirror_u =
-        |u: &[f64]| -> Vec<f64> { (0..N_MUSCLES).map(|i| u[mirror_muscle(i)]).collect() };
     // u_0 is not used by backward Euler; report the periodic value u_N = mirror(u_{N/2}).
-    controls[0] = mirror_u(&sol.controls[nh]);
+    controls[0] = mirror_controls(layout, &sol.controls[nh]);
     for k in 1..=nh {
-        states.push(mirror(&sol.states[k], shift));
-        controls.push(mirror_u(&sol.controls[k]));
+        states.push(mirror(layout, fwd, &sol.states[k], shift));
+        controls.push(mirror_controls(layout, &sol.controls[k]));
     }
     let t = 2.0 * th;
     let bw = model.skeleton.total_mass_kg() * model.skeleton.gravity_m_s2();
-    let vertical_r = |x: &[f64]| model.foot_forces(&x[..9], &x[QD..QD + 9])[0].total[1] / bw;
+    let nq = layout.n_dof;
+    let vertical_r = |x: &[f64]| model.foot_forces(&x[..nq], &x[nq..2 * nq])[0].total[1] / bw;
     let mut strike = None;
     for k in 0..n {
         let prev = if k == 0 { n - 1 } else { k - 1 };
@@ -78,16 +89,16 @@ pub fn full_cycle<M: Muscle, P: MusclePath, C: ContactModel>(
         let j = k + r;
         let (mut x, u) = if j >= n {
             let mut x = states[j - n].clone();
-            x[0] += v * t;
+            x[fwd] += v * t;
             (x, controls[j - n].clone())
         } else {
             (states[j].clone(), controls[j].clone())
         };
-        x[0] -= states[r][0];
+        x[fwd] -= states[r][fwd];
         rs.push(x);
         rc.push(u);
     }
-    FullCycle {
+    Ok(FullCycle {
         duration_s: t,
         times: (0..=n).map(|k| t * k as f64 / n as f64).collect(),
         states: rs,
@@ -95,7 +106,8 @@ pub fn full_cycle<M: Muscle, P: MusclePath, C: ContactModel>(
         speed_m_s: v,
         rotated_by: r,
         periodic: true,
-    }
+        layout: layout.clone(),
+    })
 }
 
 /// Quantities derived at every node of a cycle.
@@ -106,7 +118,8 @@ pub struct Derived {
     pub grf_n: [Vec<[f64; 2]>; 2],
     /// Muscle forces (N) per node and muscle.
     pub muscle_force_n: Vec<Vec<f64>>,
-    /// Muscle-tendon length minus the standing length (mm) per node and muscle.
+    /// Muscle-tendon length minus its length with all joint angles zero (standing; mm) per
+    /// node and muscle.
     pub elongation_mm: Vec<Vec<f64>>,
     /// Body weight at the simulated gravity (N).
     pub body_weight_n: f64,
@@ -114,12 +127,15 @@ pub struct Derived {
 
 /// Evaluates forces and lengths along the cycle. Fibre velocities are the backward differences
 /// of the collocation (periodic at node 0).
-pub fn derive<M: Muscle, P: MusclePath, C: ContactModel>(
-    model: &GaitModel<M, P, C>,
+pub fn derive<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
     c: &FullCycle,
 ) -> Derived {
     let n = c.states.len() - 1;
-    let stand = model.muscle_lengths(&model.skeleton.standing_pose());
+    let l = model.layout();
+    let (nq, nm, lce) = (l.n_dof, l.n_muscles(), l.lce());
+    // the muscle paths read joint angles only: standing (all angles zero)
+    let stand = model.muscle_lengths(&vec![0.0; nq]);
     let mut grf = [Vec::new(), Vec::new()];
     let mut force = Vec::new();
     let mut elong = Vec::new();
@@ -133,16 +149,14 @@ pub fn derive<M: Muscle, P: MusclePath, C: ContactModel>(
         } else {
             (&c.states[1], x, c.times[1] - c.times[0])
         };
-        let ff = model.foot_forces(&x[..9], &x[QD..QD + 9]);
+        let ff = model.foot_forces(&x[..nq], &x[nq..2 * nq]);
         for s in 0..2 {
             grf[s].push(ff[s].total);
         }
-        let lce_dot: Vec<f64> = (0..N_MUSCLES)
-            .map(|i| (a[LCE + i] - b[LCE + i]) / h)
-            .collect();
+        let lce_dot: Vec<f64> = (0..nm).map(|i| (a[lce + i] - b[lce + i]) / h).collect();
         force.push(model.muscle_forces(x, &lce_dot));
-        let l = model.muscle_lengths(&x[..9]);
-        elong.push((0..N_MUSCLES).map(|i| 1000.0 * (l[i] - stand[i])).collect());
+        let l = model.muscle_lengths(&x[..nq]);
+        elong.push((0..nm).map(|i| 1000.0 * (l[i] - stand[i])).collect());
     }
     Derived {
         grf_n: grf,
@@ -175,13 +189,16 @@ pub struct Reference {
 
 impl Reference {
     /// Parses the CSV (comment lines start with `#`).
-    pub fn parse(text: &str) -> Result<Self, String> {
+    pub fn parse(text: &str) -> Result<Self, Error> {
+        let bad = |row: Option<usize>, col: Option<&str>, reason: String| {
+            Error::data("reference", row, col, reason)
+        };
         let mut lines = text
             .lines()
             .filter(|l| !l.trim_start().starts_with('#') && !l.trim().is_empty());
         let header: Vec<String> = lines
             .next()
-            .ok_or("reference: no header")?
+            .ok_or_else(|| bad(None, None, "no header".into()))?
             .split(',')
             .map(|s| s.trim().to_string())
             .collect();
@@ -189,18 +206,17 @@ impl Reference {
         for (r, l) in lines.enumerate() {
             let vals: Vec<&str> = l.split(',').collect();
             if vals.len() != header.len() {
-                return Err(format!(
-                    "reference row {}: {} fields, header has {}",
-                    r + 1,
-                    vals.len(),
-                    header.len()
+                return Err(bad(
+                    Some(r + 1),
+                    None,
+                    format!("{} fields, the header has {}", vals.len(), header.len()),
                 ));
             }
             for (c, v) in vals.iter().enumerate() {
                 cols[c].push(
-                    v.trim().parse::<f64>().map_err(|e| {
-                        format!("reference row {} column {}: {e}", r + 1, header[c])
-                    })?,
+                    v.trim()
+                        .parse::<f64>()
+                        .map_err(|e| bad(Some(r + 1), Some(&header[c]), e.to_string()))?,
                 );
             }
         }
@@ -263,17 +279,49 @@ pub struct PhysicsChecks {
     pub mean_vertical_grf_bw: f64,
     /// Average horizontal speed of the hip over the cycle (m/s).
     pub average_speed_m_s: f64,
-    /// Largest `|x_N - (x_0 + v T e_x)|` over all states of the full cycle.
+    /// Largest `|x_{N/2} - (S x_0 + v T/2 e_x)|` over the states of the solved half cycle:
+    /// the residual of the symmetry rows (paper Eq. 33-34 for the half cycle), which the
+    /// assembled full cycle then satisfies by construction.
     pub periodicity_residual: f64,
     /// Whether the mean vertical GRF is within 2 % of body weight.
     pub grf_within_2_percent: bool,
 }
 
+/// The kind of gait, from the contact pattern of the cycle (serialised `walk`, `run`,
+/// `other`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GaitType {
+    /// Double support and no flight phase.
+    Walk,
+    /// Flight phases and no double support (running or hopping: the lunar double hop too).
+    Run,
+    /// Both or neither (e.g. a gait that never lifts a foot).
+    Other,
+}
+
+impl GaitType {
+    /// The stable name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            GaitType::Walk => "walk",
+            GaitType::Run => "run",
+            GaitType::Other => "other",
+        }
+    }
+}
+
+impl std::fmt::Display for GaitType {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// The `summary.json` content.
 #[derive(Clone, Debug, Serialize)]
 pub struct Summary {
-    /// converged / acceptable / failed.
-    pub status: String,
+    /// How the (last) solve ended.
+    pub status: Status,
     /// Why the solver stopped (for a failure: the reason).
     pub status_detail: String,
     /// Solver iterations (all stages).
@@ -306,7 +354,7 @@ pub struct Summary {
     pub flight_fraction: f64,
     /// walk, run or other (from the contact pattern; skipping cannot emerge from the imposed
     /// left/right symmetry).
-    pub gait: String,
+    pub gait: GaitType,
     /// Peak vertical GRF of one foot (body weights at the simulated gravity).
     pub peak_vertical_grf_bw: f64,
     /// Peak vertical GRF of one foot (N).
@@ -326,10 +374,10 @@ pub struct Summary {
 }
 
 /// Right-leg muscle names for reports: psoas, glutei, ...
-pub fn muscle_short_names<M: Muscle, P: MusclePath, C: ContactModel>(
-    model: &GaitModel<M, P, C>,
+pub fn muscle_short_names<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
 ) -> Vec<String> {
-    (0..N_MUSCLES / 2)
+    (0..model.layout().muscles_per_leg)
         .map(|i| model.muscle(i).muscle.name().to_string())
         .collect()
 }
@@ -349,14 +397,47 @@ fn contact_fractions(d: &Derived) -> (f64, f64, f64) {
     (f(duty), f(ds), f(fl))
 }
 
-/// Joint angle of coordinate `j` (3..9) in degrees along the cycle.
-pub fn angle_deg(c: &FullCycle, j: usize) -> Vec<f64> {
+/// A joint of a leg whose angle is reported.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Joint {
+    /// Hip flexion.
+    Hip,
+    /// Knee flexion.
+    Knee,
+    /// Ankle dorsiflexion.
+    Ankle,
+}
+
+impl Joint {
+    /// Hip, knee, ankle.
+    pub const ALL: [Joint; 3] = [Joint::Hip, Joint::Knee, Joint::Ankle];
+    /// The coordinate of this joint on `leg`.
+    pub fn coordinate(self, leg: &lowlimb_dyn::Leg) -> usize {
+        match self {
+            Joint::Hip => leg.hip,
+            Joint::Knee => leg.knee,
+            Joint::Ankle => leg.ankle,
+        }
+    }
+    /// `hip_flexion`, `knee_flexion`, `ankle_dorsiflexion`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Joint::Hip => "hip_flexion",
+            Joint::Knee => "knee_flexion",
+            Joint::Ankle => "ankle_dorsiflexion",
+        }
+    }
+}
+
+/// The angle (deg) of `joint` of leg `leg` (0 = right) along the cycle.
+pub fn angle_deg(c: &FullCycle, leg: usize, joint: Joint) -> Vec<f64> {
+    let j = joint.coordinate(&c.layout.legs[leg]);
     c.states.iter().map(|x| x[j].to_degrees()).collect()
 }
 
 /// The summary of a solved cycle.
-pub fn summarize<M: Muscle, P: MusclePath, C: ContactModel>(
-    model: &GaitModel<M, P, C>,
+pub fn summarize<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
     half: &HalfCycle,
     c: &FullCycle,
     d: &Derived,
@@ -366,11 +447,11 @@ pub fn summarize<M: Muscle, P: MusclePath, C: ContactModel>(
     let n = c.states.len() - 1;
     let (duty, ds, fl) = contact_fractions(d);
     let gait = if fl == 0.0 && ds > 0.0 {
-        "walk"
+        GaitType::Walk
     } else if fl > 0.0 && ds == 0.0 {
-        "run"
+        GaitType::Run
     } else {
-        "other"
+        GaitType::Other
     };
     let mut peak_v: f64 = 0.0;
     for s in 0..2 {
@@ -385,7 +466,7 @@ pub fn summarize<M: Muscle, P: MusclePath, C: ContactModel>(
         let a = c
             .states
             .iter()
-            .map(|x| x[ACT + i])
+            .map(|x| x[c.layout.act() + i])
             .fold(f64::NEG_INFINITY, f64::max);
         peak_act.insert(name.clone(), a);
         let e = d
@@ -401,17 +482,19 @@ pub fn summarize<M: Muscle, P: MusclePath, C: ContactModel>(
         .sum::<f64>()
         / n as f64;
     let mean_bw = mean_fy / d.body_weight_n;
-    let avg_speed = (c.states[n][0] - c.states[0][0]) / c.duration_s;
-    let mut per: f64 = 0.0;
-    for i in 0..N_STATES {
-        let target = c.states[0][i]
-            + if i == 0 {
-                o.speed_m_s * c.duration_s
-            } else {
-                0.0
-            };
-        per = per.max((c.states[n][i] - target).abs());
-    }
+    let avg_speed = (c.forward_position(n) - c.forward_position(0)) / c.duration_s;
+    let per = match forward_coordinate(&c.layout) {
+        Ok(fwd) => {
+            let nh = sol.states.len() - 1;
+            let target = mirror(&c.layout, fwd, &sol.states[0], o.speed_m_s * sol.duration);
+            target
+                .iter()
+                .zip(&sol.states[nh])
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
+        }
+        Err(_) => f64::NAN,
+    };
     let winter = if (model.skeleton.gravity_m_s2() - lowlimb_dyn::EARTH_GRAVITY).abs() < 0.05 {
         Some(winter_agreement(c, d))
     } else {
@@ -430,7 +513,7 @@ pub fn summarize<M: Muscle, P: MusclePath, C: ContactModel>(
         })
         .unwrap_or((0.0, String::new()));
     Summary {
-        status: status_word(&sol.status).to_string(),
+        status: Status::from(&sol.status),
         status_detail: status_detail(&sol.status),
         iterations: half.stages.iter().map(|s| s.iterations).sum(),
         stages: half.stages.clone(),
@@ -446,7 +529,7 @@ pub fn summarize<M: Muscle, P: MusclePath, C: ContactModel>(
         duty_factor: duty,
         double_support_fraction: ds,
         flight_fraction: fl,
-        gait: gait.to_string(),
+        gait,
         peak_vertical_grf_bw: peak_v / d.body_weight_n,
         peak_vertical_grf_n: peak_v,
         peak_activation: peak_act,
@@ -489,40 +572,35 @@ pub fn winter_agreement(c: &FullCycle, d: &Derived) -> BTreeMap<String, Agreemen
     let r = Reference::winter();
     let pct: Vec<f64> = c.times.iter().map(|t| 100.0 * t / c.duration_s).collect();
     let mut out = BTreeMap::new();
-    let curves: [(&str, &str, Vec<f64>, &'static str); 5] = [
+    let angle = |j: Joint| {
         (
-            "hip_flexion",
-            "hip_flexion_deg_mean",
-            angle_deg(c, 3),
+            j.name(),
+            format!("{}_deg_mean", j.name()),
+            angle_deg(c, 0, j),
             "deg",
-        ),
-        (
-            "knee_flexion",
-            "knee_flexion_deg_mean",
-            angle_deg(c, 4),
-            "deg",
-        ),
-        (
-            "ankle_dorsiflexion",
-            "ankle_dorsiflexion_deg_mean",
-            angle_deg(c, 5),
-            "deg",
-        ),
+        )
+    };
+    let curves: [(&str, String, Vec<f64>, &'static str); 5] = [
+        angle(Joint::Hip),
+        angle(Joint::Knee),
+        angle(Joint::Ankle),
         (
             "grf_fore_aft",
-            "grf_fore_aft_BW_mean",
+            "grf_fore_aft_BW_mean".into(),
             d.grf_n[0].iter().map(|f| f[0] / d.body_weight_n).collect(),
             "BW",
         ),
         (
             "grf_vertical",
-            "grf_vertical_BW_mean",
+            "grf_vertical_BW_mean".into(),
             d.grf_n[0].iter().map(|f| f[1] / d.body_weight_n).collect(),
             "BW",
         ),
     ];
     for (name, col, y, unit) in curves {
-        let Some(meas) = r.column(col) else { continue };
+        let Some(meas) = r.column(&col) else {
+            continue;
+        };
         let pred: Vec<f64> = r.percent.iter().map(|&p| interp(&pct, &y, p)).collect();
         out.insert(name.to_string(), agreement(&pred, meas, unit));
     }
@@ -544,28 +622,31 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 }
 
 /// The `trajectory.csv` text (docs/outputs.md lists the columns).
-pub fn trajectory_csv<M: Muscle, P: MusclePath, C: ContactModel>(
-    model: &GaitModel<M, P, C>,
+pub fn trajectory_csv<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
     c: &FullCycle,
     d: &Derived,
 ) -> String {
+    let l = model.layout();
+    let (nq, mpl) = (l.n_dof, l.muscles_per_leg);
+    let sides: Vec<&str> = l.legs.iter().map(|leg| leg.side.as_str()).collect();
     let coords = model.skeleton_coordinate_names();
     let names = muscle_short_names(model);
     let mut head: Vec<String> = vec!["time_s".into(), "cycle_percent".into()];
     head.extend(coords.iter().cloned());
     head.extend(coords.iter().map(|c| format!("{c}_speed")));
-    for s in ["r", "l"] {
-        for j in ["hip_flexion", "knee_flexion", "ankle_dorsiflexion"] {
-            head.push(format!("{j}_{s}_deg"));
+    for s in &sides {
+        for j in Joint::ALL {
+            head.push(format!("{}_{s}_deg", j.name()));
         }
     }
-    for s in ["r", "l"] {
+    for s in &sides {
         head.push(format!("grf_vertical_{s}_bw"));
         head.push(format!("grf_fore_aft_{s}_bw"));
         head.push(format!("grf_vertical_{s}_n"));
         head.push(format!("grf_fore_aft_{s}_n"));
     }
-    for s in ["r", "l"] {
+    for s in &sides {
         for m in &names {
             head.push(format!("excitation_{m}_{s}"));
             head.push(format!("activation_{m}_{s}"));
@@ -584,8 +665,10 @@ pub fn trajectory_csv<M: Muscle, P: MusclePath, C: ContactModel>(
             pct = 100.0 * (pct / 100.0).fract();
         }
         let mut row: Vec<f64> = vec![c.times[k], pct];
-        row.extend_from_slice(&x[..18]);
-        row.extend(x[3..9].iter().map(|v| v.to_degrees()));
+        row.extend_from_slice(&x[..2 * nq]);
+        for leg in &l.legs {
+            row.extend(Joint::ALL.map(|j| x[j.coordinate(leg)].to_degrees()));
+        }
         for s in 0..2 {
             let f = d.grf_n[s][k];
             row.push(f[1] / d.body_weight_n);
@@ -593,14 +676,14 @@ pub fn trajectory_csv<M: Muscle, P: MusclePath, C: ContactModel>(
             row.push(f[1]);
             row.push(f[0]);
         }
-        for side in 0..2 {
-            for m in 0..N_MUSCLES / 2 {
-                let i = side * N_MUSCLES / 2 + m;
+        for side in 0..sides.len() {
+            for m in 0..mpl {
+                let i = side * mpl + m;
                 row.push(c.controls[k][i]);
-                row.push(x[ACT + i]);
+                row.push(x[l.act() + i]);
                 row.push(d.muscle_force_n[k][i]);
                 row.push(d.elongation_mm[k][i]);
-                row.push(x[LCE + i]);
+                row.push(x[l.lce() + i]);
             }
         }
         let cells: Vec<String> = row.iter().map(|v| format!("{v:.9e}")).collect();
@@ -625,29 +708,31 @@ pub struct Trajectory {
 /// columns: `time_s`, the coordinates and `<coordinate>_speed`, and per muscle
 /// `fiber_length_<m>_<s>`, `activation_<m>_<s>`, `excitation_<m>_<s>`). Errors name the file,
 /// row and column.
-pub fn read_trajectory<M: Muscle, P: MusclePath, C: ContactModel>(
-    model: &GaitModel<M, P, C>,
+pub fn read_trajectory<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
     path: &Path,
-) -> Result<Trajectory, String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+) -> Result<Trajectory, Error> {
+    let text = std::fs::read_to_string(path).map_err(Error::io("read", path))?;
+    let bad =
+        |row: Option<usize>, col: Option<&str>, reason: String| Error::data(path, row, col, reason);
     let mut lines = text.lines().filter(|l| !l.trim().is_empty());
     let header: Vec<&str> = lines
         .next()
-        .ok_or_else(|| format!("{}: empty file", path.display()))?
+        .ok_or_else(|| bad(None, None, "empty file".into()))?
         .split(',')
         .map(|s| s.trim())
         .collect();
-    let col = |name: &str| -> Result<usize, String> {
+    let col = |name: &str| -> Result<usize, Error> {
         header
             .iter()
             .position(|h| *h == name)
-            .ok_or_else(|| format!("{}: missing column '{name}'", path.display()))
+            .ok_or_else(|| bad(None, Some(name), "missing column".into()))
     };
+    let l = model.layout();
     let coords = model.skeleton_coordinate_names();
     let names = muscle_short_names(model);
     let t_col = col("time_s")?;
-    let mut state_cols = Vec::with_capacity(N_STATES);
+    let mut state_cols = Vec::with_capacity(l.n_states());
     for c in &coords {
         state_cols.push(col(c)?);
     }
@@ -656,16 +741,15 @@ pub fn read_trajectory<M: Muscle, P: MusclePath, C: ContactModel>(
     }
     let mut act_cols = Vec::new();
     let mut exc_cols = Vec::new();
-    for s in ["r", "l"] {
+    for leg in &l.legs {
+        let s = &leg.side;
         for m in &names {
             state_cols.push(col(&format!("fiber_length_{m}_{s}"))?);
             act_cols.push(col(&format!("activation_{m}_{s}"))?);
             exc_cols.push(col(&format!("excitation_{m}_{s}"))?);
         }
     }
-    // state order: q, qd, lce (16, r then l), act (16)
-    let lce_cols: Vec<usize> = state_cols.split_off(18);
-    state_cols.extend(lce_cols);
+    // state order: q, qd, lce (leg by leg), act (leg by leg)
     state_cols.extend(act_cols);
     let mut tr = Trajectory {
         times: Vec::new(),
@@ -673,33 +757,22 @@ pub fn read_trajectory<M: Muscle, P: MusclePath, C: ContactModel>(
         controls: Vec::new(),
     };
     for (r, line) in lines.enumerate() {
+        let row = Some(r + 1);
         let cells: Vec<&str> = line.split(',').collect();
         if cells.len() != header.len() {
-            return Err(format!(
-                "{} row {}: {} fields, the header has {}",
-                path.display(),
-                r + 1,
-                cells.len(),
-                header.len()
+            return Err(bad(
+                row,
+                None,
+                format!("{} fields, the header has {}", cells.len(), header.len()),
             ));
         }
-        let get = |c: usize| -> Result<f64, String> {
-            let v: f64 = cells[c].trim().parse().map_err(|_| {
-                format!(
-                    "{} row {} column '{}': '{}' is not a number",
-                    path.display(),
-                    r + 1,
-                    header[c],
-                    cells[c].trim()
-                )
-            })?;
+        let get = |c: usize| -> Result<f64, Error> {
+            let cell = cells[c].trim();
+            let v: f64 = cell
+                .parse()
+                .map_err(|_| bad(row, Some(header[c]), format!("'{cell}' is not a number")))?;
             if !v.is_finite() {
-                return Err(format!(
-                    "{} row {} column '{}': non-finite value {v}",
-                    path.display(),
-                    r + 1,
-                    header[c]
-                ));
+                return Err(bad(row, Some(header[c]), format!("non-finite value {v}")));
             }
             Ok(v)
         };
@@ -713,26 +786,24 @@ pub fn read_trajectory<M: Muscle, P: MusclePath, C: ContactModel>(
         let u: Vec<f64> = exc_cols.iter().map(|&c| get(c)).collect::<Result<_, _>>()?;
         for (q, v) in u.iter().enumerate() {
             if !(0.0..=1.0).contains(v) {
-                return Err(format!(
-                    "{} row {} column '{}': excitation {v} outside [0, 1]",
-                    path.display(),
-                    r + 1,
-                    header[exc_cols[q]]
+                return Err(bad(
+                    row,
+                    Some(header[exc_cols[q]]),
+                    format!("excitation {v} outside [0, 1]"),
                 ));
             }
         }
         tr.controls.push(u);
     }
     if tr.states.len() < 2 {
-        return Err(format!("{}: fewer than 2 data rows", path.display()));
+        return Err(bad(None, None, "fewer than 2 data rows".into()));
     }
     for k in 1..tr.times.len() {
         if tr.times[k] <= tr.times[k - 1] {
-            return Err(format!(
-                "{} row {}: time_s {} does not increase",
-                path.display(),
-                k + 1,
-                tr.times[k]
+            return Err(bad(
+                Some(k + 1),
+                Some("time_s"),
+                format!("{} does not increase", tr.times[k]),
             ));
         }
     }
@@ -741,10 +812,10 @@ pub fn read_trajectory<M: Muscle, P: MusclePath, C: ContactModel>(
 
 /// The starting guess from a previous result: a result directory (its `trajectory.csv`) or
 /// the file itself; the first half of its full cycle, to be interpolated to the new mesh.
-pub fn load_guess<M: Muscle, P: MusclePath, C: ContactModel>(
-    model: &GaitModel<M, P, C>,
+pub fn load_guess<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
     path: &Path,
-) -> Result<collocation::Guess, String> {
+) -> Result<collocation::Guess, Error> {
     let p = if path.is_dir() {
         path.join("trajectory.csv")
     } else {
@@ -752,8 +823,11 @@ pub fn load_guess<M: Muscle, P: MusclePath, C: ContactModel>(
     };
     let tr = read_trajectory(model, &p)?;
     let duration = tr.times[tr.times.len() - 1] - tr.times[0];
-    crate::predict::guess_from_full_cycle(&tr.states, &tr.controls, duration)
-        .map_err(|e| format!("{}: {e}", p.display()))
+    crate::predict::guess_from_full_cycle(model.layout(), &tr.states, &tr.controls, duration)
+        .map_err(|e| match e {
+            Error::InvalidGuess(m) => Error::InvalidGuess(format!("{}: {m}", p.display())),
+            e => e,
+        })
 }
 
 /// The trajectory file of a result (a directory's `trajectory.csv`, or the file itself) and the
@@ -785,23 +859,24 @@ pub struct Written {
 
 /// Writes `trajectory.csv` and `summary.json` of a solved half cycle into `dir` (created if
 /// needed) and returns them with the full cycle. Files are written completely or not at all.
-pub fn write_outputs<M: Muscle, P: MusclePath, C: ContactModel>(
-    model: &GaitModel<M, P, C>,
+pub fn write_outputs<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
     half: &HalfCycle,
     dir: &Path,
-) -> Result<Written, String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-    let c = full_cycle(model, half);
+) -> Result<Written, Error> {
+    std::fs::create_dir_all(dir).map_err(Error::io("create directory", dir))?;
+    let c = full_cycle(model, half)?;
     let d = derive(model, &c);
     let summary = summarize(model, half, &c, &d);
-    let io = |e: std::io::Error| format!("writing to {}: {e}", dir.display());
-    write_atomic(
-        &dir.join("trajectory.csv"),
-        trajectory_csv(model, &c, &d).as_bytes(),
-    )
-    .map_err(io)?;
-    let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
-    write_atomic(&dir.join("summary.json"), json.as_bytes()).map_err(io)?;
+    let csv = dir.join("trajectory.csv");
+    write_atomic(&csv, trajectory_csv(model, &c, &d).as_bytes())
+        .map_err(Error::io("write", &csv))?;
+    let json = serde_json::to_string_pretty(&summary).map_err(|source| Error::Json {
+        what: "summary.json",
+        source,
+    })?;
+    let js = dir.join("summary.json");
+    write_atomic(&js, json.as_bytes()).map_err(Error::io("write", &js))?;
     Ok(Written {
         summary,
         cycle: c,

@@ -3,9 +3,10 @@
 //! ([`collocation::integrate()`]); see docs/simulation.md.
 
 use crate::results::{derive, interp, write_atomic, Derived, FullCycle, Trajectory};
+use crate::Error;
 use collocation::{integrate, BdfOrder, IntegratorSettings, StopReason};
 use contact::ContactModel;
-use gait::model::{GaitModel, N_MUSCLES, N_STATES, QD};
+use gait::model::{GaitModel, Layout};
 use lowlimb_dyn::Skeleton;
 use musculo_core::{Muscle, MusclePath, Scalar};
 use serde::Serialize;
@@ -50,12 +51,16 @@ impl Default for SimulateOptions {
 
 impl SimulateOptions {
     /// Checks the options; errors name the option and value.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), Error> {
         if self.strides == 0 || self.strides > 1000 {
-            return Err(format!("--strides {}: must be 1..1000", self.strides));
+            return Err(Error::invalid("strides", self.strides, "must be 1..1000"));
         }
         if !(self.step_s.is_finite() && self.step_s > 0.0 && self.step_s <= 0.05) {
-            return Err(format!("--step {}: must be in (0, 0.05] s", self.step_s));
+            return Err(Error::invalid(
+                "step",
+                self.step_s,
+                "must be in (0, 0.05] s",
+            ));
         }
         for (f, v) in [
             ("kp", self.kp_per_rad),
@@ -63,13 +68,22 @@ impl SimulateOptions {
             ("trunk-gain", self.trunk_gain),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("--{f} {v}: must be finite and non-negative"));
+                return Err(Error::invalid(f, v, "must be finite and non-negative"));
+            }
+        }
+        for (f, v) in [
+            ("placement cd", self.placement[0]),
+            ("placement cv", self.placement[1]),
+        ] {
+            if !v.is_finite() {
+                return Err(Error::invalid(f, v, "must be finite"));
             }
         }
         if !(self.fall_height_m.is_finite() && self.fall_height_m > 0.0) {
-            return Err(format!(
-                "--fall-height {}: must be positive",
-                self.fall_height_m
+            return Err(Error::invalid(
+                "fall-height",
+                self.fall_height_m,
+                "must be positive",
             ));
         }
         Ok(())
@@ -91,17 +105,58 @@ pub struct CycleDeviation {
     pub joint_rms_all_deg: f64,
     /// RMS deviation of the trunk angle (deg).
     pub trunk_angle_rms_deg: f64,
-    /// RMS deviation of the hip (trunk) position, horizontal and vertical (m).
+    /// RMS deviation of the root (hip) position, horizontal and vertical (m).
     pub hip_position_rms_m: [f64; 2],
+}
+
+/// How the model is driven (serialised `open_loop`, `closed_loop`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    /// The predicted excitations alone.
+    OpenLoop,
+    /// The predicted excitations plus joint feedback ([`feedback`]).
+    ClosedLoop,
+}
+
+/// How a simulation ended (serialised `completed`, `fell`, `integration_failure`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// All requested strides were simulated.
+    Completed,
+    /// The model fell (root below the fall height, or trunk beyond 1.2 rad).
+    Fell,
+    /// The integrator's Newton iteration failed.
+    IntegrationFailure,
+}
+
+impl std::fmt::Display for Mode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Mode::OpenLoop => "open_loop",
+            Mode::ClosedLoop => "closed_loop",
+        })
+    }
+}
+
+impl std::fmt::Display for Outcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Outcome::Completed => "completed",
+            Outcome::Fell => "fell",
+            Outcome::IntegrationFailure => "integration_failure",
+        })
+    }
 }
 
 /// `summary.json` of a simulation.
 #[derive(Clone, Debug, Serialize)]
 pub struct SimulationSummary {
-    /// open_loop or closed_loop.
-    pub mode: String,
-    /// completed, fell or integration_failure.
-    pub outcome: String,
+    /// How the model was driven.
+    pub mode: Mode,
+    /// How the simulation ended.
+    pub outcome: Outcome,
     /// Details of the outcome.
     pub outcome_detail: String,
     /// Simulated time (s).
@@ -135,6 +190,8 @@ pub struct Reference<'a> {
     tr: &'a Trajectory,
     period: f64,
     speed: f64,
+    /// The horizontal root coordinate (moved on by `v T` per cycle).
+    forward: Option<usize>,
     /// The states column by column (for interpolation at every integration step).
     columns: Vec<Vec<f64>>,
 }
@@ -147,36 +204,39 @@ fn columns(rows: &[Vec<f64>], width: usize) -> Vec<Vec<f64>> {
 }
 
 impl<'a> Reference<'a> {
-    /// The reference; the last row must close the cycle (its time is the period).
-    pub fn new(tr: &'a Trajectory) -> Result<Self, String> {
+    /// The reference for a model of layout `layout`; the last row must close the cycle (its
+    /// time is the period).
+    pub fn new(layout: &Layout, tr: &'a Trajectory) -> Result<Self, Error> {
         let n = tr.times.len();
+        let bad = |m: String| Error::InvalidTrajectory(m);
         if n < 2 || tr.states.len() != n || tr.controls.len() != n {
-            return Err(format!(
-                "reference: need at least 2 rows with times, states and excitations, got {}, {} and {}",
+            return Err(bad(format!(
+                "need at least 2 rows with times, states and excitations, got {}, {} and {}",
                 n,
                 tr.states.len(),
                 tr.controls.len()
-            ));
+            )));
         }
-        if let Some(k) =
-            (0..n).find(|&k| tr.states[k].len() != N_STATES || tr.controls[k].len() != N_MUSCLES)
-        {
-            return Err(format!(
-                "reference row {k}: {} states and {} excitations, expected {N_STATES} and {N_MUSCLES}",
+        let (ns, nm) = (layout.n_states(), layout.n_muscles());
+        if let Some(k) = (0..n).find(|&k| tr.states[k].len() != ns || tr.controls[k].len() != nm) {
+            return Err(bad(format!(
+                "row {k}: {} states and {} excitations, expected {ns} and {nm}",
                 tr.states[k].len(),
                 tr.controls[k].len()
-            ));
+            )));
         }
         let period = tr.times[n - 1] - tr.times[0];
         if period.is_nan() || period <= 0.0 {
-            return Err("reference: zero duration".into());
+            return Err(bad("zero duration".into()));
         }
-        let speed = (tr.states[n - 1][0] - tr.states[0][0]) / period;
+        let forward = layout.forward();
+        let speed = forward.map_or(0.0, |f| (tr.states[n - 1][f] - tr.states[0][f]) / period);
         Ok(Self {
             tr,
             period,
             speed,
-            columns: columns(&tr.states, N_STATES),
+            forward,
+            columns: columns(&tr.states, ns),
         })
     }
     /// Cycle duration (s).
@@ -197,7 +257,9 @@ impl<'a> Reference<'a> {
             .iter()
             .map(|y| interp(&self.tr.times, y, t0))
             .collect();
-        x[0] += c as f64 * self.speed * self.period;
+        if let Some(f) = self.forward {
+            x[f] += c as f64 * self.speed * self.period;
+        }
         x
     }
     /// Predicted excitations for the step ending at `t`: backward Euler's `u_k` acts on
@@ -212,40 +274,45 @@ impl<'a> Reference<'a> {
 }
 
 /// Joint feedback: `du_i = sum_j (r_ij / max_i |r_ij|) (kp e_j + kd e_j')` over the muscle's
-/// three joints, `r_ij = -dL_i/dphi_j` its moment arm (positive: the muscle moves joint `j` in
-/// the positive direction), `e_j` = reference minus actual joint angle; the hip error of a leg
-/// also carries minus its load share times the trunk-angle error.
-pub fn feedback<D: Scalar, M: Muscle, P: MusclePath, C: ContactModel>(
-    model: &GaitModel<M, P, C>,
+/// three joints (hip, knee, ankle of its leg), `r_ij = -dL_i/dphi_j` its moment arm (positive:
+/// the muscle moves joint `j` in the positive direction), `e_j` = reference minus actual joint
+/// angle; the hip error of a leg also carries minus its load share times the trunk-angle error
+/// ([`Layout::trunk`]; none if the skeleton has no such coordinate) and, in swing, the foot
+/// placement term.
+pub fn feedback<D: Scalar, S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
     x: &[D],
     xr: &[D],
     u_pred: &[D],
     g: &FeedbackGains,
 ) -> Vec<D> {
     let (kp, kd, trunk_gain, placement) = (g.kp, g.kd, g.trunk, g.placement);
-    let mut arms = [[D::from(0.0); 3]; N_MUSCLES];
-    let mut max = [[0.0f64; 3]; 2];
+    let l = model.layout();
+    let (nq, nm, mpl) = (l.n_dof, l.n_muscles(), l.muscles_per_leg);
+    let n_legs = l.legs.len();
+    let mut arms = vec![[D::from(0.0); 3]; nm];
+    let mut max = vec![[0.0f64; 3]; n_legs];
     for (i, a) in arms.iter_mut().enumerate() {
-        let o = if i < N_MUSCLES / 2 { 3 } else { 6 };
-        model
-            .muscle(i)
-            .path
-            .moment_arms(&[x[o], x[o + 1], x[o + 2]], a);
+        let [h, k, an] = l.angles_of(i);
+        model.muscle(i).path.moment_arms(&[x[h], x[k], x[an]], a);
         for j in 0..3 {
-            max[i / (N_MUSCLES / 2)][j] = max[i / (N_MUSCLES / 2)][j].max(a[j].re().abs());
+            max[i / mpl][j] = max[i / mpl][j].max(a[j].re().abs());
         }
     }
     // Trunk balance: the trunk has no muscles of its own; a hip moment of a loaded leg turns it
     // (hip extension leans it back). The trunk error is added, with the opposite sign, to the
     // hip error of each leg in proportion to the leg's share of the vertical ground force.
-    let ff = model.foot_forces(&x[..9], &x[QD..QD + 9]);
-    let total = ff[0].total[1] + ff[1].total[1] + 1e-9;
-    let et = xr[2] - x[2];
-    let etd = xr[QD + 2] - x[QD + 2];
+    let ff = model.foot_forces(&x[..nq], &x[nq..2 * nq]);
+    let total = ff.iter().fold(D::from(1e-9), |s, f| s + f.total[1]);
+    let (et, etd) = match l.trunk() {
+        Some(t) => (xr[t] - x[t], xr[nq + t] - x[nq + t]),
+        None => (D::from(0.0), D::from(0.0)),
+    };
     // Foot placement (after SIMBICON, Yin et al. 2007): the swing hip's target moves forward
-    // by `cd` (rad/m) times the excess of the centre of mass ahead of the stance ankle and `cv`
-    // (rad per m/s) times the excess forward speed, both relative to the prediction.
-    let balance = |q: &[D], qd: &[D]| -> ([D; 2], D) {
+    // by `cd` (rad/m) times the excess of the centre of mass ahead of the stance ankle (the
+    // origin of the leg's first contact body) and `cv` (rad per m/s) times the excess forward
+    // speed, both relative to the prediction.
+    let balance = |q: &[D], qd: &[D]| -> (Vec<D>, D) {
         let st = model.skeleton.body_states(q, qd);
         let (mut mx, mut mv, mut mt) = (D::from(0.0), D::from(0.0), 0.0);
         for (b, s) in st.iter().enumerate() {
@@ -255,33 +322,32 @@ pub fn feedback<D: Scalar, M: Muscle, P: MusclePath, C: ContactModel>(
             mv += p.velocity[0] * m;
             mt += m;
         }
-        let ankle = |b: lowlimb_dyn::Body| st[b as usize].point([0.0, 0.0]).position[0];
         let cx = mx * (1.0 / mt);
-        (
-            [
-                cx - ankle(lowlimb_dyn::Body::FootR),
-                cx - ankle(lowlimb_dyn::Body::FootL),
-            ],
-            mv * (1.0 / mt),
-        )
+        let ahead = l
+            .legs
+            .iter()
+            .map(|leg| cx - st[leg.contact_bodies[0]].point([0.0, 0.0]).position[0])
+            .collect();
+        (ahead, mv * (1.0 / mt))
     };
-    let (d, v) = balance(&x[..9], &x[QD..QD + 9]);
-    let (dr, vr) = balance(&xr[..9], &xr[QD..QD + 9]);
-    let mut u = Vec::with_capacity(N_MUSCLES);
+    let (d, v) = balance(&x[..nq], &x[nq..2 * nq]);
+    let (dr, vr) = balance(&xr[..nq], &xr[nq..2 * nq]);
+    let mut u = Vec::with_capacity(nm);
     for (i, a) in arms.iter().enumerate() {
-        let side = i / (N_MUSCLES / 2);
-        let o = 3 + 3 * side;
+        let side = i / mpl;
+        let joints = l.angles_of(i);
         let load = ff[side].total[1] / total;
         let mut du = D::from(0.0);
         for j in 0..3 {
             if max[side][j] > 0.0 {
-                let mut e = xr[o + j] - x[o + j];
-                let mut ed = xr[QD + o + j] - x[QD + o + j];
+                let c = joints[j];
+                let mut e = xr[c] - x[c];
+                let mut ed = xr[nq + c] - x[nq + c];
                 if j == 0 {
                     e -= load * et * trunk_gain;
                     ed -= load * etd * trunk_gain;
                     // swing share of this leg, stance ankle = the other leg's
-                    let other = 1 - side;
+                    let other = (side + 1) % n_legs;
                     let swing = -load + 1.0;
                     e += swing * ((d[other] - dr[other]) * placement[0] + (v - vr) * placement[1]);
                 }
@@ -327,23 +393,23 @@ impl SimulateOptions {
 
 /// The gait model with the feedback inside its residual, so that the integrator's Newton
 /// iteration treats the feedback implicitly (stable at gains where an explicit, per-step
-/// feedback makes the stiff contact dynamics fail). Controls: the 16 predicted excitations and
-/// the 18 reference coordinates and speeds.
-pub struct ClosedLoopGait<'a, M: Muscle, P: MusclePath, C: ContactModel> {
+/// feedback makes the stiff contact dynamics fail). Controls: the predicted excitations (16
+/// for the paper's model), then the reference coordinates and speeds (18).
+pub struct ClosedLoopGait<'a, S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> {
     /// The model.
-    pub model: &'a GaitModel<M, P, C>,
+    pub model: &'a GaitModel<S, M, P, C>,
     /// Feedback gains.
     pub gains: FeedbackGains,
 }
 
-impl<M: Muscle, P: MusclePath, C: ContactModel> collocation::Dynamics
-    for ClosedLoopGait<'_, M, P, C>
+impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> collocation::Dynamics
+    for ClosedLoopGait<'_, S, M, P, C>
 {
     fn n_states(&self) -> usize {
-        N_STATES
+        self.model.n_states()
     }
     fn n_controls(&self) -> usize {
-        N_MUSCLES + 18
+        self.model.n_muscles() + 2 * self.model.layout().n_dof
     }
     fn state_names(&self) -> Vec<String> {
         self.model.state_names()
@@ -354,16 +420,10 @@ impl<M: Muscle, P: MusclePath, C: ContactModel> collocation::Dynamics
             self.model
                 .state_names()
                 .into_iter()
-                .take(18)
+                .take(2 * self.model.layout().n_dof)
                 .map(|s| format!("reference {s}")),
         );
         v
-    }
-    fn state_bounds(&self) -> collocation::Bounds {
-        collocation::Dynamics::state_bounds(self.model)
-    }
-    fn control_bounds(&self) -> collocation::Bounds {
-        collocation::Bounds::unbounded(N_MUSCLES + 18)
     }
     fn residual<D: num_dual::DualNum<Primitive = f64> + Copy>(
         &self,
@@ -373,7 +433,8 @@ impl<M: Muscle, P: MusclePath, C: ContactModel> collocation::Dynamics
         _p: &[D],
         out: &mut [D],
     ) {
-        let uu = feedback(self.model, x, &u[N_MUSCLES..], &u[..N_MUSCLES], &self.gains);
+        let nm = self.model.n_muscles();
+        let uu = feedback(self.model, x, &u[nm..], &u[..nm], &self.gains);
         self.model.residual(x, xdot, &uu, out);
     }
 }
@@ -389,14 +450,22 @@ pub struct Simulation {
 }
 
 /// Simulates the model driven by the reference's excitations from its initial state.
-pub fn simulate<M: Muscle, P: MusclePath, C: ContactModel>(
-    model: &GaitModel<M, P, C>,
+pub fn simulate<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
     tr: &Trajectory,
     opts: &SimulateOptions,
-) -> Result<Simulation, String> {
+) -> Result<Simulation, Error> {
     opts.validate()?;
     let wall = std::time::Instant::now();
-    let r = Reference::new(tr)?;
+    let layout = model.layout();
+    let (nq, nm) = (layout.n_dof, layout.n_muscles());
+    let r = Reference::new(layout, tr)?;
+    let vertical = layout.vertical().ok_or_else(|| {
+        Error::Model(
+            "the skeleton declares no vertical root translation (the fall test needs it)".into(),
+        )
+    })?;
+    let trunk = layout.trunk();
     let t0 = tr.times[0];
     let t_end = t0 + opts.strides as f64 * r.period();
     let settings = IntegratorSettings {
@@ -411,21 +480,21 @@ pub fn simulate<M: Muscle, P: MusclePath, C: ContactModel>(
     let mut control = |t: f64, _x: &[f64]| -> Vec<f64> {
         let mut u = r.excitation(t);
         if opts.closed_loop {
-            u.extend_from_slice(&r.state(t)[..18]);
+            u.extend_from_slice(&r.state(t)[..2 * nq]);
         }
         u
     };
     let fall = opts.fall_height_m;
     let mut stop = |t: f64, x: &[f64]| -> Option<String> {
-        if x[1] < fall {
+        if x[vertical] < fall {
             Some(format!(
                 "fell: hip at {:.3} m < {fall} m at t = {t:.3} s",
-                x[1]
+                x[vertical]
             ))
-        } else if x[2].abs() > 1.2 {
-            Some(format!("fell: trunk at {:.2} rad at t = {t:.3} s", x[2]))
         } else {
-            None
+            trunk
+                .filter(|&tk| x[tk].abs() > 1.2)
+                .map(|tk| format!("fell: trunk at {:.2} rad at t = {t:.3} s", x[tk]))
         }
     };
     let res = if opts.closed_loop {
@@ -450,8 +519,7 @@ pub fn simulate<M: Muscle, P: MusclePath, C: ContactModel>(
             &mut control,
             &mut stop,
         )
-    }
-    .map_err(|e| e.to_string())?;
+    }?;
     // The excitations actually applied (closed loop: prediction plus feedback at each state).
     let applied: Vec<Vec<f64>> = res
         .controls
@@ -459,17 +527,20 @@ pub fn simulate<M: Muscle, P: MusclePath, C: ContactModel>(
         .zip(&res.states)
         .map(|(u, x)| {
             if opts.closed_loop {
-                feedback(model, x, &u[N_MUSCLES..], &u[..N_MUSCLES], &opts.gains())
+                feedback(model, x, &u[nm..], &u[..nm], &opts.gains())
             } else {
                 u.clone()
             }
         })
         .collect();
     let (outcome, detail) = match &res.stop {
-        StopReason::Completed => ("completed", "reached the requested strides".to_string()),
-        StopReason::Condition(s) => ("fell", s.clone()),
+        StopReason::Completed => (
+            Outcome::Completed,
+            "reached the requested strides".to_string(),
+        ),
+        StopReason::Condition(s) => (Outcome::Fell, s.clone()),
         StopReason::NewtonFailure { residual } => (
-            "integration_failure",
+            Outcome::IntegrationFailure,
             format!("Newton did not converge (residual {residual:.2e})"),
         ),
     };
@@ -488,20 +559,22 @@ pub fn simulate<M: Muscle, P: MusclePath, C: ContactModel>(
         if idx.is_empty() || (idx.len() as f64) < 0.02 * r.period() / opts.step_s {
             continue;
         }
-        let mut sums = [0.0f64; 9];
+        let mut sums = vec![0.0f64; nq];
         for &k in &idx {
             let xr = r.state(res.times[k]);
-            for j in 0..9 {
+            for j in 0..nq {
                 sums[j] += (res.states[k][j] - xr[j]).powi(2);
             }
         }
         let rms = |j: usize| (sums[j] / idx.len() as f64).sqrt();
         let mut joint = std::collections::BTreeMap::new();
         let mut worst: f64 = 0.0;
-        for (j, name) in names.iter().enumerate().take(9).skip(3) {
-            let d = rms(j).to_degrees();
-            worst = worst.max(d);
-            joint.insert(name.clone(), d);
+        for leg in &layout.legs {
+            for j in [leg.hip, leg.knee, leg.ankle] {
+                let d = rms(j).to_degrees();
+                worst = worst.max(d);
+                joint.insert(names[j].clone(), d);
+            }
         }
         let pooled =
             (joint.values().map(|v| v * v).sum::<f64>() / joint.len().max(1) as f64).sqrt();
@@ -511,8 +584,8 @@ pub fn simulate<M: Muscle, P: MusclePath, C: ContactModel>(
             joint_rms_deg: joint,
             max_joint_rms_deg: worst,
             joint_rms_all_deg: pooled,
-            trunk_angle_rms_deg: rms(2).to_degrees(),
-            hip_position_rms_m: [rms(0), rms(1)],
+            trunk_angle_rms_deg: trunk.map_or(0.0, |t| rms(t).to_degrees()),
+            hip_position_rms_m: [layout.forward().map_or(0.0, rms), rms(vertical)],
         });
     }
     let run = FullCycle {
@@ -523,22 +596,25 @@ pub fn simulate<M: Muscle, P: MusclePath, C: ContactModel>(
         speed_m_s: r.speed,
         rotated_by: 0,
         periodic: false,
+        layout: layout.clone(),
     };
     let derived = if run.states.len() >= 2 {
         derive(model, &run)
     } else {
-        return Err("simulation stopped before its first step".into());
+        return Err(Error::InvalidTrajectory(
+            "the simulation stopped before its first step".into(),
+        ));
     };
     Ok(Simulation {
         run,
         derived,
         summary: SimulationSummary {
             mode: if opts.closed_loop {
-                "closed_loop".into()
+                Mode::ClosedLoop
             } else {
-                "open_loop".into()
+                Mode::OpenLoop
             },
-            outcome: outcome.into(),
+            outcome,
             outcome_detail: detail,
             simulated_s: simulated,
             strides_requested: opts.strides,
@@ -575,38 +651,40 @@ pub fn first_cycle_at_nodes(sim: &Simulation, tr: &Trajectory) -> FullCycle {
     };
     FullCycle {
         duration_s: run.duration_s,
-        states: sample(&columns(&run.states, N_STATES)),
-        controls: sample(&columns(&run.controls, N_MUSCLES)),
+        states: sample(&columns(&run.states, run.layout.n_states())),
+        controls: sample(&columns(&run.controls, run.layout.n_muscles())),
         times,
         speed_m_s: run.speed_m_s,
         rotated_by: 0,
         periodic: false,
+        layout: run.layout.clone(),
     }
 }
 
 /// Writes `trajectory.csv` and `summary.json` of a simulation into `dir` (created if needed).
-pub fn write_simulation<M: Muscle, P: MusclePath, C: ContactModel>(
-    model: &GaitModel<M, P, C>,
+pub fn write_simulation<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
     sim: &Simulation,
     dir: &Path,
-) -> Result<(), String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-    let io = |e: std::io::Error| format!("writing to {}: {e}", dir.display());
-    write_atomic(
-        &dir.join("trajectory.csv"),
-        crate::results::trajectory_csv(model, &sim.run, &sim.derived).as_bytes(),
-    )
-    .map_err(io)?;
-    let json = serde_json::to_string_pretty(&sim.summary).map_err(|e| e.to_string())?;
-    write_atomic(&dir.join("summary.json"), json.as_bytes()).map_err(io)?;
+) -> Result<(), Error> {
+    std::fs::create_dir_all(dir).map_err(Error::io("create directory", dir))?;
+    let csv = dir.join("trajectory.csv");
+    let text = crate::results::trajectory_csv(model, &sim.run, &sim.derived);
+    write_atomic(&csv, text.as_bytes()).map_err(Error::io("write", &csv))?;
+    let json = serde_json::to_string_pretty(&sim.summary).map_err(|source| Error::Json {
+        what: "simulation summary.json",
+        source,
+    })?;
+    let js = dir.join("summary.json");
+    write_atomic(&js, json.as_bytes()).map_err(Error::io("write", &js))?;
     Ok(())
 }
 
 /// What the figures of a simulation show: its first cycle at the prediction's node times and
 /// the prediction, each with its derived quantities; `None` if less than a cycle's three nodes
 /// were simulated.
-pub fn figure_cycles<M: Muscle, P: MusclePath, C: ContactModel>(
-    model: &GaitModel<M, P, C>,
+pub fn figure_cycles<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
     sim: &Simulation,
     tr: &Trajectory,
 ) -> Option<[(FullCycle, Derived); 2]> {
@@ -623,6 +701,7 @@ pub fn figure_cycles<M: Muscle, P: MusclePath, C: ContactModel>(
         speed_m_s: sim.run.speed_m_s,
         rotated_by: 0,
         periodic: true,
+        layout: model.layout().clone(),
     };
     let dp = derive(model, &pred);
     Some([(first, d), (pred, dp)])

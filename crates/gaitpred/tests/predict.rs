@@ -2,11 +2,34 @@
 //! built-in guess: it must converge and pass the physics checks that do not depend on any
 //! data: the stride-averaged vertical ground reaction force equals body weight (a consequence of
 //! periodicity and the equations of motion, not imposed anywhere), the average speed is the
-//! prescribed one, the cycle is periodic. Also: outputs complete, bad input named.
+//! prescribed one, the cycle is periodic (on the NLP's own symmetry rows), and the full cycle's
+//! second half is the first with the legs swapped (checked against a swap table written out
+//! here). Also: outputs complete, bad input named.
 
-use gaitpred::model::{paper_model, N_MUSCLES, N_STATES};
-use gaitpred::predict::{mirror, solve_half_cycle, PredictError, PredictOptions};
+use collocation::Nlp;
+use gaitpred::model::paper_model;
+use gaitpred::predict::{build_ocp, solve_half_cycle, PredictOptions};
 use gaitpred::results::{full_cycle, read_trajectory, write_outputs};
+use gaitpred::Error;
+
+/// The paper's model: 50 states, 16 excitations.
+const N_STATES: usize = 50;
+const N_MUSCLES: usize = 16;
+
+/// The left/right twin of each state of the paper's model, written out: hip_x, hip_y, trunk
+/// and their speeds are their own twins; right hip, knee, ankle (3, 4, 5) pair with the left
+/// ones (6, 7, 8), likewise their speeds (12-14 with 15-17); the 8 right muscles' fibre
+/// lengths (18-25) with the left ones' (26-33), and their activations (34-41 with 42-49).
+fn twin(i: usize) -> usize {
+    const COORDS: [usize; 9] = [0, 1, 2, 6, 7, 8, 3, 4, 5];
+    match i {
+        0..=8 => COORDS[i],
+        9..=17 => 9 + COORDS[i - 9],
+        18..=25 | 34..=41 => i + 8,
+        26..=33 | 42..=49 => i - 8,
+        _ => unreachable!(),
+    }
+}
 
 fn tmpdir(name: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("gaitpred-test-{name}-{}", std::process::id()));
@@ -66,20 +89,59 @@ fn reduced_earth_prediction_passes_physics_checks() {
         "average speed {}",
         s.physics.average_speed_m_s
     );
-    assert!(s.physics.periodicity_residual < 1e-6);
+    assert!(s.physics.periodicity_residual <= opts.constraint_tolerance);
     assert!(s.max_constraint_violation <= 10.0 * opts.constraint_tolerance);
     assert!(s.cycle_duration_s > 0.4 && s.cycle_duration_s < 4.0);
     // Every activation within its bounds, the feet touch the ground at some point.
     assert!(s.peak_activation.values().all(|a| (0.0..=1.0).contains(a)));
     assert!(s.duty_factor > 0.0 && s.peak_vertical_grf_bw > 0.5);
-    // The second half of the full cycle is the mirror image of the first.
-    let c = full_cycle(&model, &half);
+    // Periodicity on the NLP's own rows: the symmetry rows x_{N/2} - S x_0 - (v T/2) e_x,
+    // one per state, evaluated at the solver's solution vector.
+    let ocp = build_ocp(&model, &opts, None).unwrap();
+    let nlp = ocp.transcribe().unwrap();
+    let x = &half.solution.nlp.x;
+    let mut rows = vec![0.0; nlp.n_constraints()];
+    nlp.constraints(x, &mut rows);
+    let bounds = nlp.constraint_bounds();
+    let names = nlp.constraint_names();
+    let sym: Vec<usize> = (0..rows.len())
+        .filter(|&r| names[r].starts_with("symmetry"))
+        .collect();
+    assert_eq!(sym.len(), N_STATES, "symmetry rows");
+    for &r in &sym {
+        assert_eq!(
+            bounds.lower[r], bounds.upper[r],
+            "{} is an equality",
+            names[r]
+        );
+        assert!(
+            (rows[r] - bounds.lower[r]).abs() <= opts.constraint_tolerance,
+            "{}: {} vs {}",
+            names[r],
+            rows[r],
+            bounds.lower[r]
+        );
+    }
+    // The second half of the full cycle is the first with the legs swapped and moved on by
+    // half a stride.
+    let c = full_cycle(&model, &half).unwrap();
     let n = c.states.len() - 1;
     let dx = 1.1 * c.duration_s / 2.0;
     for k in 0..=n / 2 {
-        let m = mirror(&c.states[k], dx);
-        for (i, (a, b)) in m.iter().zip(&c.states[k + n / 2]).enumerate() {
-            assert!((a - b).abs() < 1e-9, "node {k} state {i}");
+        for i in 0..N_STATES {
+            let want = c.states[k][twin(i)] + if i == 0 { dx } else { 0.0 };
+            let got = c.states[k + n / 2][i];
+            assert!(
+                (want - got).abs() < 1e-9,
+                "node {k} state {i}: {got} vs {want}"
+            );
+        }
+        for i in 0..N_MUSCLES {
+            let j = (i + 8) % 16;
+            assert!(
+                (c.controls[k][j] - c.controls[k + n / 2][i]).abs() < 1e-12,
+                "node {k} excitation {i}"
+            );
         }
     }
     // trajectory.csv: one row per node, read back equal to the solution.
@@ -142,10 +204,7 @@ fn bad_options_are_named_errors() {
     ];
     for (opts, field) in cases {
         match solve_half_cycle(&model, &opts, None, &mut collocation::NoObserver) {
-            Err(e @ PredictError::InvalidOption { .. }) => {
-                let msg = e.to_string();
-                assert!(msg.contains(field), "{msg}");
-            }
+            Err(Error::InvalidOption { field: f, .. }) => assert_eq!(f, field),
             other => panic!(
                 "{field}: expected InvalidOption, got {:?}",
                 other.map(|_| ())
@@ -161,9 +220,31 @@ fn malformed_trajectory_files_are_named_errors() {
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("t.csv");
     std::fs::write(&p, "time_s,hip_x\n0,0\n").unwrap();
-    let e = read_trajectory(&model, &p).unwrap_err();
-    assert!(e.contains("missing column"), "{e}");
-    let e = read_trajectory(&model, &dir.join("absent.csv")).unwrap_err();
-    assert!(e.contains("cannot read"), "{e}");
+    match read_trajectory(&model, &p).unwrap_err() {
+        Error::Data {
+            path,
+            row: None,
+            column: Some(c),
+            reason,
+        } => {
+            assert_eq!(path, p);
+            // the first column a prediction's file has and this one lacks
+            assert_eq!(c, "hip_y");
+            assert!(reason.contains("missing column"), "{reason}");
+        }
+        e => panic!("expected a data error, got {e}"),
+    }
+    let absent = dir.join("absent.csv");
+    match read_trajectory(&model, &absent).unwrap_err() {
+        Error::Io {
+            action,
+            path,
+            source,
+        } => {
+            assert_eq!((action, path), ("read", absent));
+            assert_eq!(source.kind(), std::io::ErrorKind::NotFound);
+        }
+        e => panic!("expected an I/O error, got {e}"),
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

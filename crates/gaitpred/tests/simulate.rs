@@ -2,12 +2,20 @@
 //! replaying a prediction open loop follows it better the finer the prediction's mesh (the
 //! collocation error); bad input files give named errors.
 
-use gaitpred::model::{paper_model, ACT, LCE, N_MUSCLES, N_STATES};
+use gaitpred::model::paper_model;
 use gaitpred::predict::{solve_half_cycle, PredictOptions};
 use gaitpred::results::{full_cycle, Trajectory};
-use gaitpred::simulate::{simulate, Reference, SimulateOptions};
+use gaitpred::simulate::{simulate, Outcome, Reference, SimulateOptions};
+use gaitpred::Error;
 use lowlimb_dyn::{Body, Skeleton};
 use musculo_core::Muscle;
+
+// The paper's model: 9 coordinates, 16 muscles (written out: these tests check the layout the
+// model reports against the paper's numbers).
+const N_STATES: usize = 50;
+const N_MUSCLES: usize = 16;
+const LCE: usize = 18;
+const ACT: usize = 34;
 
 #[test]
 fn passive_model_released_from_standing_falls_onto_its_soles() {
@@ -75,13 +83,13 @@ fn replay_deviation(nodes: usize, window: f64) -> (f64, f64) {
         "{nodes} nodes: {:?}",
         half.solution.status
     );
-    let c = full_cycle(&model, &half);
+    let c = full_cycle(&model, &half).unwrap();
     let tr = Trajectory {
         times: c.times.clone(),
         states: c.states.clone(),
         controls: c.controls.clone(),
     };
-    let r = Reference::new(&tr).unwrap();
+    let r = Reference::new(model.layout(), &tr).unwrap();
     let dev = |closed_loop: bool| {
         let opts = SimulateOptions {
             closed_loop,
@@ -116,10 +124,9 @@ fn open_loop_replay_deviation_shrinks_with_the_mesh() {
         fine < 0.8 * coarse,
         "deviation over {window} s: {coarse:.4} rad at 16 nodes, {fine:.4} rad at 32"
     );
-    // (The closed loop is reported, not asserted: its default gains were chosen on the
-    // 100-node Earth prediction, and on this 32-node one it does not track better; see
-    // docs/simulation.md.)
-    assert!(fine_closed.is_finite());
+    // (The closed loop over this window is reported, not asserted: its default gains were
+    // chosen on the 100-node Earth prediction; closed_loop_walks_... runs it on a prediction
+    // the gains were not chosen on.)
 }
 
 #[test]
@@ -140,7 +147,10 @@ fn bad_input_is_a_named_error() {
     )
     .err()
     .unwrap();
-    assert!(e.contains("--step"), "{e}");
+    assert!(
+        matches!(&e, Error::InvalidOption { field, value, .. } if field == "step" && value == "-1"),
+        "{e}"
+    );
     let e = simulate(
         &model,
         &tr,
@@ -151,7 +161,10 @@ fn bad_input_is_a_named_error() {
     )
     .err()
     .unwrap();
-    assert!(e.contains("--strides"), "{e}");
+    assert!(
+        matches!(&e, Error::InvalidOption { field, value, .. } if field == "strides" && value == "0"),
+        "{e}"
+    );
     let short = Trajectory {
         times: vec![0.0],
         states: vec![vec![0.0; N_STATES]],
@@ -160,7 +173,10 @@ fn bad_input_is_a_named_error() {
     let e = simulate(&model, &short, &SimulateOptions::default())
         .err()
         .unwrap();
-    assert!(e.contains("at least 2 rows"), "{e}");
+    assert!(
+        matches!(&e, Error::InvalidTrajectory(m) if m.contains("at least 2 rows")),
+        "{e}"
+    );
     let ragged = Trajectory {
         times: vec![0.0, 1.0],
         states: vec![vec![0.0; N_STATES], vec![0.0; 3]],
@@ -169,11 +185,14 @@ fn bad_input_is_a_named_error() {
     let e = simulate(&model, &ragged, &SimulateOptions::default())
         .err()
         .unwrap();
-    assert!(e.contains("row 1"), "{e}");
+    assert!(
+        matches!(&e, Error::InvalidTrajectory(m) if m.contains("row 1: 3 states")),
+        "{e}"
+    );
     // CSV problems: a valid file written by the CSV writer, then corrupted.
     let dir = std::env::temp_dir().join(format!("gaitpred-sim-bad-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let g = gaitpred::predict::builtin_guess(&model, &PredictOptions::default());
+    let g = gaitpred::predict::builtin_guess(&model, &PredictOptions::default()).unwrap();
     let cyc = gaitpred::results::FullCycle {
         duration_s: 2.0 * g.duration,
         times: (0..g.states.len())
@@ -184,6 +203,7 @@ fn bad_input_is_a_named_error() {
         speed_m_s: 1.1,
         rotated_by: 0,
         periodic: false,
+        layout: model.layout().clone(),
     };
     let d = gaitpred::results::derive(&model, &cyc);
     let text = gaitpred::results::trajectory_csv(&model, &cyc, &d);
@@ -195,7 +215,7 @@ fn bad_input_is_a_named_error() {
         .iter()
         .position(|h| *h == "excitation_vasti_r")
         .unwrap();
-    let corrupt = |f: &dyn Fn(&mut Vec<String>)| -> String {
+    let corrupt = |f: &dyn Fn(&mut Vec<String>)| -> Error {
         let mut lines: Vec<String> = text.lines().map(String::from).collect();
         let mut cells: Vec<String> = lines[2].split(',').map(String::from).collect();
         f(&mut cells);
@@ -203,22 +223,37 @@ fn bad_input_is_a_named_error() {
         std::fs::write(&p, lines.join("\n")).unwrap();
         gaitpred::results::read_trajectory(&model, &p).unwrap_err()
     };
-    let e = corrupt(&|c| {
+    let data = |e: &Error| match e {
+        Error::Data {
+            path,
+            row,
+            column,
+            reason,
+        } => {
+            assert_eq!(path, &p);
+            (*row, column.clone(), reason.clone())
+        }
+        e => panic!("not a data error: {e}"),
+    };
+    let (row, column, reason) = data(&corrupt(&|c| {
         c.pop();
-    });
-    assert!(e.contains("row 2") && e.contains("fields"), "{e}");
-    let e = corrupt(&|c| c[col] = "1.5".into());
-    assert!(
-        e.contains("excitation_vasti_r") && e.contains("outside [0, 1]"),
-        "{e}"
-    );
-    let e = corrupt(&|c| c[col] = "NaN".into());
-    assert!(
-        e.contains("excitation_vasti_r") && e.contains("non-finite"),
-        "{e}"
-    );
+    }));
+    assert_eq!((row, column), (Some(2), None));
+    assert!(reason.contains("fields"), "{reason}");
+    let vasti = Some("excitation_vasti_r".to_string());
+    let (row, column, reason) = data(&corrupt(&|c| c[col] = "1.5".into()));
+    assert_eq!((row, &column), (Some(2), &vasti));
+    assert!(reason.contains("outside [0, 1]"), "{reason}");
+    let (row, column, reason) = data(&corrupt(&|c| c[col] = "NaN".into()));
+    assert_eq!((row, &column), (Some(2), &vasti));
+    assert!(reason.contains("non-finite"), "{reason}");
     let e = corrupt(&|c| c[col] = "abc".into());
-    assert!(e.contains("not a number"), "{e}");
+    let (_, column, reason) = data(&e);
+    assert_eq!(column, vasti);
+    assert!(reason.contains("'abc' is not a number"), "{reason}");
+    // the message names file, row and column
+    let m = e.to_string();
+    assert!(m.contains("t.csv row 2 column 'excitation_vasti_r'"), "{m}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -238,7 +273,7 @@ fn closed_loop_walks_ten_strides_of_the_earth_prediction() {
         "{:?}",
         half.solution.status
     );
-    let c = full_cycle(&model, &half);
+    let c = full_cycle(&model, &half).unwrap();
     let tr = Trajectory {
         times: c.times.clone(),
         states: c.states.clone(),
@@ -253,10 +288,14 @@ fn closed_loop_walks_ten_strides_of_the_earth_prediction() {
         },
     )
     .unwrap();
+    // it falls, after walking (not an integrator failure at the start)
+    let o = &open.summary;
+    assert_eq!(o.outcome, Outcome::Fell, "{}", o.outcome_detail);
     assert!(
-        open.summary.strides_completed < 2,
-        "open loop walked {}",
-        open.summary.strides_completed
+        o.strides_completed < 2 && o.simulated_s > 0.25 * c.duration_s,
+        "open loop: {} strides, {:.3} s",
+        o.strides_completed,
+        o.simulated_s
     );
     let closed = simulate(
         &model,
@@ -269,7 +308,7 @@ fn closed_loop_walks_ten_strides_of_the_earth_prediction() {
     )
     .unwrap();
     let s = &closed.summary;
-    assert_eq!(s.outcome, "completed", "{}", s.outcome_detail);
+    assert_eq!(s.outcome, Outcome::Completed, "{}", s.outcome_detail);
     assert_eq!(s.strides_completed, 10);
     for d in &s.deviation {
         assert!(
@@ -279,4 +318,60 @@ fn closed_loop_walks_ten_strides_of_the_earth_prediction() {
             d.joint_rms_all_deg
         );
     }
+}
+
+/// The closed loop's default gains were chosen on the default Earth prediction; here it drives
+/// a prediction they were not chosen on (Earth, 1.3 m/s). Reported (docs/simulation.md), and
+/// checked only for what feedback must not do: walk fewer strides than no feedback at all.
+#[test]
+fn closed_loop_on_a_prediction_its_gains_were_not_chosen_on() {
+    let model = paper_model(9.81).unwrap();
+    let opts = PredictOptions {
+        gravity_m_s2: 9.81,
+        speed_m_s: 1.3,
+        ..PredictOptions::default()
+    };
+    let half = solve_half_cycle(&model, &opts, None, &mut collocation::NoObserver).unwrap();
+    assert!(
+        half.solution.status.is_success(),
+        "{:?}",
+        half.solution.status
+    );
+    let c = full_cycle(&model, &half).unwrap();
+    let tr = Trajectory {
+        times: c.times.clone(),
+        states: c.states.clone(),
+        controls: c.controls.clone(),
+    };
+    let run = |closed_loop: bool| {
+        simulate(
+            &model,
+            &tr,
+            &SimulateOptions {
+                strides: 10,
+                closed_loop,
+                ..SimulateOptions::default()
+            },
+        )
+        .unwrap()
+        .summary
+    };
+    let (open, closed) = (run(false), run(true));
+    for (name, s) in [("open", &open), ("closed", &closed)] {
+        let worst = s
+            .deviation
+            .iter()
+            .map(|d| d.joint_rms_all_deg)
+            .fold(0.0, f64::max);
+        eprintln!(
+            "1.3 m/s, {name} loop: {} ({}), {} of 10 strides, worst stride joint RMS {worst:.2} deg",
+            s.outcome, s.outcome_detail, s.strides_completed
+        );
+    }
+    assert!(
+        closed.strides_completed >= open.strides_completed,
+        "feedback walked {} strides, no feedback {}",
+        closed.strides_completed,
+        open.strides_completed
+    );
 }

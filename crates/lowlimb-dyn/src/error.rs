@@ -47,6 +47,14 @@ pub enum SkeletonError {
         /// Actual length.
         got: usize,
     },
+    /// A coordinate order that is not a permutation of `0..n`.
+    #[error("coordinate order {order:?} is not a permutation of 0..{n}")]
+    NotPermutation {
+        /// The order given.
+        order: Vec<usize>,
+        /// The number of coordinates.
+        n: usize,
+    },
     /// The mass matrix could not be factorised (non-finite state).
     #[error("mass matrix is not positive definite at this state (non-finite input?)")]
     Singular,

@@ -46,10 +46,12 @@
 mod error;
 mod kinematics;
 mod params;
+mod permuted;
 
 pub use error::SkeletonError;
 pub use kinematics::{BodyState, PointKinematics};
 pub use params::{table1, winter, BodyParams, PassiveJointParams, SegmentParams, SoleGeometry};
+pub use permuted::Permuted;
 
 use num_dual::DualNum;
 
@@ -104,6 +106,36 @@ pub const MOON_GRAVITY: f64 = 1.62;
 /// Martian surface gravity (m/s^2).
 pub const MARS_GRAVITY: f64 = 3.71;
 
+/// One leg of a skeleton, as the composition of a gait model needs to know it: which
+/// generalised coordinates are its hip flexion, knee flexion and ankle dorsiflexion (the angles
+/// the muscle paths of Eq. 1 read, in that order), its further joints (e.g. a toe joint), and
+/// which bodies carry its ground contact. Legs are listed right first; the left-right mirror of
+/// a gait swaps the coordinates of the legs in this order.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Leg {
+    /// Side suffix used in names (`"r"`, `"l"`).
+    pub side: String,
+    /// Hip flexion coordinate (rad, flexion positive).
+    pub hip: usize,
+    /// Knee flexion coordinate (rad, flexion positive).
+    pub knee: usize,
+    /// Ankle dorsiflexion coordinate (rad, dorsiflexion positive).
+    pub ankle: usize,
+    /// Further joint coordinates of the leg, mirrored with the other leg's in this order.
+    pub other_joints: Vec<usize>,
+    /// Bodies (indices of [`Skeleton::body_names`]) that touch the ground.
+    pub contact_bodies: Vec<usize>,
+}
+
+impl Leg {
+    /// All joint coordinates of the leg: hip, knee, ankle, then the others.
+    pub fn joints(&self) -> Vec<usize> {
+        let mut j = vec![self.hip, self.knee, self.ankle];
+        j.extend(&self.other_joints);
+        j
+    }
+}
+
 /// A planar multibody skeleton in minimal coordinates.
 ///
 /// Required methods compute the kinematics of every body and the inertial data; the equations of
@@ -132,6 +164,21 @@ pub trait Skeleton: Send + Sync {
     }
     /// Passive joint moments as generalised forces (N m), added to `out`.
     fn add_passive_forces<D: Scalar>(&self, q: &[D], qd: &[D], out: &mut [D]);
+    /// The legs, right first ([`Leg`]).
+    fn legs(&self) -> Vec<Leg>;
+    /// A generous box of each coordinate and of its rate, `[(q_min, q_max), (v_min, v_max)]`
+    /// (m or rad, m/s or rad/s), for optimisers: wide enough not to be active in walking or
+    /// running, narrow enough to keep the model where it is meaningful.
+    fn coordinate_bounds(&self) -> Vec<[(f64, f64); 2]>;
+    /// Coordinates that translate the whole skeleton rigidly in the plane, in the order
+    /// `[horizontal (forward, m), vertical (up, m)]` of the root. Nothing in the equations of
+    /// motion depends on them or their rates except linearly through gravity and applied
+    /// forces, so their second derivatives vanish, which an optimiser can exploit; a gait
+    /// prediction shifts the horizontal one by a step length between the half cycles, and
+    /// needs it declared. Default: none declared.
+    fn root_translations(&self) -> Vec<usize> {
+        Vec::new()
+    }
 
     /// Total mass (kg).
     fn total_mass_kg(&self) -> f64 {
@@ -488,6 +535,41 @@ impl Skeleton for SevenSegment {
 
     fn body_motion<D: Scalar>(&self, q: &[D], qd: &[D]) -> Vec<BodyState<D>> {
         self.chain(q, qd, false)
+    }
+
+    fn legs(&self) -> Vec<Leg> {
+        [("r", 3, Body::FootR), ("l", 6, Body::FootL)]
+            .into_iter()
+            .map(|(side, o, foot)| Leg {
+                side: side.into(),
+                hip: o,
+                knee: o + 1,
+                ankle: o + 2,
+                other_joints: Vec::new(),
+                contact_bodies: vec![foot as usize],
+            })
+            .collect()
+    }
+
+    /// hip_x -5..10 m, hip_y 0.5..1.5 m, trunk +-0.8 rad, hip -1..1.6 rad, knee -0.2..2.4 rad,
+    /// ankle +-1.2 rad; rates: hip -2..8 m/s forward, +-3 m/s vertical, trunk +-10 rad/s,
+    /// joints +-30 rad/s.
+    fn coordinate_bounds(&self) -> Vec<[(f64, f64); 2]> {
+        let mut b = vec![
+            [(-5.0, 10.0), (-2.0, 8.0)],
+            [(0.5, 1.5), (-3.0, 3.0)],
+            [(-0.8, 0.8), (-10.0, 10.0)],
+        ];
+        for _ in 0..2 {
+            b.push([(-1.0, 1.6), (-30.0, 30.0)]);
+            b.push([(-0.2, 2.4), (-30.0, 30.0)]);
+            b.push([(-1.2, 1.2), (-30.0, 30.0)]);
+        }
+        b
+    }
+
+    fn root_translations(&self) -> Vec<usize> {
+        vec![0, 1]
     }
 
     fn add_passive_forces<D: Scalar>(&self, q: &[D], qd: &[D], out: &mut [D]) {

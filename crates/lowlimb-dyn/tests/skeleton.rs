@@ -3,7 +3,8 @@
 
 use approx::assert_relative_eq;
 use lowlimb_dyn::{
-    BodyParams, PassiveJointParams, SevenSegment, Skeleton, SkeletonError, MOON_GRAVITY, N_DOF,
+    BodyParams, PassiveJointParams, Permuted, SevenSegment, Skeleton, SkeletonError, MOON_GRAVITY,
+    N_DOF,
 };
 use num_dual::Dual64;
 use proptest::prelude::*;
@@ -12,6 +13,15 @@ fn passive_free() -> SevenSegment {
     SevenSegment::paper_default()
         .with_passive(PassiveJointParams::none())
         .unwrap()
+}
+
+/// A coordinate order unlike the paper's (roots, legs and trunk interleaved): the generic
+/// checks below run on both numberings, and [`Permuted`] is itself checked against the
+/// paper's skeleton.
+const ORDER: [usize; 9] = [4, 0, 8, 2, 6, 1, 3, 7, 5];
+
+fn permuted(s: SevenSegment) -> Permuted<SevenSegment> {
+    Permuted::new(s, ORDER.to_vec()).unwrap()
 }
 
 fn arb_state() -> impl Strategy<Value = (Vec<f64>, Vec<f64>)> {
@@ -33,7 +43,7 @@ fn add(a: &[f64], b: &[f64], s: f64) -> Vec<f64> {
 
 /// `(D(q) qd)_i` from the kinetic energy alone: K is quadratic in qd, so
 /// `K(qd + e_i) - K(qd) - K(e_i) = e_i^T D qd` exactly.
-fn momentum_from_energy(m: &SevenSegment, q: &[f64], qd: &[f64]) -> Vec<f64> {
+fn momentum_from_energy<S: Skeleton>(m: &S, q: &[f64], qd: &[f64]) -> Vec<f64> {
     (0..N_DOF)
         .map(|i| {
             m.kinetic_energy(q, &add(qd, &unit(i), 1.0))
@@ -43,121 +53,297 @@ fn momentum_from_energy(m: &SevenSegment, q: &[f64], qd: &[f64]) -> Vec<f64> {
         .collect()
 }
 
+/// D(q) is symmetric positive definite and equals the Hessian of the kinetic energy in qd.
+fn check_mass_matrix<S: Skeleton>(m: &S, q: &[f64]) -> Result<(), TestCaseError> {
+    let mut d = vec![0.0; 81];
+    m.mass_matrix(q, &mut d);
+    for i in 0..9 {
+        for j in 0..9 {
+            prop_assert!((d[i * 9 + j] - d[j * 9 + i]).abs() < 1e-12);
+            // K(e_i + e_j) - K(e_i) - K(e_j) = D_ij (exact for a quadratic form)
+            let eij = add(&unit(i), &unit(j), 1.0);
+            let dij = if i == j {
+                2.0 * m.kinetic_energy(q, &unit(i))
+            } else {
+                m.kinetic_energy(q, &eij)
+                    - m.kinetic_energy(q, &unit(i))
+                    - m.kinetic_energy(q, &unit(j))
+            };
+            prop_assert!((d[i * 9 + j] - dij).abs() < 1e-10 * (1.0 + dij.abs()));
+        }
+    }
+    let dm = nalgebra::DMatrix::from_row_slice(9, 9, &d);
+    let eig = dm.symmetric_eigen();
+    prop_assert!(
+        eig.eigenvalues.min() > 1e-4,
+        "min eigenvalue {}",
+        eig.eigenvalues.min()
+    );
+    Ok(())
+}
+
+/// C(q, qd) qd + G(q) equals Lagrange's d/dt(dK/dqd) - dK/dq + dV/dq, computed from the
+/// energies only by finite differences (an independent route to Eq. 13-17).
+fn check_bias_forces<S: Skeleton>(m: &S, q: &[f64], qd: &[f64]) -> Result<(), TestCaseError> {
+    let mut bias = vec![0.0; 9];
+    m.bias_forces(q, qd, &mut bias);
+    let h = 1e-5;
+    // d/dt (D qd) at constant qd (qdd = 0): derivative along q' = qd
+    let pp = momentum_from_energy(m, &add(q, qd, h), qd);
+    let pm = momentum_from_energy(m, &add(q, qd, -h), qd);
+    for i in 0..9 {
+        let dp_dt = (pp[i] - pm[i]) / (2.0 * h);
+        let dk_dq = (m.kinetic_energy(&add(q, &unit(i), h), qd)
+            - m.kinetic_energy(&add(q, &unit(i), -h), qd))
+            / (2.0 * h);
+        let dv_dq = (m.potential_energy(&add(q, &unit(i), h))
+            - m.potential_energy(&add(q, &unit(i), -h)))
+            / (2.0 * h);
+        let lagrange = dp_dt - dk_dq + dv_dq;
+        prop_assert!(
+            (bias[i] - lagrange).abs() < 1e-5 * (1.0 + lagrange.abs()),
+            "coord {i}: {} vs {}",
+            bias[i],
+            lagrange
+        );
+    }
+    Ok(())
+}
+
+/// Point kinematics: velocity = J qd, J = d position/dq, bias acceleration = J' qd.
+fn check_point_kinematics<S: Skeleton>(
+    m: &S,
+    q: &[f64],
+    qd: &[f64],
+    l: [f64; 2],
+) -> Result<(), TestCaseError> {
+    let h = 1e-6;
+    for b in 0..m.body_names().len() {
+        let p = m.body_states(q, qd)[b].point(l);
+        for c in 0..2 {
+            let v: f64 = (0..9).map(|k| p.jacobian[c][k] * qd[k]).sum();
+            prop_assert!((v - p.velocity[c]).abs() < 1e-12);
+            for k in 0..9 {
+                let fp = m.body_states(&add(q, &unit(k), h), qd)[b].point(l).position[c];
+                let fm = m.body_states(&add(q, &unit(k), -h), qd)[b]
+                    .point(l)
+                    .position[c];
+                prop_assert!((p.jacobian[c][k] - (fp - fm) / (2.0 * h)).abs() < 1e-7);
+            }
+            // J' qd = d/dt(J) qd along q' = qd
+            let vp = m.body_states(&add(q, qd, h), qd)[b].point(l).velocity[c];
+            let vm = m.body_states(&add(q, qd, -h), qd)[b].point(l).velocity[c];
+            prop_assert!(
+                (p.bias_acceleration[c] - (vp - vm) / (2.0 * h)).abs()
+                    < 1e-6 * (1.0 + p.bias_acceleration[c].abs())
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Dual-number Jacobian of the equations-of-motion residual equals central differences.
+/// `limits` are the passive range-of-motion limits of (hip, knee, ankle): the penalty is C1
+/// (not C2) there, so the central differences are kept off those kinks.
+fn check_residual_derivatives<S: Skeleton>(
+    m: &S,
+    limits: [[f64; 2]; 3],
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+) -> Result<(), TestCaseError> {
+    for leg in m.legs() {
+        for (j, c) in [leg.hip, leg.knee, leg.ankle].into_iter().enumerate() {
+            prop_assume!(limits[j].iter().all(|l| (q[c] - l).abs() > 1e-4));
+        }
+    }
+    let tau = vec![0.0; 9];
+    let f = |q: &[f64], qd: &[f64], qdd: &[f64]| {
+        let mut r = vec![0.0; 9];
+        m.dynamics_residual(q, qd, qdd, &tau, &mut r);
+        r
+    };
+    let lift = |v: &[f64]| v.iter().map(|&x| Dual64::from(x)).collect::<Vec<_>>();
+    let (q, qd, qdd) = (q.to_vec(), qd.to_vec(), qdd.to_vec());
+    for which in 0..3 {
+        for k in 0..9 {
+            let (mut qq, mut vv, mut aa) = (lift(&q), lift(&qd), lift(&qdd));
+            let target = [&mut qq, &mut vv, &mut aa];
+            let base = [&q, &qd, &qdd][which][k];
+            target[which][k] = Dual64::from_re(base).derivative();
+            let mut r = vec![Dual64::from(0.0); 9];
+            m.dynamics_residual(&qq, &vv, &aa, &lift(&tau), &mut r);
+            let h = 1e-6;
+            let mut plus = [q.clone(), qd.clone(), qdd.clone()];
+            let mut minus = plus.clone();
+            plus[which][k] += h;
+            minus[which][k] -= h;
+            let fp = f(&plus[0], &plus[1], &plus[2]);
+            let fm = f(&minus[0], &minus[1], &minus[2]);
+            for i in 0..9 {
+                let fd = (fp[i] - fm[i]) / (2.0 * h);
+                let d = r[i].eps;
+                // relative 1e-6, plus the round-off of the difference quotient (|f| eps / h)
+                let roundoff = 1e-15 * fp[i].abs().max(fm[i].abs()) / h;
+                prop_assert!(
+                    (d - fd).abs() <= 1e-6 * d.abs().max(fd.abs()).max(1.0) + roundoff,
+                    "d r{i}/d x{which},{k}: {d} vs {fd}"
+                );
+            }
+            // the value part is the f64 residual
+            prop_assert!((r[0].re - f(&q, &qd, &qdd)[0]).abs() < 1e-12);
+        }
+    }
+    Ok(())
+}
+
+/// The one-pass residual equals `D q'' + C q' + G - Q_passive - applied` assembled from the
+/// separately tested mass matrix and bias forces.
+fn check_residual_assembly<S: Skeleton>(
+    m: &S,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    tau: &[f64],
+) -> Result<(), TestCaseError> {
+    let mut d = vec![0.0; 81];
+    m.mass_matrix(q, &mut d);
+    let mut bias = vec![0.0; 9];
+    m.bias_forces(q, qd, &mut bias);
+    let mut passive = vec![0.0; 9];
+    m.add_passive_forces(q, qd, &mut passive);
+    let mut r = vec![0.0; 9];
+    m.dynamics_residual(q, qd, qdd, tau, &mut r);
+    for i in 0..9 {
+        let want: f64 =
+            (0..9).map(|j| d[i * 9 + j] * qdd[j]).sum::<f64>() + bias[i] - passive[i] - tau[i];
+        prop_assert!(
+            (r[i] - want).abs() < 1e-9 * (1.0 + want.abs()),
+            "row {i}: {} vs {want}",
+            r[i]
+        );
+    }
+    Ok(())
+}
+
+/// The virtual power, computed without Jacobians or the mass matrix, equals the virtual
+/// velocity times the residual assembled from the mass matrix and bias forces; the
+/// Jacobian-free body motion has the same positions, velocities and accelerations.
+fn check_virtual_power<S: Skeleton>(
+    m: &S,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    dq: &[f64],
+) -> Result<(), TestCaseError> {
+    let mut d = vec![0.0; 81];
+    m.mass_matrix(q, &mut d);
+    let mut bias = vec![0.0; 9];
+    m.bias_forces(q, qd, &mut bias);
+    let mut passive = vec![0.0; 9];
+    m.add_passive_forces(q, qd, &mut passive);
+    let want: f64 = (0..9)
+        .map(|i| {
+            dq[i] * ((0..9).map(|j| d[i * 9 + j] * qdd[j]).sum::<f64>() + bias[i] - passive[i])
+        })
+        .sum();
+    let p = m.virtual_power(q, qd, qdd, dq);
+    prop_assert!(
+        (p - want).abs() < 1e-9 * (1.0 + want.abs()),
+        "{p} vs {want}"
+    );
+    for (a, b) in m.body_states(q, qd).iter().zip(m.body_motion(q, qd).iter()) {
+        let (pa, pb) = (a.point([0.05, -0.1]), b.point([0.05, -0.1]));
+        for k in 0..2 {
+            prop_assert_eq!(pa.position[k], pb.position[k]);
+            prop_assert_eq!(pa.velocity[k], pb.velocity[k]);
+            prop_assert_eq!(pa.bias_acceleration[k], pb.bias_acceleration[k]);
+        }
+    }
+    Ok(())
+}
+
+fn limits(m: &SevenSegment) -> [[f64; 2]; 3] {
+    let p = m.passive();
+    [p.hip_range_rad, p.knee_range_rad, p.ankle_range_rad]
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
-    /// D(q) is symmetric positive definite and equals the Hessian of the kinetic energy in qd.
     #[test]
     fn mass_matrix_spd_and_equal_to_energy_hessian((q, _qd) in arb_state()) {
-        let m = passive_free();
-        let mut d = vec![0.0; 81];
-        m.mass_matrix(&q, &mut d);
-        for i in 0..9 {
-            for j in 0..9 {
-                prop_assert!((d[i * 9 + j] - d[j * 9 + i]).abs() < 1e-12);
-                // K(e_i + e_j) - K(e_i) - K(e_j) = D_ij (exact for a quadratic form)
-                let eij = add(&unit(i), &unit(j), 1.0);
-                let dij = if i == j { 2.0 * m.kinetic_energy(&q, &unit(i)) } else {
-                    m.kinetic_energy(&q, &eij) - m.kinetic_energy(&q, &unit(i)) - m.kinetic_energy(&q, &unit(j))
-                };
-                prop_assert!((d[i * 9 + j] - dij).abs() < 1e-10 * (1.0 + dij.abs()));
-            }
-        }
-        let dm = nalgebra::DMatrix::from_row_slice(9, 9, &d);
-        let eig = dm.symmetric_eigen();
-        prop_assert!(eig.eigenvalues.min() > 1e-4, "min eigenvalue {}", eig.eigenvalues.min());
+        check_mass_matrix(&passive_free(), &q)?;
+        check_mass_matrix(&permuted(passive_free()), &q)?;
     }
 
-    /// C(q, qd) qd + G(q) equals Lagrange's d/dt(dK/dqd) - dK/dq + dV/dq, computed from the
-    /// energies only by finite differences (an independent route to Eq. 13-17).
     #[test]
     fn bias_forces_match_lagrange_route((q, qd) in arb_state()) {
-        let m = passive_free();
-        let mut bias = vec![0.0; 9];
-        m.bias_forces(&q, &qd, &mut bias);
-        let h = 1e-5;
-        // d/dt (D qd) at constant qd (qdd = 0): derivative along q' = qd
-        let pp = momentum_from_energy(&m, &add(&q, &qd, h), &qd);
-        let pm = momentum_from_energy(&m, &add(&q, &qd, -h), &qd);
-        for i in 0..9 {
-            let dp_dt = (pp[i] - pm[i]) / (2.0 * h);
-            let dk_dq = (m.kinetic_energy(&add(&q, &unit(i), h), &qd) - m.kinetic_energy(&add(&q, &unit(i), -h), &qd)) / (2.0 * h);
-            let dv_dq = (m.potential_energy(&add(&q, &unit(i), h)) - m.potential_energy(&add(&q, &unit(i), -h))) / (2.0 * h);
-            let lagrange = dp_dt - dk_dq + dv_dq;
-            prop_assert!((bias[i] - lagrange).abs() < 1e-5 * (1.0 + lagrange.abs()), "coord {i}: {} vs {}", bias[i], lagrange);
-        }
+        check_bias_forces(&passive_free(), &q, &qd)?;
+        check_bias_forces(&permuted(passive_free()), &q, &qd)?;
     }
 
-    /// Point kinematics: velocity = J qd, J = d position/dq, bias acceleration = J' qd.
     #[test]
     fn point_kinematics_consistent((q, qd) in arb_state(), lx in -0.2f64..0.2, ly in -0.3f64..0.3) {
-        let m = passive_free();
-        let h = 1e-6;
-        for b in 0..7 {
-            let p = m.body_states(&q, &qd)[b].point([lx, ly]);
-            for c in 0..2 {
-                let v: f64 = (0..9).map(|k| p.jacobian[c][k] * qd[k]).sum();
-                prop_assert!((v - p.velocity[c]).abs() < 1e-12);
-                for k in 0..9 {
-                    let fp = m.body_states(&add(&q, &unit(k), h), &qd)[b].point([lx, ly]).position[c];
-                    let fm = m.body_states(&add(&q, &unit(k), -h), &qd)[b].point([lx, ly]).position[c];
-                    prop_assert!((p.jacobian[c][k] - (fp - fm) / (2.0 * h)).abs() < 1e-7);
-                }
-                // J' qd = d/dt(J) qd along q' = qd
-                let vp = m.body_states(&add(&q, &qd, h), &qd)[b].point([lx, ly]).velocity[c];
-                let vm = m.body_states(&add(&q, &qd, -h), &qd)[b].point([lx, ly]).velocity[c];
-                prop_assert!((p.bias_acceleration[c] - (vp - vm) / (2.0 * h)).abs() < 1e-6 * (1.0 + p.bias_acceleration[c].abs()));
-            }
-        }
+        check_point_kinematics(&passive_free(), &q, &qd, [lx, ly])?;
+        check_point_kinematics(&permuted(passive_free()), &q, &qd, [lx, ly])?;
     }
 
-    /// Dual-number Jacobian of the equations-of-motion residual equals central differences.
     #[test]
     fn dynamics_residual_dual_jacobian_matches_fd((q, qd) in arb_state(), qdd in proptest::collection::vec(-5.0f64..5.0, 9)) {
         let m = SevenSegment::paper_default();
-        // the passive range-of-motion penalty is C1 (not C2) at the limits: keep the central
-        // differences off the kinks
-        let p = m.passive();
-        let limits = [p.hip_range_rad, p.knee_range_rad, p.ankle_range_rad];
-        for side in 0..2 {
-            for j in 0..3 {
-                let x = q[3 + 3 * side + j];
-                prop_assume!(limits[j].iter().all(|l| (x - l).abs() > 1e-4));
-            }
+        check_residual_derivatives(&m, limits(&m), &q, &qd, &qdd)?;
+        check_residual_derivatives(&permuted(m.clone()), limits(&m), &q, &qd, &qdd)?;
+    }
+
+    #[test]
+    fn dynamics_residual_equals_assembled_equations((q, qd) in arb_state(),
+        qdd in proptest::collection::vec(-5.0f64..5.0, 9), tau in proptest::collection::vec(-50.0f64..50.0, 9)) {
+        check_residual_assembly(&SevenSegment::paper_default(), &q, &qd, &qdd, &tau)?;
+        check_residual_assembly(&permuted(SevenSegment::paper_default()), &q, &qd, &qdd, &tau)?;
+    }
+
+    #[test]
+    fn virtual_power_equals_virtual_velocity_times_equations((q, qd) in arb_state(),
+        qdd in proptest::collection::vec(-5.0f64..5.0, 9), dq in proptest::collection::vec(-3.0f64..3.0, 9)) {
+        check_virtual_power(&SevenSegment::paper_default(), &q, &qd, &qdd, &dq)?;
+        check_virtual_power(&permuted(SevenSegment::paper_default()), &q, &qd, &qdd, &dq)?;
+    }
+
+    /// The permuted skeleton is the same mechanism: its residual at permuted arguments is the
+    /// permuted residual of the paper's skeleton, its legs name the same coordinates, and a
+    /// body's position does not depend on the numbering.
+    #[test]
+    fn permuted_skeleton_is_the_same_mechanism((q, qd) in arb_state(),
+        qdd in proptest::collection::vec(-5.0f64..5.0, 9), tau in proptest::collection::vec(-50.0f64..50.0, 9)) {
+        let inner = SevenSegment::paper_default();
+        let outer = permuted(inner.clone());
+        let mut r_in = vec![0.0; 9];
+        inner.dynamics_residual(&q, &qd, &qdd, &tau, &mut r_in);
+        // outer coordinate k is inner coordinate ORDER[k]
+        let pick = |v: &[f64]| ORDER.iter().map(|&i| v[i]).collect::<Vec<_>>();
+        let mut r_out = vec![0.0; 9];
+        outer.dynamics_residual(&pick(&q), &pick(&qd), &pick(&qdd), &pick(&tau), &mut r_out);
+        for k in 0..9 {
+            prop_assert!((r_out[k] - r_in[ORDER[k]]).abs() < 1e-10 * (1.0 + r_in[ORDER[k]].abs()));
         }
-        let tau = vec![0.0; 9];
-        let f = |q: &[f64], qd: &[f64], qdd: &[f64]| {
-            let mut r = vec![0.0; 9];
-            m.dynamics_residual(q, qd, qdd, &tau, &mut r);
-            r
-        };
-        let lift = |v: &[f64]| v.iter().map(|&x| Dual64::from(x)).collect::<Vec<_>>();
-        for which in 0..3 {
-            for k in 0..9 {
-                let (mut qq, mut vv, mut aa) = (lift(&q), lift(&qd), lift(&qdd));
-                let target = [&mut qq, &mut vv, &mut aa];
-                let base = [&q, &qd, &qdd][which][k];
-                target[which][k] = Dual64::from_re(base).derivative();
-                let mut r = vec![Dual64::from(0.0); 9];
-                m.dynamics_residual(&qq, &vv, &aa, &lift(&tau), &mut r);
-                let h = 1e-6;
-                let mut plus = [q.clone(), qd.clone(), qdd.clone()];
-                let mut minus = plus.clone();
-                plus[which][k] += h;
-                minus[which][k] -= h;
-                let fp = f(&plus[0], &plus[1], &plus[2]);
-                let fm = f(&minus[0], &minus[1], &minus[2]);
-                for i in 0..9 {
-                    let fd = (fp[i] - fm[i]) / (2.0 * h);
-                    let d = r[i].eps;
-                    // relative 1e-6, plus the round-off of the difference quotient (|f| eps / h)
-                    let roundoff = 1e-15 * fp[i].abs().max(fm[i].abs()) / h;
-                    prop_assert!((d - fd).abs() <= 1e-6 * d.abs().max(fd.abs()).max(1.0) + roundoff, "d r{i}/d x{which},{k}: {d} vs {fd}");
-                }
-                // the value part is the f64 residual
-                prop_assert!((r[0].re - f(&q, &qd, &qdd)[0]).abs() < 1e-12);
-            }
+        let (a, b) = (inner.body_states(&q, &qd), outer.body_states(&pick(&q), &pick(&qd)));
+        for (sa, sb) in a.iter().zip(&b) {
+            prop_assert_eq!(sa.origin.position, sb.origin.position);
+            prop_assert_eq!(sa.angle, sb.angle);
         }
+        for (li, lo) in inner.legs().iter().zip(outer.legs()) {
+            prop_assert_eq!(ORDER[lo.hip], li.hip);
+            prop_assert_eq!(ORDER[lo.knee], li.knee);
+            prop_assert_eq!(ORDER[lo.ankle], li.ankle);
+        }
+        let roots = outer.root_translations();
+        prop_assert_eq!(roots.len(), 2);
+        for (ri, ro) in inner.root_translations().iter().zip(roots) {
+            prop_assert_eq!(ORDER[ro], *ri);
+        }
+        prop_assert!(outer.clone().hiding_root_translations().root_translations().is_empty());
+        prop_assert_eq!(outer.coordinate_names()[0].clone(), inner.coordinate_names()[ORDER[0]].clone());
     }
 }
 
@@ -318,54 +504,25 @@ fn bad_input_is_a_named_error() {
         .is_err());
 }
 
-proptest! {
-    #![proptest_config(ProptestConfig::with_cases(64))]
-
-    /// The one-pass residual equals `D q'' + C q' + G - Q_passive - applied` assembled from the
-    /// separately tested mass matrix and bias forces.
-    #[test]
-    fn dynamics_residual_equals_assembled_equations((q, qd) in arb_state(),
-        qdd in proptest::collection::vec(-5.0f64..5.0, 9), tau in proptest::collection::vec(-50.0f64..50.0, 9)) {
-        let m = SevenSegment::paper_default();
-        let mut d = vec![0.0; 81];
-        m.mass_matrix(&q, &mut d);
-        let mut bias = vec![0.0; 9];
-        m.bias_forces(&q, &qd, &mut bias);
-        let mut passive = vec![0.0; 9];
-        m.add_passive_forces(&q, &qd, &mut passive);
-        let mut r = vec![0.0; 9];
-        m.dynamics_residual(&q, &qd, &qdd, &tau, &mut r);
-        for i in 0..9 {
-            let want: f64 = (0..9).map(|j| d[i * 9 + j] * qdd[j]).sum::<f64>() + bias[i] - passive[i] - tau[i];
-            prop_assert!((r[i] - want).abs() < 1e-9 * (1.0 + want.abs()), "row {i}: {} vs {want}", r[i]);
+#[test]
+fn permuted_rejects_an_order_that_is_not_a_permutation() {
+    let e = Permuted::new(SevenSegment::paper_default(), vec![0, 1, 2]).unwrap_err();
+    assert!(matches!(
+        e,
+        SkeletonError::Dimension {
+            field: "order",
+            expected: 9,
+            got: 3
         }
-    }
-
-    /// The virtual power, computed without Jacobians or the mass matrix, equals the virtual
-    /// velocity times the residual assembled from the mass matrix and bias forces; the
-    /// Jacobian-free body motion has the same positions, velocities and accelerations.
-    #[test]
-    fn virtual_power_equals_virtual_velocity_times_equations((q, qd) in arb_state(),
-        qdd in proptest::collection::vec(-5.0f64..5.0, 9), dq in proptest::collection::vec(-3.0f64..3.0, 9)) {
-        let m = SevenSegment::paper_default();
-        let mut d = vec![0.0; 81];
-        m.mass_matrix(&q, &mut d);
-        let mut bias = vec![0.0; 9];
-        m.bias_forces(&q, &qd, &mut bias);
-        let mut passive = vec![0.0; 9];
-        m.add_passive_forces(&q, &qd, &mut passive);
-        let want: f64 = (0..9)
-            .map(|i| dq[i] * ((0..9).map(|j| d[i * 9 + j] * qdd[j]).sum::<f64>() + bias[i] - passive[i]))
-            .sum();
-        let p = m.virtual_power(&q, &qd, &qdd, &dq);
-        prop_assert!((p - want).abs() < 1e-9 * (1.0 + want.abs()), "{p} vs {want}");
-        for (a, b) in m.body_states(&q, &qd).iter().zip(m.body_motion(&q, &qd).iter()) {
-            let (pa, pb) = (a.point([0.05, -0.1]), b.point([0.05, -0.1]));
-            for k in 0..2 {
-                prop_assert_eq!(pa.position[k], pb.position[k]);
-                prop_assert_eq!(pa.velocity[k], pb.velocity[k]);
-                prop_assert_eq!(pa.bias_acceleration[k], pb.bias_acceleration[k]);
-            }
-        }
-    }
+    ));
+    let e = Permuted::new(
+        SevenSegment::paper_default(),
+        vec![0, 1, 2, 3, 4, 5, 6, 7, 7],
+    )
+    .unwrap_err();
+    assert!(
+        matches!(e, SkeletonError::NotPermutation { n: 9, .. }),
+        "{e}"
+    );
+    assert!(e.to_string().contains("[0, 1, 2, 3, 4, 5, 6, 7, 7]"), "{e}");
 }

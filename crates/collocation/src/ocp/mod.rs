@@ -180,7 +180,9 @@ pub struct Ocp<M: Dynamics, S: Transcription = BackwardEuler> {
     endpoint_cons: Vec<Box<dyn ErasedEndCon>>,
     linear: Vec<LinearEndpointConstraint>,
     node_state_bounds: Vec<(usize, Bounds)>,
+    state_bounds: Option<Bounds>,
     control_bounds: Option<Bounds>,
+    parameter_bounds: Option<Bounds>,
     guess: Option<Guess>,
     threads: usize,
     convexification: Convexification,
@@ -222,7 +224,9 @@ impl<M: Dynamics, S: Transcription> Ocp<M, S> {
             endpoint_cons: Vec::new(),
             linear: Vec::new(),
             node_state_bounds: Vec::new(),
+            state_bounds: None,
             control_bounds: None,
+            parameter_bounds: None,
             guess: None,
             threads: default_threads(),
             convexification: Convexification::default(),
@@ -286,14 +290,25 @@ impl<M: Dynamics, S: Transcription> Ocp<M, S> {
         self
     }
     /// Replaces the state bounds at node `node` (e.g. `0` for initial, `N` for final states);
-    /// intersected with nothing: these bounds replace the model's bounds there.
+    /// intersected with nothing: these bounds replace [`Ocp::with_state_bounds`] there.
     pub fn with_node_state_bounds(mut self, node: usize, bounds: Bounds) -> Self {
         self.node_state_bounds.push((node, bounds));
         self
     }
-    /// Replaces the model's control bounds ([`Dynamics::control_bounds`]) at every node.
+    /// Bounds of the states at every node (default: none). The bounds are part of the
+    /// problem, not of the model: the same dynamics serve problems with different boxes.
+    pub fn with_state_bounds(mut self, bounds: Bounds) -> Self {
+        self.state_bounds = Some(bounds);
+        self
+    }
+    /// Bounds of the controls at every node (default: none).
     pub fn with_control_bounds(mut self, bounds: Bounds) -> Self {
         self.control_bounds = Some(bounds);
+        self
+    }
+    /// Bounds of the static parameters (default: none).
+    pub fn with_parameter_bounds(mut self, bounds: Bounds) -> Self {
+        self.parameter_bounds = Some(bounds);
         self
     }
     /// Fixes the state at node `node` to `x`.

@@ -255,14 +255,9 @@ pub(crate) fn variables<M: Dynamics, S: Transcription>(
 ) -> Result<(Bounds, Vec<String>), CollocationError> {
     let model = &ocp.model;
     let (n, m, np, nn) = (l.n, l.m, l.np, l.nn);
-    let sb = model.state_bounds();
+    let (sb, cb, pb) = problem_bounds(ocp, l);
     sb.validate("state_bounds", n)?;
-    let cb = ocp
-        .control_bounds
-        .clone()
-        .unwrap_or_else(|| model.control_bounds());
     cb.validate("control_bounds", m)?;
-    let pb = model.parameter_bounds();
     pb.validate("parameter_bounds", np)?;
     let state_names = model.state_names();
     check_len("state_names", n, state_names.len())?;
@@ -308,6 +303,19 @@ pub(crate) fn variables<M: Dynamics, S: Transcription>(
     vb.upper[l.ti()] = t_hi;
     names[l.ti()] = "duration".into();
     Ok((vb, names))
+}
+
+/// The problem's state, control and parameter bounds (unbounded where none were given).
+fn problem_bounds<M: Dynamics, S: Transcription>(
+    ocp: &Ocp<M, S>,
+    l: Layout,
+) -> (Bounds, Bounds, Bounds) {
+    let or = |b: &Option<Bounds>, n: usize| b.clone().unwrap_or_else(|| Bounds::unbounded(n));
+    (
+        or(&ocp.state_bounds, l.n),
+        or(&ocp.control_bounds, l.m),
+        or(&ocp.parameter_bounds, l.np),
+    )
 }
 
 /// `(lower, upper)` of the duration, validated.
@@ -724,12 +732,7 @@ pub(crate) fn initial_point<M: Dynamics, S: Transcription>(
             }
         }
         None => {
-            let model = &ocp.model;
-            let (sb, pb) = (model.state_bounds(), model.parameter_bounds());
-            let cb = ocp
-                .control_bounds
-                .clone()
-                .unwrap_or_else(|| model.control_bounds());
+            let (sb, cb, pb) = problem_bounds(ocp, l);
             let mid = |l: f64, u: f64| match (l.is_finite(), u.is_finite()) {
                 (true, true) => 0.5 * (l + u),
                 (true, false) => l,
