@@ -102,38 +102,8 @@ pub fn integrate<M: Dynamics>(
 ) -> Result<Integration, CollocationError> {
     let n = model.n_states();
     let m = model.n_controls();
-    let bad = |field: &str, value: f64, reason: &str| CollocationError::InvalidSetting {
-        field: field.into(),
-        value,
-        reason: reason.into(),
-    };
-    if x0.len() != n {
-        return Err(CollocationError::DimensionMismatch {
-            field: "x0".into(),
-            expected: n,
-            got: x0.len(),
-        });
-    }
-    if p.len() != model.n_parameters() {
-        return Err(CollocationError::DimensionMismatch {
-            field: "parameters".into(),
-            expected: model.n_parameters(),
-            got: p.len(),
-        });
-    }
-    if let Some(v) = x0.iter().find(|v| !v.is_finite()) {
-        return Err(bad("x0", *v, "must be finite"));
-    }
+    check_inputs(model, x0, p, t0, t_end, settings)?;
     let h = settings.step;
-    if !(h.is_finite() && h > 0.0) {
-        return Err(bad("step", h, "must be positive and finite"));
-    }
-    if !(t0.is_finite() && t_end.is_finite() && t_end >= t0) {
-        return Err(bad("t_end", t_end, "must be finite and not before t0"));
-    }
-    if settings.max_newton == 0 {
-        return Err(bad("max_newton", 0.0, "must be at least 1"));
-    }
     let steps_total = ((t_end - t0) / h - 1e-9).ceil().max(0.0) as usize;
     let u0 = control(t0, x0);
     if u0.len() != m {
@@ -193,30 +163,7 @@ pub fn integrate<M: Dynamics>(
                 v
             }
             Err(first_residual) => {
-                // Rescue: the same interval by backward Euler in 2, 4, ... 64 substeps; BDF2
-                // restarts after it (its history assumes equal steps).
-                let mut rescued = None;
-                'depth: for d in 1..=6u32 {
-                    let sub = 1usize << d;
-                    let hs = h / sub as f64;
-                    let mut xs = xn.clone();
-                    let mut worst: f64 = 0.0;
-                    for _ in 0..sub {
-                        let mut it = 0usize;
-                        let r =
-                            newton_solve(model, xs.clone(), 1.0, &xs, hs, &u, p, settings, &mut it);
-                        out.newton_iterations += it;
-                        match r {
-                            Ok((xnew, res)) => {
-                                xs = xnew;
-                                worst = worst.max(res);
-                            }
-                            Err(_) => continue 'depth,
-                        }
-                    }
-                    rescued = Some((xs, worst));
-                    break;
-                }
+                let rescued = rescue(model, &xn, &u, p, settings, &mut out.newton_iterations);
                 match rescued {
                     Some(v) => {
                         out.rescued_steps += 1;
@@ -243,6 +190,85 @@ pub fn integrate<M: Dynamics>(
         }
     }
     Ok(out)
+}
+
+/// The checks of [`integrate`]'s inputs, each a named error.
+fn check_inputs<M: Dynamics>(
+    model: &M,
+    x0: &[f64],
+    p: &[f64],
+    t0: f64,
+    t_end: f64,
+    settings: &IntegratorSettings,
+) -> Result<(), CollocationError> {
+    let n = model.n_states();
+    let bad = |field: &str, value: f64, reason: &str| CollocationError::InvalidSetting {
+        field: field.into(),
+        value,
+        reason: reason.into(),
+    };
+    if x0.len() != n {
+        return Err(CollocationError::DimensionMismatch {
+            field: "x0".into(),
+            expected: n,
+            got: x0.len(),
+        });
+    }
+    if p.len() != model.n_parameters() {
+        return Err(CollocationError::DimensionMismatch {
+            field: "parameters".into(),
+            expected: model.n_parameters(),
+            got: p.len(),
+        });
+    }
+    if let Some(v) = x0.iter().find(|v| !v.is_finite()) {
+        return Err(bad("x0", *v, "must be finite"));
+    }
+    let h = settings.step;
+    if !(h.is_finite() && h > 0.0) {
+        return Err(bad("step", h, "must be positive and finite"));
+    }
+    if !(t0.is_finite() && t_end.is_finite() && t_end >= t0) {
+        return Err(bad("t_end", t_end, "must be finite and not before t0"));
+    }
+    if settings.max_newton == 0 {
+        return Err(bad("max_newton", 0.0, "must be at least 1"));
+    }
+    Ok(())
+}
+
+/// Rescue of a step whose Newton iteration failed: the same interval from `xn` by backward
+/// Euler in 2, 4, ... 64 substeps. Returns the state and the worst substep residual, or
+/// `None` if every depth fails. Newton iterations are added to `newton`.
+fn rescue<M: Dynamics>(
+    model: &M,
+    xn: &[f64],
+    u: &[f64],
+    p: &[f64],
+    settings: &IntegratorSettings,
+    newton: &mut usize,
+) -> Option<(Vec<f64>, f64)> {
+    let h = settings.step;
+    'depth: for d in 1..=6u32 {
+        let sub = 1usize << d;
+        let hs = h / sub as f64;
+        let mut xs = xn.to_vec();
+        let mut worst: f64 = 0.0;
+        for _ in 0..sub {
+            let mut it = 0usize;
+            let r = newton_solve(model, xs.clone(), 1.0, &xs, hs, u, p, settings, &mut it);
+            *newton += it;
+            match r {
+                Ok((xnew, res)) => {
+                    xs = xnew;
+                    worst = worst.max(res);
+                }
+                Err(_) => continue 'depth,
+            }
+        }
+        return Some((xs, worst));
+    }
+    None
 }
 
 /// Newton's method on `f(x, (alpha x - beta)/h, u) = 0` from `x`; `Ok((x, residual))` or

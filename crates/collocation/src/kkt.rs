@@ -1,10 +1,16 @@
 //! Sparse symmetric indefinite linear algebra for the KKT systems of the interior-point method.
 //!
-//! The matrix pattern is analysed once (AMD ordering, supernodal symbolic factorisation); every
-//! iteration only refactorises numerically with faer's supernodal intranode Bunch-Kaufman
-//! `LBL^T` (see `/work/shared/research/rust-deps.md` section 3 for the measured behaviour). The
-//! inertia is read off the block-diagonal factor `B`, as required by the inertia-correcting
-//! interior-point method (Wachter & Biegler 2006, Section 3.1).
+//! [`SymmetricFactorization`] is the interface the solver needs from a sparse `LDL^T`: analyse
+//! a pattern once, then factorise numerically (returning the inertia, as the inertia-correcting
+//! interior-point method requires: Wachter & Biegler 2006, Section 3.1) and solve. The default,
+//! [`FaerLblt`], orders by AMD and runs faer's supernodal intranode Bunch-Kaufman `LBL^T`; the
+//! inertia is read off the block-diagonal factor `B`. Another solver (for example a binding to
+//! MA57 or QDLDL) plugs in with [`crate::InteriorPoint::with_factorization`].
+//!
+//! faer's simplicial path is an unpivoted `LDL^T`, wrong for an indefinite KKT matrix, so the
+//! supernodal path is forced for every pattern.
+
+use std::sync::Arc;
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::lblt::factor::LbltParams;
@@ -28,12 +34,79 @@ pub struct Inertia {
     pub zero: usize,
 }
 
-/// A symmetric sparse matrix stored as its lower triangle in CSC form, with a factorisation.
-pub(crate) struct SymmetricKkt {
+/// The lower triangle (diagonal included) of a symmetric `dim x dim` sparsity pattern in
+/// compressed-column form: the rows of column `c` are `row_idx[col_ptr[c]..col_ptr[c + 1]]`,
+/// sorted, the diagonal first. Values are passed in the same order.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct LowerPattern {
+    /// Dimension.
+    pub dim: usize,
+    /// Column pointers (`dim + 1` entries).
+    pub col_ptr: Vec<usize>,
+    /// Row indices, column by column.
+    pub row_idx: Vec<usize>,
+}
+
+/// A sparse symmetric indefinite factorisation for the interior-point method's KKT systems.
+///
+/// The solver calls [`analyse`](Self::analyse) once per problem, then, every iteration,
+/// [`factorize`](Self::factorize) (possibly several times with other diagonal shifts) and
+/// [`solve_in_place`](Self::solve_in_place) with the last factorisation.
+pub trait SymmetricFactorization {
+    /// Symbolic analysis of the pattern (ordering, elimination tree, storage).
+    fn analyse(&mut self, pattern: &LowerPattern) -> Result<(), String>;
+    /// Numeric factorisation of `values` (in the pattern's order). Returns the inertia of the
+    /// matrix; a pivot that is zero, tiny or not finite counts as zero.
+    fn factorize(&mut self, values: &[f64]) -> Inertia;
+    /// Solves `A x = rhs` in place with the last factorisation.
+    fn solve_in_place(&mut self, rhs: &mut [f64]);
+    /// Stored nonzeros of the factor (a statistic; 0 if not known).
+    fn factor_nnz(&self) -> usize {
+        0
+    }
+}
+
+/// Makes a fresh [`SymmetricFactorization`] for each solve.
+#[derive(Clone)]
+pub struct Factorization(Arc<dyn Fn() -> Box<dyn SymmetricFactorization> + Send + Sync>);
+
+impl Factorization {
+    /// A factorisation made by `make` for each solve.
+    pub fn new(make: impl Fn() -> Box<dyn SymmetricFactorization> + Send + Sync + 'static) -> Self {
+        Self(Arc::new(make))
+    }
+
+    /// faer's supernodal Bunch-Kaufman `LBL^T` ([`FaerLblt`]), the default.
+    pub fn faer() -> Self {
+        Self::new(|| Box::new(FaerLblt::default()))
+    }
+
+    pub(crate) fn make(&self) -> Box<dyn SymmetricFactorization> {
+        (self.0)()
+    }
+}
+
+impl Default for Factorization {
+    fn default() -> Self {
+        Self::faer()
+    }
+}
+
+impl std::fmt::Debug for Factorization {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Factorization(..)")
+    }
+}
+
+/// faer's supernodal intranode Bunch-Kaufman `LBL^T` with AMD ordering.
+#[derive(Default)]
+pub struct FaerLblt {
+    state: Option<FaerState>,
+}
+
+struct FaerState {
     dim: usize,
     symbolic_a: SymbolicSparseColMat<usize>,
-    /// Values of the lower triangle, in CSC order.
-    pub values: Vec<f64>,
     symbolic: SymbolicCholesky<usize>,
     l_values: Vec<f64>,
     subdiag: Vec<f64>,
@@ -41,47 +114,23 @@ pub(crate) struct SymmetricKkt {
     perm_inv: Vec<usize>,
     factor_mem: MemBuffer,
     solve_mem: MemBuffer,
-    factorised: bool,
 }
 
-impl SymmetricKkt {
-    /// Builds the pattern from `(row, col)` entries (either triangle, duplicates allowed; they are
-    /// summed). Returns the matrix and, for every input entry, its slot in `values`.
-    /// The diagonal is always included.
-    pub fn new(dim: usize, entries: &[(usize, usize)]) -> Result<(Self, Vec<usize>), String> {
-        let mut cols: Vec<Vec<usize>> = vec![Vec::new(); dim];
-        for (i, col) in cols.iter_mut().enumerate() {
-            col.push(i);
-        }
-        for &(r, c) in entries {
-            let (r, c) = if r >= c { (r, c) } else { (c, r) };
-            cols[c].push(r);
-        }
-        let mut col_ptr = Vec::with_capacity(dim + 1);
-        let mut row_idx = Vec::new();
-        col_ptr.push(0);
-        for col in cols.iter_mut() {
-            col.sort_unstable();
-            col.dedup();
-            row_idx.extend_from_slice(col);
-            col_ptr.push(row_idx.len());
-        }
-        let slots = entries
-            .iter()
-            .map(|&(r, c)| {
-                let (r, c) = if r >= c { (r, c) } else { (c, r) };
-                let s = &row_idx[col_ptr[c]..col_ptr[c + 1]];
-                col_ptr[c] + s.binary_search(&r).expect("entry present")
-            })
-            .collect();
-        let nnz = row_idx.len();
-        let symbolic_a = SymbolicSparseColMat::new_checked(dim, dim, col_ptr, None, row_idx);
+impl SymmetricFactorization for FaerLblt {
+    fn analyse(&mut self, pattern: &LowerPattern) -> Result<(), String> {
+        let dim = pattern.dim;
+        let symbolic_a = SymbolicSparseColMat::new_checked(
+            dim,
+            dim,
+            pattern.col_ptr.clone(),
+            None,
+            pattern.row_idx.clone(),
+        );
         let symbolic = factorize_symbolic_cholesky(
             symbolic_a.as_ref(),
             Side::Lower,
             SymmetricOrdering::Amd,
             CholeskySymbolicParams {
-                // Forced: the simplicial path would silently run an unpivoted LDL^T (rust-deps.md §3).
                 supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
                 ..Default::default()
             },
@@ -93,63 +142,56 @@ impl SymmetricKkt {
         );
         let solve_req = symbolic.solve_in_place_scratch::<f64>(1, Par::Seq);
         let l_len = symbolic.len_val();
-        Ok((
-            Self {
-                dim,
-                symbolic_a,
-                values: vec![0.0; nnz],
-                symbolic,
-                l_values: vec![0.0; l_len],
-                subdiag: vec![0.0; dim],
-                perm_fwd: vec![0; dim],
-                perm_inv: vec![0; dim],
-                factor_mem: MemBuffer::new(factor_req),
-                solve_mem: MemBuffer::new(solve_req),
-                factorised: false,
-            },
-            slots,
-        ))
+        self.state = Some(FaerState {
+            dim,
+            symbolic_a,
+            symbolic,
+            l_values: vec![0.0; l_len],
+            subdiag: vec![0.0; dim],
+            perm_fwd: vec![0; dim],
+            perm_inv: vec![0; dim],
+            factor_mem: MemBuffer::new(factor_req),
+            solve_mem: MemBuffer::new(solve_req),
+        });
+        Ok(())
     }
 
-    /// Dimension of the matrix.
-    pub fn dim(&self) -> usize {
-        self.dim
-    }
-
-    /// Number of stored nonzeros of the lower triangle.
-    pub fn nnz(&self) -> usize {
-        self.values.len()
-    }
-
-    /// Number of stored nonzeros of the factor `L`.
-    pub fn nnz_factor(&self) -> usize {
-        self.l_values.len()
-    }
-
-    /// Slot of the diagonal entry `i` in `values`.
-    pub fn diag_slot(&self, i: usize) -> usize {
-        // The diagonal is the first row index of column i (rows are sorted, lower triangle).
-        self.symbolic_a.col_ptr()[i]
-    }
-
-    /// Numeric factorisation of the current `values`; returns the inertia.
-    pub fn factorize(&mut self) -> Inertia {
-        let a = SparseColMatRef::new(self.symbolic_a.as_ref(), &self.values);
-        let _ = self.symbolic.factorize_numeric_intranode_lblt(
-            &mut self.l_values,
-            &mut self.subdiag,
-            &mut self.perm_fwd,
-            &mut self.perm_inv,
+    fn factorize(&mut self, values: &[f64]) -> Inertia {
+        let st = self.state.as_mut().expect("analyse before factorize");
+        let a = SparseColMatRef::new(st.symbolic_a.as_ref(), values);
+        let _ = st.symbolic.factorize_numeric_intranode_lblt(
+            &mut st.l_values,
+            &mut st.subdiag,
+            &mut st.perm_fwd,
+            &mut st.perm_inv,
             a,
             Side::Lower,
             Par::Seq,
-            MemStack::new(&mut self.factor_mem),
+            MemStack::new(&mut st.factor_mem),
             Spec::<LbltParams, f64>::default(),
         );
-        self.factorised = true;
-        self.inertia()
+        st.inertia()
     }
 
+    fn solve_in_place(&mut self, rhs: &mut [f64]) {
+        let st = self.state.as_mut().expect("analyse before solve");
+        let perm = PermRef::new_checked(&st.perm_fwd, &st.perm_inv, st.dim);
+        let f = IntranodeLbltRef::new(&st.symbolic, &st.l_values, &st.subdiag, perm);
+        let rhs_mat = MatMut::from_column_major_slice_mut(rhs, st.dim, 1);
+        f.solve_in_place_with_conj(
+            Conj::No,
+            rhs_mat,
+            Par::Seq,
+            MemStack::new(&mut st.solve_mem),
+        );
+    }
+
+    fn factor_nnz(&self) -> usize {
+        self.state.as_ref().map_or(0, |s| s.l_values.len())
+    }
+}
+
+impl FaerState {
     /// Inertia from the block-diagonal factor: 1x1 pivots by sign, 2x2 pivots (nonzero
     /// sub-diagonal) by the sign of the determinant (Sylvester's law of inertia).
     fn inertia(&self) -> Inertia {
@@ -212,28 +254,107 @@ impl SymmetricKkt {
         }
         inertia
     }
+}
+
+/// A symmetric sparse matrix stored as its lower triangle, with a factorisation.
+pub(crate) struct SymmetricKkt {
+    pattern: LowerPattern,
+    /// Values of the lower triangle, in the pattern's order.
+    pub values: Vec<f64>,
+    factor: Box<dyn SymmetricFactorization>,
+    factorised: bool,
+}
+
+impl SymmetricKkt {
+    /// Builds the pattern from `(row, col)` entries (either triangle, duplicates allowed; they are
+    /// summed) and analyses it with `factor`. Returns the matrix and, for every input entry, its
+    /// slot in `values`. The diagonal is always included.
+    pub fn new(
+        dim: usize,
+        entries: &[(usize, usize)],
+        mut factor: Box<dyn SymmetricFactorization>,
+    ) -> Result<(Self, Vec<usize>), String> {
+        let mut cols: Vec<Vec<usize>> = vec![Vec::new(); dim];
+        for (i, col) in cols.iter_mut().enumerate() {
+            col.push(i);
+        }
+        for &(r, c) in entries {
+            let (r, c) = if r >= c { (r, c) } else { (c, r) };
+            cols[c].push(r);
+        }
+        let mut col_ptr = Vec::with_capacity(dim + 1);
+        let mut row_idx = Vec::new();
+        col_ptr.push(0);
+        for col in cols.iter_mut() {
+            col.sort_unstable();
+            col.dedup();
+            row_idx.extend_from_slice(col);
+            col_ptr.push(row_idx.len());
+        }
+        let slots = entries
+            .iter()
+            .map(|&(r, c)| {
+                let (r, c) = if r >= c { (r, c) } else { (c, r) };
+                let s = &row_idx[col_ptr[c]..col_ptr[c + 1]];
+                col_ptr[c] + s.binary_search(&r).expect("entry present")
+            })
+            .collect();
+        let nnz = row_idx.len();
+        let pattern = LowerPattern {
+            dim,
+            col_ptr,
+            row_idx,
+        };
+        factor.analyse(&pattern)?;
+        Ok((
+            Self {
+                pattern,
+                values: vec![0.0; nnz],
+                factor,
+                factorised: false,
+            },
+            slots,
+        ))
+    }
+
+    /// Dimension of the matrix.
+    pub fn dim(&self) -> usize {
+        self.pattern.dim
+    }
+
+    /// Number of stored nonzeros of the lower triangle.
+    pub fn nnz(&self) -> usize {
+        self.values.len()
+    }
+
+    /// Number of stored nonzeros of the factor.
+    pub fn nnz_factor(&self) -> usize {
+        self.factor.factor_nnz()
+    }
+
+    /// Slot of the diagonal entry `i` in `values`.
+    pub fn diag_slot(&self, i: usize) -> usize {
+        // The diagonal is the first row index of column i (rows are sorted, lower triangle).
+        self.pattern.col_ptr[i]
+    }
+
+    /// Numeric factorisation of the current `values`; returns the inertia.
+    pub fn factorize(&mut self) -> Inertia {
+        self.factorised = true;
+        self.factor.factorize(&self.values)
+    }
 
     /// Solves `A x = rhs` in place with the current factorisation.
     pub fn solve_in_place(&mut self, rhs: &mut [f64]) {
         debug_assert!(self.factorised);
-        let perm = PermRef::new_checked(&self.perm_fwd, &self.perm_inv, self.dim);
-        let f = IntranodeLbltRef::new(&self.symbolic, &self.l_values, &self.subdiag, perm);
-        let n = self.dim;
-        let rhs_mat = MatMut::from_column_major_slice_mut(rhs, n, 1);
-        f.solve_in_place_with_conj(
-            Conj::No,
-            rhs_mat,
-            Par::Seq,
-            MemStack::new(&mut self.solve_mem),
-        );
+        self.factor.solve_in_place(rhs);
     }
 
     /// `y = A x` using the stored lower triangle.
     pub fn multiply(&self, x: &[f64], y: &mut [f64]) {
         y.iter_mut().for_each(|v| *v = 0.0);
-        let cp = self.symbolic_a.col_ptr();
-        let ri = self.symbolic_a.row_idx();
-        for c in 0..self.dim {
+        let (cp, ri) = (&self.pattern.col_ptr, &self.pattern.row_idx);
+        for c in 0..self.pattern.dim {
             for p in cp[c]..cp[c + 1] {
                 let r = ri[p];
                 let v = self.values[p];
@@ -254,7 +375,7 @@ mod tests {
     fn saddle_point_inertia_and_solve() {
         // [2 0 1; 0 -3 1; 1 1 0]: inertia computed independently by hand below.
         let entries = [(0, 0), (1, 1), (2, 0), (2, 1), (2, 2)];
-        let (mut k, slots) = SymmetricKkt::new(3, &entries).unwrap();
+        let (mut k, slots) = SymmetricKkt::new(3, &entries, Factorization::faer().make()).unwrap();
         let vals = [2.0, -3.0, 1.0, 1.0, 0.0];
         for (s, v) in slots.iter().zip(vals) {
             k.values[*s] += v;

@@ -83,6 +83,6 @@ pub use dynamics::*;
 pub use error::CollocationError;
 pub use integrate::{integrate, BdfOrder, Integration, IntegratorSettings, StopReason};
 pub use ipm::{HessianMode, InteriorPoint, IpmSettings};
-pub use kkt::Inertia;
+pub use kkt::{Factorization, FaerLblt, Inertia, LowerPattern, SymmetricFactorization};
 pub use nlp::*;
 pub use ocp::*;

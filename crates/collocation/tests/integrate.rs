@@ -144,7 +144,10 @@ fn bad_input_is_a_named_error() {
         &mut |_, _| None,
     )
     .unwrap_err();
-    assert!(e.to_string().contains("step"), "{e}");
+    assert!(
+        matches!(&e, CollocationError::InvalidSetting { field, value, .. } if field == "step" && *value == -1.0),
+        "{e}"
+    );
     let e = integrate(
         &Decay(-1.0),
         &[f64::NAN],
@@ -156,7 +159,10 @@ fn bad_input_is_a_named_error() {
         &mut |_, _| None,
     )
     .unwrap_err();
-    assert!(e.to_string().contains("x0"), "{e}");
+    assert!(
+        matches!(&e, CollocationError::InvalidSetting { field, value, .. } if field == "x0" && value.is_nan()),
+        "{e}"
+    );
     let e = integrate(
         &Decay(-1.0),
         &[1.0, 2.0],
@@ -168,7 +174,10 @@ fn bad_input_is_a_named_error() {
         &mut |_, _| None,
     )
     .unwrap_err();
-    assert!(e.to_string().contains("x0"), "{e}");
+    assert!(
+        matches!(&e, CollocationError::DimensionMismatch { field, expected: 1, got: 2 } if field == "x0"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -108,6 +108,11 @@ fn hs071_bfgs() {
         "f = {}",
         sol.objective
     );
+    // The published optimum (Hock & Schittkowski 1981, problem 71).
+    let x_ref = [1.0, 4.7429994, 3.8211503, 1.3794082];
+    for i in 0..4 {
+        assert!((sol.x[i] - x_ref[i]).abs() < 1e-4, "x = {:?}", sol.x);
+    }
 }
 
 /// Rosenbrock on the unit disk: min (1-x)^2 + 100 (y-x^2)^2 s.t. x^2 + y^2 <= 1.
@@ -347,5 +352,19 @@ fn bad_input_is_an_error_naming_the_field() {
         ..Default::default()
     })
     .unwrap_err();
-    assert!(e.to_string().contains("tol"));
+    assert!(
+        matches!(&e, CollocationError::InvalidSetting { field, value, .. } if field == "tol" && *value == -1.0),
+        "{e}"
+    );
+    let e = InteriorPoint::new(IpmSettings {
+        hessian: HessianMode::ExactConvexifiedFallback {
+            above_delta_w: f64::NAN,
+        },
+        ..Default::default()
+    })
+    .unwrap_err();
+    assert!(
+        matches!(&e, CollocationError::InvalidSetting { field, .. } if field == "hessian.above_delta_w"),
+        "{e}"
+    );
 }

@@ -226,7 +226,27 @@ fn pendulum_swing_up_from_zero_guess() {
         let sol = ocp.solve(&ipm(mode), &mut NoObserver).unwrap();
         assert!(sol.status.is_success(), "{mode:?}: {:?}", sol.status);
         assert!(sol.nlp.primal_infeasibility < 1e-6);
-        assert!((sol.states[n][0] - pi).abs() < 1e-8);
+        // The returned trajectory obeys backward Euler, recomputed here from the model
+        // equations: x_k - x_{k-1} = h f(x_k, u_k).
+        let h = 5.0 / n as f64;
+        for k in 1..=n {
+            let (x, xp, u) = (&sol.states[k], &sol.states[k - 1], sol.controls[k][0]);
+            let d0 = x[0] - xp[0] - h * x[1];
+            let d1 = x[1] - xp[1] - h * (-9.81 * x[0].sin() + u);
+            assert!(d0.abs() < 1e-6 && d1.abs() < 1e-6, "node {k}: {d0} {d1}");
+        }
+        // Energy balance of the discrete motion: the work of u supplies the gain in energy
+        // E = w^2 / 2 - g cos(theta), from -g at rest hanging to +g at rest upright, plus
+        // the numerical dissipation of backward Euler (sum of (w_k - w_{k-1})^2 / 2 and a
+        // second-order term of either sign; measured 29.6 against 19.6 at h = 0.083 s).
+        let work: f64 = (1..=n)
+            .map(|k| h * sol.controls[k][0] * sol.states[k][1])
+            .sum();
+        let gain = 2.0 * 9.81;
+        assert!(
+            work > 0.95 * gain && work < 2.0 * gain,
+            "work {work} vs energy gain {gain}"
+        );
         // |u| <= 5 < g: the swing-up needs pumping, so the torque must change sign.
         assert!(
             sol.controls.iter().any(|u| u[0] > 0.5) && sol.controls.iter().any(|u| u[0] < -0.5)

@@ -46,6 +46,39 @@ fn chunks(v: &[usize], chunk: usize) -> Vec<Vec<usize>> {
     v.chunks(chunk).map(|c| c.to_vec()).collect()
 }
 
+/// The `(q, q)`, `(v, q)` and `(v, v)` blocks (pairs 0-2 of [`compact_pairs`]) of the Hessian of
+/// `lag` at `z = [q | v | v']` over the coordinates `cs` (chunks of at most `N`), by `N x N`
+/// hyper-dual passes; within a diagonal block, only the lower triangle goes to
+/// `add(pair, a, b, value)`.
+fn position_velocity_passes<const N: usize>(
+    z: &[f64],
+    n: usize,
+    cs: &[Vec<usize>],
+    lag: impl Fn(&[HyperDualSVec64<N, N>]) -> HyperDualSVec64<N, N> + Copy,
+    add: &mut dyn FnMut(usize, usize, usize, f64),
+) {
+    for (pair, (a, b)) in compact_pairs(n).into_iter().enumerate().take(3) {
+        for (ca, qa) in cs.iter().enumerate() {
+            for (cb, qb) in cs.iter().enumerate() {
+                if a == b && cb > ca {
+                    continue;
+                }
+                let ia: Vec<usize> = qa.iter().map(|&j| a + j).collect();
+                let ib: Vec<usize> = qb.iter().map(|&j| b + j).collect();
+                let h = hd_pass::<N, N>(z, &ia, &ib, lag);
+                for (i, &ja) in qa.iter().enumerate() {
+                    for (j, &jb) in qb.iter().enumerate() {
+                        if a == b && ca == cb && j > i {
+                            continue;
+                        }
+                        add(pair, ja, jb, h[i * qb.len() + j]);
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// Second derivatives `d^2 f / dz_a dz_b` (row-major, `a.len() x b.len()`) of `f` at `z` by one
 /// hyper-dual pass, `a.len() <= A`, `b.len() <= B`.
 fn hd_pass<const A: usize, const B: usize>(
@@ -405,26 +438,7 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
         let lag = |w: &[HyperDualSVec64<7, 7>]| {
             self.skeleton_lagrangian(&w[..n], &w[n..2 * n], &w[2 * n..], mu)
         };
-        for (pair, (a, b)) in compact_pairs(n).into_iter().enumerate().take(3) {
-            for (ca, qa) in ang.iter().enumerate() {
-                for (cb, qb) in ang.iter().enumerate() {
-                    if a == b && cb > ca {
-                        continue;
-                    }
-                    let ia: Vec<usize> = qa.iter().map(|&j| a + j).collect();
-                    let ib: Vec<usize> = qb.iter().map(|&j| b + j).collect();
-                    let h = hd_pass::<7, 7>(z, &ia, &ib, lag);
-                    for (i, &ja) in qa.iter().enumerate() {
-                        for (j, &jb) in qb.iter().enumerate() {
-                            if a == b && ca == cb && j > i {
-                                continue;
-                            }
-                            add(pair, ja, jb, h[i * qb.len() + j]);
-                        }
-                    }
-                }
-            }
-        }
+        position_velocity_passes::<7>(z, n, &ang, lag, add);
         let lag97 = |w: &[HyperDualSVec64<9, 7>]| {
             self.skeleton_lagrangian(&w[..n], &w[n..2 * n], &w[2 * n..], mu)
         };
@@ -457,26 +471,7 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
             let lag = |w: &[HyperDualSVec64<6, 6>]| {
                 self.contact_lagrangian(*body, &w[..n], &w[n..2 * n], mu)
             };
-            for (pair, (a, b)) in compact_pairs(n).into_iter().enumerate().take(3) {
-                for (ca, qa) in cs.iter().enumerate() {
-                    for (cb, qb) in cs.iter().enumerate() {
-                        if a == b && cb > ca {
-                            continue;
-                        }
-                        let ia: Vec<usize> = qa.iter().map(|&j| a + j).collect();
-                        let ib: Vec<usize> = qb.iter().map(|&j| b + j).collect();
-                        let h = hd_pass::<6, 6>(z, &ia, &ib, lag);
-                        for (i, &ja) in qa.iter().enumerate() {
-                            for (j, &jb) in qb.iter().enumerate() {
-                                if a == b && ca == cb && j > i {
-                                    continue;
-                                }
-                                add(pair, ja, jb, h[i * qb.len() + j]);
-                            }
-                        }
-                    }
-                }
-            }
+            position_velocity_passes::<6>(z, n, &cs, lag, add);
         }
     }
 

@@ -30,7 +30,7 @@ impl HessianArg {
     fn mode(self) -> collocation::HessianMode {
         match self {
             HessianArg::Exact => collocation::HessianMode::Exact,
-            HessianArg::Fallback => collocation::HessianMode::ExactConvexifiedFallback,
+            HessianArg::Fallback => collocation::HessianMode::FALLBACK,
             HessianArg::Convexified => collocation::HessianMode::Convexified,
             HessianArg::Bfgs => collocation::HessianMode::PartitionedBfgs,
         }

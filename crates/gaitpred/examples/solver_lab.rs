@@ -46,12 +46,13 @@ fn main() {
         } else {
             env("HESS_C", env("HESS", 0))
         } {
-            1 => collocation::HessianMode::ExactConvexifiedFallback,
+            1 => collocation::HessianMode::ExactConvexifiedFallback {
+                above_delta_w: env("DWCVX", 1.0),
+            },
             2 => collocation::HessianMode::Convexified,
             _ => collocation::HessianMode::Exact,
         },
         bound_push: env("PUSH", 1e-2),
-        convexify_above_delta_w: env("DWCVX", 1.0),
         kkt_dual_regularization: env("FLOOR", 1e-9),
         inertia_free_tol: env("IFREE", 0.0),
         shift_from_last: env("SFL", 0) == 1,

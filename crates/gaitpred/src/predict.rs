@@ -100,7 +100,7 @@ impl Default for PredictOptions {
             time_limit_s: f64::INFINITY,
             max_iterations: 3000,
             duration_bounds_s: (0.4, 4.0),
-            hessian: HessianMode::ExactConvexifiedFallback,
+            hessian: HessianMode::FALLBACK,
             objective_scale: 1000.0,
             anchor_phase: false,
             coarse_nodes: 24,

@@ -347,15 +347,16 @@ proptest! {
     }
 }
 
-fn rk4_energy_drift(m: &SevenSegment, q0: Vec<f64>, qd0: Vec<f64>, t_end: f64, dt: f64) -> f64 {
+fn rk4_energy_drift<S: Skeleton>(m: &S, q0: Vec<f64>, qd0: Vec<f64>, t_end: f64, dt: f64) -> f64 {
+    let n = m.n_dof();
     let rhs = |x: &[f64]| -> Vec<f64> {
-        let a = m.forward_dynamics(&x[..9], &x[9..], &[0.0; 9]).unwrap();
-        x[9..].iter().copied().chain(a).collect()
+        let a = m.forward_dynamics(&x[..n], &x[n..], &vec![0.0; n]).unwrap();
+        x[n..].iter().copied().chain(a).collect()
     };
-    let energy = |x: &[f64]| m.kinetic_energy(&x[..9], &x[9..]) + m.potential_energy(&x[..9]);
+    let energy = |x: &[f64]| m.kinetic_energy(&x[..n], &x[n..]) + m.potential_energy(&x[..n]);
     let mut x: Vec<f64> = q0.into_iter().chain(qd0).collect();
     let e0 = energy(&x);
-    let scale = e0.abs().max(m.kinetic_energy(&x[..9], &x[9..]));
+    let scale = e0.abs().max(m.kinetic_energy(&x[..n], &x[n..]));
     let mut worst = 0.0f64;
     let steps = (t_end / dt).round() as usize;
     for _ in 0..steps {
@@ -363,7 +364,7 @@ fn rk4_energy_drift(m: &SevenSegment, q0: Vec<f64>, qd0: Vec<f64>, t_end: f64, d
         let k2 = rhs(&add(&x, &k1, dt / 2.0));
         let k3 = rhs(&add(&x, &k2, dt / 2.0));
         let k4 = rhs(&add(&x, &k3, dt));
-        for i in 0..18 {
+        for i in 0..2 * n {
             x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
         worst = worst.max((energy(&x) - e0).abs() / scale);
@@ -381,6 +382,10 @@ fn passive_skeleton_conserves_energy() {
     assert!(drift < 1e-8, "relative energy drift {drift}");
     let moon = m.clone().with_gravity(MOON_GRAVITY).unwrap();
     assert!(rk4_energy_drift(&moon, q0.clone(), qd0.clone(), 1.0, 1e-4) < 1e-8);
+    // the second skeleton: the same motion in permuted coordinates
+    let p = permuted(m.clone());
+    let drift = rk4_energy_drift(&p, p.from_inner(&q0), p.from_inner(&qd0), 1.0, 1e-4);
+    assert!(drift < 1e-8, "permuted: relative energy drift {drift}");
     // a real check that the test can fail: with joint damping, energy is not conserved
     let damped = SevenSegment::paper_default();
     assert!(rk4_energy_drift(&damped, q0, qd0, 1.0, 1e-4) > 1e-3);

@@ -3,6 +3,7 @@
 use std::time::Instant;
 
 use crate::error::CollocationError;
+use crate::kkt::Factorization;
 use crate::nlp::{IterationRecord, Nlp, NlpSolution, Observer, SolveStatus};
 
 use super::filter::{Acceptance, Filter, Reference};
@@ -110,6 +111,7 @@ impl<'a> Ipm<'a> {
     pub fn new(
         nlp: &'a dyn Nlp,
         st: &'a IpmSettings,
+        factorization: &Factorization,
         t0: Instant,
     ) -> Result<Self, CollocationError> {
         let sc = Scaled::new(nlp, st)?;
@@ -119,6 +121,7 @@ impl<'a> Ipm<'a> {
             &hess,
             st.kkt_dual_regularization,
             st.max_refinement_steps,
+            factorization.make(),
         )?;
         Ok(Self {
             st,
@@ -504,7 +507,7 @@ impl<'a> Ipm<'a> {
     /// * Wrong inertia gets `delta_w I` on the primal block, from a third of the last shift,
     ///   growing by 8 (100 the first time) until the inertia is right.
     /// * With [`HessianMode::ExactConvexifiedFallback`] and `allow_convexify`, a shift above
-    ///   `IpmSettings::convexify_above_delta_w` is not tried: the Hessian is replaced by its
+    ///   its `above_delta_w` is not tried: the Hessian is replaced by its
     ///   convexified variant and the search starts again from no shift.
     pub(super) fn factor_and_solve(
         &mut self,
@@ -522,9 +525,12 @@ impl<'a> Ipm<'a> {
             0.0
         };
         let mut needed_delta_c = false;
-        let may_convexify = allow_convexify
-            && self.st.hessian == HessianMode::ExactConvexifiedFallback
-            && !self.hess.convexified;
+        let convexify_above = match self.st.hessian {
+            HessianMode::ExactConvexifiedFallback { above_delta_w } => above_delta_w,
+            _ => f64::INFINITY,
+        };
+        let may_convexify =
+            allow_convexify && convexify_above.is_finite() && !self.hess.convexified;
         loop {
             let convexified = self.hess.convexified;
             // After a shifted step, start from a third of that shift (the unshifted matrix
@@ -582,10 +588,7 @@ impl<'a> Ipm<'a> {
                 } else {
                     delta_w * KAPPA_W_PLUS
                 };
-                if may_convexify
-                    && !self.hess.convexified
-                    && delta_w > self.st.convexify_above_delta_w
-                {
+                if may_convexify && !self.hess.convexified && delta_w > convexify_above {
                     break;
                 }
                 if delta_w > DELTA_W_MAX {
@@ -799,46 +802,13 @@ impl<'a> Ipm<'a> {
         if !self.sc.eval_derivatives(&mut trial) {
             return Err("derivatives not finite".into());
         }
-        let nw = self.sc.nw;
-        let (wl, wu) = (&self.sc.wl, &self.sc.wu);
-        let mut dzl = vec![0.0; nw];
-        let mut dzu = vec![0.0; nw];
-        let mut a_z = 1.0f64;
-        for i in 0..nw {
-            if wl[i].is_finite() {
-                let s = it.p.w[i] - wl[i];
-                dzl[i] = mu / s - it.zl[i] - it.zl[i] / s * step.dw[i];
-                if dzl[i] < 0.0 {
-                    a_z = a_z.min(-tau * it.zl[i] / dzl[i]);
-                }
-            }
-            if wu[i].is_finite() {
-                let s = wu[i] - it.p.w[i];
-                dzu[i] = mu / s - it.zu[i] + it.zu[i] / s * step.dw[i];
-                if dzu[i] < 0.0 {
-                    a_z = a_z.min(-tau * it.zu[i] / dzu[i]);
-                }
-            }
-        }
+        let bounds = BoundSteps::new(&self.sc, &it.p.w, &it.zl, &it.zu, &step.dw, mu, tau);
         for (l, d) in it.lam.iter_mut().zip(&step.dl) {
             *l += alpha * d;
         }
-        for i in 0..nw {
-            if wl[i].is_finite() {
-                let s = trial.w[i] - wl[i];
-                it.zl[i] = (it.zl[i] + a_z * dzl[i])
-                    .min(KAPPA_SIGMA * mu / s)
-                    .max(mu / (KAPPA_SIGMA * s));
-            }
-            if wu[i].is_finite() {
-                let s = wu[i] - trial.w[i];
-                it.zu[i] = (it.zu[i] + a_z * dzu[i])
-                    .min(KAPPA_SIGMA * mu / s)
-                    .max(mu / (KAPPA_SIGMA * s));
-            }
-        }
+        bounds.apply(&self.sc, &trial.w, &mut it.zl, &mut it.zu, bounds.alpha, mu);
         it.p = trial;
-        Ok(a_z)
+        Ok(bounds.alpha)
     }
 
     /// Builds the solution from the best iterate, in the user's variables and multipliers.
@@ -930,4 +900,76 @@ pub(super) fn print_record(r: &IterationRecord) {
         r.factorizations,
         if r.convexified { " c" } else { "" }
     );
+}
+
+/// The steps of the bound multipliers (WB Eq. 11c-d, primal-dual form) at `w` for the primal
+/// step `dw`, with their own fraction-to-the-boundary step size `alpha` (Eq. 15b).
+pub(super) struct BoundSteps {
+    pub dzl: Vec<f64>,
+    pub dzu: Vec<f64>,
+    pub alpha: f64,
+}
+
+impl BoundSteps {
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        sc: &Scaled,
+        w: &[f64],
+        zl: &[f64],
+        zu: &[f64],
+        dw: &[f64],
+        mu: f64,
+        tau: f64,
+    ) -> Self {
+        let nw = sc.nw;
+        let (wl, wu) = (&sc.wl, &sc.wu);
+        let mut dzl = vec![0.0; nw];
+        let mut dzu = vec![0.0; nw];
+        let mut alpha = 1.0f64;
+        for i in 0..nw {
+            if wl[i].is_finite() {
+                let s = w[i] - wl[i];
+                dzl[i] = mu / s - zl[i] - zl[i] / s * dw[i];
+                if dzl[i] < 0.0 {
+                    alpha = alpha.min(-tau * zl[i] / dzl[i]);
+                }
+            }
+            if wu[i].is_finite() {
+                let s = wu[i] - w[i];
+                dzu[i] = mu / s - zu[i] + zu[i] / s * dw[i];
+                if dzu[i] < 0.0 {
+                    alpha = alpha.min(-tau * zu[i] / dzu[i]);
+                }
+            }
+        }
+        Self { dzl, dzu, alpha }
+    }
+
+    /// Takes the step `alpha_z` and keeps each multiplier within a factor `KAPPA_SIGMA` of
+    /// `mu / s` at the new point `w_new` (the safeguard of WB Eq. 16).
+    pub fn apply(
+        &self,
+        sc: &Scaled,
+        w_new: &[f64],
+        zl: &mut [f64],
+        zu: &mut [f64],
+        alpha_z: f64,
+        mu: f64,
+    ) {
+        let (wl, wu) = (&sc.wl, &sc.wu);
+        for i in 0..sc.nw {
+            if wl[i].is_finite() {
+                zl[i] = safeguard(zl[i] + alpha_z * self.dzl[i], w_new[i] - wl[i], mu);
+            }
+            if wu[i].is_finite() {
+                zu[i] = safeguard(zu[i] + alpha_z * self.dzu[i], wu[i] - w_new[i], mu);
+            }
+        }
+    }
+}
+
+/// A bound multiplier `z` kept within `[mu / (KAPPA_SIGMA s), KAPPA_SIGMA mu / s]` for slack `s`
+/// (WB Eq. 16).
+pub(super) fn safeguard(z: f64, s: f64, mu: f64) -> f64 {
+    z.min(KAPPA_SIGMA * mu / s).max(mu / (KAPPA_SIGMA * s))
 }

@@ -12,7 +12,7 @@
 use std::time::Instant;
 
 use crate::error::CollocationError;
-use crate::kkt::{Inertia, SymmetricKkt};
+use crate::kkt::{Inertia, SymmetricFactorization, SymmetricKkt};
 use crate::nlp::SolveTimings;
 
 use super::hessian::Hessian;
@@ -54,6 +54,7 @@ impl LinearSystem {
         hess: &Hessian,
         floor: f64,
         max_refinement: usize,
+        factor: Box<dyn SymmetricFactorization>,
     ) -> Result<Self, CollocationError> {
         let (nw, m) = (sc.nw, sc.m);
         let hess_entries = hess.entries();
@@ -62,7 +63,7 @@ impl LinearSystem {
         for t in 0..sc.jac_rows.len() {
             entries.push((nw + sc.jac_rows[t], sc.jac_cols[t]));
         }
-        let (kkt, slots) = SymmetricKkt::new(nw + m, &entries).map_err(|reason| {
+        let (kkt, slots) = SymmetricKkt::new(nw + m, &entries, factor).map_err(|reason| {
             CollocationError::InvalidStructure {
                 field: "kkt".into(),
                 reason,

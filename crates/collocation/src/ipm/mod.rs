@@ -22,25 +22,36 @@ mod restoration;
 use std::time::Instant;
 
 use crate::error::CollocationError;
+use crate::kkt::Factorization;
 use crate::nlp::{Nlp, NlpSolution, NlpSolver, Observer};
 
 /// Which second derivatives the interior-point method uses.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum HessianMode {
     /// The exact Lagrangian Hessian ([`Nlp::hessian_values`]); where it gives the KKT matrix the
     /// wrong inertia, a multiple of the identity is added (WB Algorithm IC). The default.
     /// Falls back to [`HessianMode::PartitionedBfgs`] when the problem provides no Hessian.
     Exact,
-    /// As [`HessianMode::Exact`], but where the shift needed exceeds
-    /// [`IpmSettings::convexify_above_delta_w`], the convexified Hessian
+    /// As [`HessianMode::Exact`], but where the shift `delta_w` needed exceeds `above_delta_w`
+    /// (in the scaled problem, whose gradients are at most
+    /// [`IpmSettings::scaling_max_gradient`]), the convexified Hessian
     /// ([`Nlp::convexified_hessian_values`]) replaces the exact one for that iteration.
-    ExactConvexifiedFallback,
+    /// [`HessianMode::FALLBACK`] has IPOPT-like scale `above_delta_w = 1`.
+    ExactConvexifiedFallback {
+        /// The largest shift tried on the exact Hessian.
+        above_delta_w: f64,
+    },
     /// The convexified Hessian in every iteration (positive semidefinite block by block: no
     /// inertia correction needed when the constraints have full rank, but only linear
     /// convergence where the true curvature is negative).
     Convexified,
     /// Element-wise damped BFGS on the structure given by [`Nlp::elements`].
     PartitionedBfgs,
+}
+
+impl HessianMode {
+    /// [`HessianMode::ExactConvexifiedFallback`] with `above_delta_w = 1`.
+    pub const FALLBACK: HessianMode = HessianMode::ExactConvexifiedFallback { above_delta_w: 1.0 };
 }
 
 /// Settings of [`InteriorPoint`]. Defaults follow IPOPT where it has an equivalent option.
@@ -69,10 +80,6 @@ pub struct IpmSettings {
     pub mu_superlinear_power: f64,
     /// Second derivatives. Default [`HessianMode::Exact`].
     pub hessian: HessianMode,
-    /// With [`HessianMode::ExactConvexifiedFallback`]: the largest shift `delta_w` tried on the
-    /// exact Hessian before the convexified one replaces it (in the scaled problem, whose
-    /// gradients are at most `scaling_max_gradient`). Default `1`.
-    pub convexify_above_delta_w: f64,
     /// If positive, the inertia of the KKT matrix is not required: a direction is accepted when
     /// its primal part `d` has `d^T (W + Sigma + delta_w I) d >= inertia_free_tol d^T d`
     /// (the inertia-free test of Chiang & Zavala 2014, IPOPT's `neg_curv_test_tol`); otherwise
@@ -124,7 +131,6 @@ impl Default for IpmSettings {
             mu_linear_decrease: 0.2,
             mu_superlinear_power: 1.5,
             hessian: HessianMode::Exact,
-            convexify_above_delta_w: 1.0,
             inertia_free_tol: 0.0,
             shift_from_last: false,
             gradient_scaling: true,
@@ -163,7 +169,6 @@ impl IpmSettings {
             ("bound_push", self.bound_push),
             ("bound_frac", self.bound_frac),
             ("restoration_penalty", self.restoration_penalty),
-            ("convexify_above_delta_w", self.convexify_above_delta_w),
         ] {
             if !(v > 0.0 && v.is_finite()) {
                 return Err(bad(field, v, "must be positive and finite"));
@@ -198,6 +203,15 @@ impl IpmSettings {
                 return Err(bad(field, v, "must be non-negative and finite"));
             }
         }
+        if let HessianMode::ExactConvexifiedFallback { above_delta_w } = self.hessian {
+            if !(above_delta_w > 0.0 && above_delta_w.is_finite()) {
+                return Err(bad(
+                    "hessian.above_delta_w",
+                    above_delta_w,
+                    "must be positive and finite",
+                ));
+            }
+        }
         if self.bound_frac > 0.5 {
             return Err(bad("bound_frac", self.bound_frac, "must be at most 0.5"));
         }
@@ -210,13 +224,25 @@ impl IpmSettings {
 pub struct InteriorPoint {
     /// Settings.
     pub settings: IpmSettings,
+    /// The sparse symmetric indefinite factorisation of the KKT systems (faer's `LBL^T` by
+    /// default).
+    pub factorization: Factorization,
 }
 
 impl InteriorPoint {
-    /// A solver with validated settings.
+    /// A solver with validated settings and the default factorisation.
     pub fn new(settings: IpmSettings) -> Result<Self, CollocationError> {
         settings.validate()?;
-        Ok(Self { settings })
+        Ok(Self {
+            settings,
+            factorization: Factorization::default(),
+        })
+    }
+
+    /// The same solver with another KKT factorisation (see [`crate::SymmetricFactorization`]).
+    pub fn with_factorization(mut self, factorization: Factorization) -> Self {
+        self.factorization = factorization;
+        self
     }
 }
 
@@ -228,7 +254,7 @@ impl NlpSolver for InteriorPoint {
     ) -> Result<NlpSolution, CollocationError> {
         self.settings.validate()?;
         let t0 = Instant::now();
-        let mut ipm = algorithm::Ipm::new(nlp, &self.settings, t0)?;
+        let mut ipm = algorithm::Ipm::new(nlp, &self.settings, &self.factorization, t0)?;
         let mut sol = ipm.run(observer);
         sol.timings.total_s = t0.elapsed().as_secs_f64();
         observer.on_finish(&sol);

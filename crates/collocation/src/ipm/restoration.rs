@@ -16,7 +16,7 @@
 
 use crate::nlp::{IterationRecord, Observer, SolveStatus};
 
-use super::algorithm::{print_record, Ipm, Iterate};
+use super::algorithm::{print_record, safeguard, BoundSteps, Ipm, Iterate};
 use super::filter::{Acceptance, Filter, Reference};
 use super::problem::{inf_norm, Point, Scaled};
 
@@ -26,7 +26,6 @@ const KAPPA_RESTO: f64 = 0.9;
 /// `bound_mult_reset_threshold`).
 const BOUND_MULT_RESET: f64 = 1e3;
 const KAPPA_EPS: f64 = 10.0;
-const KAPPA_SIGMA: f64 = 1e10;
 const S_MAX: f64 = 100.0;
 
 pub(super) enum Outcome {
@@ -267,26 +266,8 @@ impl Ipm<'_> {
                 );
             }
             // Multipliers: constraint ones with the primal step, bound ones with their own.
-            let (wl, wu) = (&self.sc.wl, &self.sc.wu);
-            let mut dzl = vec![0.0; nw];
-            let mut dzu = vec![0.0; nw];
-            let mut a_z = 1.0f64;
-            for i in 0..nw {
-                if wl[i].is_finite() {
-                    let s = cur.p.w[i] - wl[i];
-                    dzl[i] = mu_r / s - cur.zl[i] - cur.zl[i] / s * dw[i];
-                    if dzl[i] < 0.0 {
-                        a_z = a_z.min(-tau * cur.zl[i] / dzl[i]);
-                    }
-                }
-                if wu[i].is_finite() {
-                    let s = wu[i] - cur.p.w[i];
-                    dzu[i] = mu_r / s - cur.zu[i] + cur.zu[i] / s * dw[i];
-                    if dzu[i] < 0.0 {
-                        a_z = a_z.min(-tau * cur.zu[i] / dzu[i]);
-                    }
-                }
-            }
+            let bounds = BoundSteps::new(&self.sc, &cur.p.w, &cur.zl, &cur.zu, dw, mu_r, tau);
+            let mut a_z = bounds.alpha;
             let dzp: Vec<f64> = (0..m)
                 .map(|j| mu_r / el.p[j] - el.zp[j] - sp[j] * dp[j])
                 .collect();
@@ -299,21 +280,12 @@ impl Ipm<'_> {
             for j in 0..m {
                 cur.lam[j] += alpha * dl[j];
             }
-            let safeguard =
-                |z: f64, s: f64| z.min(KAPPA_SIGMA * mu_r / s).max(mu_r / (KAPPA_SIGMA * s));
-            for i in 0..nw {
-                if wl[i].is_finite() {
-                    cur.zl[i] = safeguard(cur.zl[i] + a_z * dzl[i], pt.w[i] - wl[i]);
-                }
-                if wu[i].is_finite() {
-                    cur.zu[i] = safeguard(cur.zu[i] + a_z * dzu[i], wu[i] - pt.w[i]);
-                }
-            }
+            bounds.apply(&self.sc, &pt.w, &mut cur.zl, &mut cur.zu, a_z, mu_r);
             et.zp = (0..m)
-                .map(|j| safeguard(el.zp[j] + a_z * dzp[j], et.p[j]))
+                .map(|j| safeguard(el.zp[j] + a_z * dzp[j], et.p[j], mu_r))
                 .collect();
             et.zn = (0..m)
-                .map(|j| safeguard(el.zn[j] + a_z * dzn[j], et.n[j]))
+                .map(|j| safeguard(el.zn[j] + a_z * dzn[j], et.n[j], mu_r))
                 .collect();
             cur.p = pt;
             el = et;
@@ -359,19 +331,13 @@ impl Ipm<'_> {
             let dw = cur.p.w[i] - start.p.w[i];
             if wl[i].is_finite() {
                 let s = start.p.w[i] - wl[i];
-                zl[i] = (zl[i] + mu / s - zl[i] - zl[i] / s * dw).max(0.0);
-                let s_new = cur.p.w[i] - wl[i];
-                zl[i] = zl[i]
-                    .min(KAPPA_SIGMA * mu / s_new)
-                    .max(mu / (KAPPA_SIGMA * s_new));
+                let z = (zl[i] + mu / s - zl[i] - zl[i] / s * dw).max(0.0);
+                zl[i] = safeguard(z, cur.p.w[i] - wl[i], mu);
             }
             if wu[i].is_finite() {
                 let s = wu[i] - start.p.w[i];
-                zu[i] = (zu[i] + mu / s - zu[i] + zu[i] / s * dw).max(0.0);
-                let s_new = wu[i] - cur.p.w[i];
-                zu[i] = zu[i]
-                    .min(KAPPA_SIGMA * mu / s_new)
-                    .max(mu / (KAPPA_SIGMA * s_new));
+                let z = (zu[i] + mu / s - zu[i] + zu[i] / s * dw).max(0.0);
+                zu[i] = safeguard(z, wu[i] - cur.p.w[i], mu);
             }
         }
         if inf_norm(&zl).max(inf_norm(&zu)) > BOUND_MULT_RESET {

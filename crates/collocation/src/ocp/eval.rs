@@ -329,201 +329,252 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
         second: &mut Option<ElementSecond>,
         values: &mut [f64],
     ) {
-        let (n, m, np) = (self.n, self.m, self.np);
-        let nz = 2 * n + m + np;
-        let nn = self.ocp.n_intervals as f64;
-        let j0 = e.jac_range.0;
         let hit = second.is_some();
         let sec = second.get_or_insert_with(ElementSecond::default);
-        let mut hz = vec![0.0; self.pat.pattern.len()];
-        let ni = e.vars.len();
         let w = self.weights(e, sigma, lambda);
         // Accumulate straight into the element's Hessian entries (lower triangle).
         values.iter_mut().for_each(|v| *v = 0.0);
-        let idx = &e.hess_index;
-        let mut acc = |a: usize, b: usize, c: f64| {
-            let (a, b) = if a >= b { (a, b) } else { (b, a) };
-            values[idx[a * ni + b] as usize] += c;
+        let mut acc = Accumulator {
+            values,
+            index: &e.hess_index,
+            ni: e.vars.len(),
         };
         let xl: Vec<f64> = e.vars.iter().map(|&v| x[v]).collect();
-        if let Some(k) = e.node {
-            if k >= 1 {
-                let b = e.blk;
-                let t = xl[e.t_local];
-                let hstep = t / nn;
-                let mu = &w[0..n];
-                // Model point z by the stencil (as `stencil_point`, in f64).
-                let [sa, sb, sc, sd] = self.stencil;
-                let mut z = vec![0.0; nz];
-                for i in 0..n {
-                    let (xc, xp) = (xl[b[2] + i], xl[b[0] + i]);
-                    z[i] = sa * xc + sb * xp;
-                    z[n + i] = (xc - xp) / hstep;
-                }
-                for i in 0..m {
-                    let up = if b[1] != usize::MAX {
-                        xl[b[1] + i]
-                    } else {
-                        0.0
-                    };
-                    z[2 * n + i] = sc * xl[b[3] + i] + sd * up;
-                }
-                z[2 * n + m..].copy_from_slice(&xl[b[4]..b[4] + np]);
-                if hit {
-                    hz.copy_from_slice(&sec.hz);
-                } else {
-                    self.model_hessian(&z, mu, &mut hz);
-                    sec.hz = hz.clone();
-                }
-                // Chain rule: columns of J = dz/dw.
-                let smap = StencilMap {
-                    stencil: self.stencil,
-                    blk: b,
-                    t_local: e.t_local,
-                    n,
-                    m,
-                };
-                let jc = |a: usize| {
-                    let dxdot_dt = if a >= n && a < 2 * n { -z[a] / t } else { 0.0 };
-                    smap.columns(a, 1.0 / hstep, dxdot_dt)
-                };
-                // `J^T H_z J` for one entry of `H_z` (lower triangle, `ra >= rb`): an
-                // off-diagonal entry stands for itself and its mirror.
-                let mut add = |ra: usize, rb: usize, val: f64| {
-                    if val == 0.0 {
-                        return;
-                    }
-                    let (ja, ca) = jc(ra);
-                    let (jb, cb) = jc(rb);
-                    for &(al, fa) in &ja[..ca] {
-                        for &(be, fb) in &jb[..cb] {
-                            let c = val * fa * fb;
-                            if ra != rb {
-                                acc(al, be, if al == be { 2.0 * c } else { c });
-                            } else if al >= be {
-                                acc(al, be, c);
-                            }
-                        }
-                    }
-                };
-                if let Some(how) = cvx {
-                    let mut mats: Vec<nalgebra::DMatrix<f64>> = self
-                        .pat
-                        .blocks
-                        .iter()
-                        .map(|s| nalgebra::DMatrix::zeros(s.len(), s.len()))
-                        .collect();
-                    for (q, &(bq, i, j)) in self.pat.entry_block.iter().enumerate() {
-                        mats[bq][(i, j)] += hz[q];
-                        if i != j {
-                            mats[bq][(j, i)] += hz[q];
-                        }
-                    }
-                    for (set, mat) in self.pat.blocks.iter().zip(mats) {
-                        let mp = convexify_block(mat, how);
-                        for (i, &a) in set.iter().enumerate() {
-                            for (j, &b) in set.iter().enumerate().take(i + 1) {
-                                add(a.max(b), a.min(b), mp[(i, j)]);
-                            }
-                        }
-                    }
-                } else {
-                    for (q, &(ra, rb)) in self.pat.pattern.iter().enumerate() {
-                        add(ra, rb, hz[q]);
-                    }
-                }
-                // Curvature of xdot(w): needs g_v = d mu^T f / d xdot, recovered from the
-                // defect Jacobian: J_x = a f_x + f_v / h, J_xp = b f_x - f_v / h.
-                let mut jx = vec![0.0; n];
-                let mut jxp = vec![0.0; n];
-                for &(r, i, prev, nzi) in &e.defect_state_jac {
-                    if prev {
-                        jxp[i] += mu[r] * jac[nzi - j0];
-                    } else {
-                        jx[i] += mu[r] * jac[nzi - j0];
-                    }
-                }
-                let mut tt = 0.0;
-                for i in 0..n {
-                    let gv = hstep * (sb * jx[i] - sa * jxp[i]) / (sa + sb);
-                    tt += 2.0 * gv * z[n + i] / (t * t);
-                    if cvx.is_some() {
-                        continue;
-                    }
-                    let cx = -gv / (hstep * t);
-                    let (ic, ip) = (b[2] + i, b[0] + i);
-                    acc(e.t_local, ic, cx);
-                    acc(e.t_local, ip, -cx);
-                }
-                if cvx.is_some() {
-                    tt = tt.max(0.0);
-                }
-                acc(e.t_local, e.t_local, tt);
-            }
+        if matches!(e.node, Some(k) if k >= 1) {
+            self.defect_hessian(e, &xl, &w, jac, cvx, hit, sec, &mut acc);
         }
-        // Node part (path, running cost) or endpoint element: hyper-dual passes.
         if !e.node_active.is_empty() {
-            let mut wn = w.clone();
-            if matches!(e.node, Some(k) if k >= 1) {
-                wn[0..n].iter_mut().for_each(|v| *v = 0.0);
+            self.node_hessian(e, &xl, &w, cvx, hit, sec, &mut acc);
+        }
+    }
+
+    /// The defect part of a node element: the model's Hessian at the stencil point `z`,
+    /// chained through `z(w)` (`J^T H_z J`), plus the curvature of `xdot = (x - x_prev) / h`
+    /// in the cycle duration.
+    #[allow(clippy::too_many_arguments)]
+    fn defect_hessian(
+        &self,
+        e: &Element,
+        xl: &[f64],
+        w: &[f64],
+        jac: &[f64],
+        cvx: Option<Convexification>,
+        hit: bool,
+        sec: &mut ElementSecond,
+        acc: &mut Accumulator,
+    ) {
+        let (n, m) = (self.n, self.m);
+        let b = e.blk;
+        let t = xl[e.t_local];
+        let hstep = t / self.ocp.n_intervals as f64;
+        let mu = &w[0..n];
+        let z = self.model_point(e, xl);
+        let mut hz = vec![0.0; self.pat.pattern.len()];
+        if hit {
+            hz.copy_from_slice(&sec.hz);
+        } else {
+            self.model_hessian(&z, mu, &mut hz);
+            sec.hz = hz.clone();
+        }
+        // Chain rule: columns of J = dz/dw.
+        let smap = StencilMap {
+            stencil: self.stencil,
+            blk: b,
+            t_local: e.t_local,
+            n,
+            m,
+        };
+        let jc = |a: usize| {
+            let dxdot_dt = if a >= n && a < 2 * n { -z[a] / t } else { 0.0 };
+            smap.columns(a, 1.0 / hstep, dxdot_dt)
+        };
+        // `J^T H_z J` for one entry of `H_z` (lower triangle, `ra >= rb`): an
+        // off-diagonal entry stands for itself and its mirror.
+        let mut add = |ra: usize, rb: usize, val: f64| {
+            if val == 0.0 {
+                return;
             }
-            let act = &e.node_active;
-            let na = act.len();
-            let cached = if hit { sec.node.clone() } else { None };
-            let mut hn = cached
-                .clone()
-                .unwrap_or_else(|| nalgebra::DMatrix::<f64>::zeros(na, na));
-            let mut out = vec![D2::from(0.0); wn.len()];
-            let mut zz: Vec<D2> = xl.iter().map(|&v| D2::from(v)).collect();
-            if cached.is_none() {
-                for a0 in (0..na).step_by(CH) {
-                    let a1 = (a0 + CH).min(na);
-                    for b0 in (0..=a0).step_by(CH) {
-                        let b1 = (b0 + CH).min(na);
-                        for (q, zq) in zz.iter_mut().enumerate() {
-                            *zq = D2::from(xl[q]);
-                        }
-                        for (qa, &li) in act.iter().enumerate().take(a1).skip(a0) {
-                            zz[li] = zz[li].derivative1(qa - a0);
-                        }
-                        for (qb, &li) in act.iter().enumerate().take(b1).skip(b0) {
-                            zz[li] = zz[li].derivative2(qb - b0);
-                        }
-                        self.eval_element(e, &zz, &mut out, false);
-                        let mut sum = D2::from(0.0);
-                        for (o, &wq) in out.iter().zip(&wn) {
-                            if wq != 0.0 {
-                                sum += *o * wq;
-                            }
-                        }
-                        if let Some(d) = sum.eps1eps2.0.as_ref() {
-                            for ia in a0..a1 {
-                                for ib in b0..b1 {
-                                    if ib > ia && b0 == a0 {
-                                        continue;
-                                    }
-                                    let v = d[(ia - a0, ib - b0)];
-                                    hn[(ia, ib)] += v;
-                                    if ia != ib {
-                                        hn[(ib, ia)] += v;
-                                    }
-                                }
-                            }
-                        }
+            let (ja, ca) = jc(ra);
+            let (jb, cb) = jc(rb);
+            for &(al, fa) in &ja[..ca] {
+                for &(be, fb) in &jb[..cb] {
+                    let c = val * fa * fb;
+                    if ra != rb {
+                        acc.add(al, be, if al == be { 2.0 * c } else { c });
+                    } else if al >= be {
+                        acc.add(al, be, c);
                     }
                 }
-                sec.node = Some(hn.clone());
             }
-            if let Some(how) = cvx {
-                hn = convexify_block(hn, how);
+        };
+        if let Some(how) = cvx {
+            for (set, mp) in self
+                .pat
+                .blocks
+                .iter()
+                .zip(self.convexified_blocks(&hz, how))
+            {
+                for (i, &a) in set.iter().enumerate() {
+                    for (j, &b) in set.iter().enumerate().take(i + 1) {
+                        add(a.max(b), a.min(b), mp[(i, j)]);
+                    }
+                }
             }
-            for ia in 0..na {
-                for ib in 0..na {
-                    if act[ia] >= act[ib] {
-                        acc(act[ia], act[ib], hn[(ia, ib)]);
+        } else {
+            for (q, &(ra, rb)) in self.pat.pattern.iter().enumerate() {
+                add(ra, rb, hz[q]);
+            }
+        }
+        // Curvature of xdot(w): needs g_v = d mu^T f / d xdot, recovered from the
+        // defect Jacobian: J_x = a f_x + f_v / h, J_xp = b f_x - f_v / h.
+        let j0 = e.jac_range.0;
+        let mut jx = vec![0.0; n];
+        let mut jxp = vec![0.0; n];
+        for &(r, i, prev, nzi) in &e.defect_state_jac {
+            if prev {
+                jxp[i] += mu[r] * jac[nzi - j0];
+            } else {
+                jx[i] += mu[r] * jac[nzi - j0];
+            }
+        }
+        let [sa, sb, _, _] = self.stencil;
+        let mut tt = 0.0;
+        for i in 0..n {
+            let gv = hstep * (sb * jx[i] - sa * jxp[i]) / (sa + sb);
+            tt += 2.0 * gv * z[n + i] / (t * t);
+            if cvx.is_some() {
+                continue;
+            }
+            let cx = -gv / (hstep * t);
+            let (ic, ip) = (b[2] + i, b[0] + i);
+            acc.add(e.t_local, ic, cx);
+            acc.add(e.t_local, ip, -cx);
+        }
+        if cvx.is_some() {
+            tt = tt.max(0.0);
+        }
+        acc.add(e.t_local, e.t_local, tt);
+    }
+
+    /// The model Hessian entries `hz` gathered into the model's dense diagonal blocks, each
+    /// convexified.
+    fn convexified_blocks(&self, hz: &[f64], how: Convexification) -> Vec<DMatrix<f64>> {
+        let mut mats: Vec<DMatrix<f64>> = self
+            .pat
+            .blocks
+            .iter()
+            .map(|s| DMatrix::zeros(s.len(), s.len()))
+            .collect();
+        for (q, &(bq, i, j)) in self.pat.entry_block.iter().enumerate() {
+            mats[bq][(i, j)] += hz[q];
+            if i != j {
+                mats[bq][(j, i)] += hz[q];
+            }
+        }
+        mats.into_iter()
+            .map(|mat| convexify_block(mat, how))
+            .collect()
+    }
+
+    /// The node part of an element (path constraints, running cost) or an endpoint element:
+    /// a dense Hessian over the element's active inputs by hyper-dual passes, `CH x CH`
+    /// input pairs per pass.
+    #[allow(clippy::too_many_arguments)]
+    fn node_hessian(
+        &self,
+        e: &Element,
+        xl: &[f64],
+        w: &[f64],
+        cvx: Option<Convexification>,
+        hit: bool,
+        sec: &mut ElementSecond,
+        acc: &mut Accumulator,
+    ) {
+        let mut wn = w.to_vec();
+        if matches!(e.node, Some(k) if k >= 1) {
+            wn[0..self.n].iter_mut().for_each(|v| *v = 0.0);
+        }
+        let act = &e.node_active;
+        let na = act.len();
+        let cached = if hit { sec.node.clone() } else { None };
+        let mut hn = match cached {
+            Some(h) => h,
+            None => {
+                let h = self.node_hessian_passes(e, xl, &wn);
+                sec.node = Some(h.clone());
+                h
+            }
+        };
+        if let Some(how) = cvx {
+            hn = convexify_block(hn, how);
+        }
+        for ia in 0..na {
+            for ib in 0..na {
+                if act[ia] >= act[ib] {
+                    acc.add(act[ia], act[ib], hn[(ia, ib)]);
+                }
+            }
+        }
+    }
+
+    /// The hyper-dual passes of [`Self::node_hessian`]: `d^2 (wn^T c(w)) / dw_a dw_b` over
+    /// the active inputs.
+    fn node_hessian_passes(&self, e: &Element, xl: &[f64], wn: &[f64]) -> DMatrix<f64> {
+        let act = &e.node_active;
+        let na = act.len();
+        let mut hn = DMatrix::<f64>::zeros(na, na);
+        let mut out = vec![D2::from(0.0); wn.len()];
+        let mut zz: Vec<D2> = xl.iter().map(|&v| D2::from(v)).collect();
+        for a0 in (0..na).step_by(CH) {
+            let a1 = (a0 + CH).min(na);
+            for b0 in (0..=a0).step_by(CH) {
+                let b1 = (b0 + CH).min(na);
+                for (q, zq) in zz.iter_mut().enumerate() {
+                    *zq = D2::from(xl[q]);
+                }
+                for (qa, &li) in act.iter().enumerate().take(a1).skip(a0) {
+                    zz[li] = zz[li].derivative1(qa - a0);
+                }
+                for (qb, &li) in act.iter().enumerate().take(b1).skip(b0) {
+                    zz[li] = zz[li].derivative2(qb - b0);
+                }
+                self.eval_element(e, &zz, &mut out, false);
+                let mut sum = D2::from(0.0);
+                for (o, &wq) in out.iter().zip(wn) {
+                    if wq != 0.0 {
+                        sum += *o * wq;
+                    }
+                }
+                if let Some(d) = sum.eps1eps2.0.as_ref() {
+                    for ia in a0..a1 {
+                        for ib in b0..b1 {
+                            if ib > ia && b0 == a0 {
+                                continue;
+                            }
+                            let v = d[(ia - a0, ib - b0)];
+                            hn[(ia, ib)] += v;
+                            if ia != ib {
+                                hn[(ib, ia)] += v;
+                            }
+                        }
                     }
                 }
             }
         }
+        hn
+    }
+}
+
+/// Adds into an element's lower-triangle Hessian entries by local input pair.
+pub(crate) struct Accumulator<'v> {
+    values: &'v mut [f64],
+    index: &'v [u32],
+    ni: usize,
+}
+
+impl Accumulator<'_> {
+    fn add(&mut self, a: usize, b: usize, c: f64) {
+        let (a, b) = if a >= b { (a, b) } else { (b, a) };
+        self.values[self.index[a * self.ni + b] as usize] += c;
     }
 }

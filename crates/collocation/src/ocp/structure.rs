@@ -358,6 +358,168 @@ fn deps_or_dense(
     Ok(d)
 }
 
+/// The dependencies of the path constraints and the running cost on `[x | u | p]`, and the
+/// path constraints' bounds, validated once for all nodes.
+struct NodeTerms {
+    path_deps: Vec<Vec<usize>>,
+    running_deps: BTreeSet<usize>,
+    path_bounds: Vec<Bounds>,
+}
+
+fn node_terms<M: Dynamics, S: Transcription>(
+    ocp: &Ocp<M, S>,
+    n_inputs: usize,
+) -> Result<NodeTerms, CollocationError> {
+    let mut path_deps = Vec::new();
+    for (q, pc) in ocp.path.iter().enumerate() {
+        path_deps.push(deps_or_dense(
+            pc.deps(),
+            n_inputs,
+            &format!("path constraint {q}"),
+        )?);
+    }
+    let mut running_deps = BTreeSet::new();
+    for (q, (_, c)) in ocp.running.iter().enumerate() {
+        running_deps.extend(deps_or_dense(
+            c.deps(),
+            n_inputs,
+            &format!("running cost {q}"),
+        )?);
+    }
+    let path_bounds: Vec<Bounds> = ocp.path.iter().map(|p| p.bounds()).collect();
+    for (q, p) in ocp.path.iter().enumerate() {
+        path_bounds[q].validate(&format!("path constraint {q} bounds"), p.n_rows())?;
+    }
+    Ok(NodeTerms {
+        path_deps,
+        running_deps,
+        path_bounds,
+    })
+}
+
+/// The local inputs of node element `k`: the global variables, the local offsets of
+/// `[x_prev, u_prev, x, u, p]` and the local index of `T`.
+fn node_inputs(l: Layout, k: usize, prev_u: bool) -> (Vec<usize>, [usize; 5], usize) {
+    let (n, m, np) = (l.n, l.m, l.np);
+    let mut vars = Vec::new();
+    let mut blk = [usize::MAX; 5];
+    if k >= 1 {
+        blk[0] = vars.len();
+        vars.extend(l.xi(k - 1)..l.xi(k - 1) + n);
+        if prev_u {
+            blk[1] = vars.len();
+            vars.extend(l.ui(k - 1)..l.ui(k - 1) + m);
+        }
+    }
+    blk[2] = vars.len();
+    vars.extend(l.xi(k)..l.xi(k) + n);
+    blk[3] = vars.len();
+    vars.extend(l.ui(k)..l.ui(k) + m);
+    blk[4] = vars.len();
+    vars.extend(l.pi()..l.pi() + np);
+    let t_local = vars.len();
+    vars.push(l.ti());
+    (vars, blk, t_local)
+}
+
+/// Appends a row with bounds `[lower, upper]` and its name; returns its global index.
+fn push_row(rows: &mut Rows, lower: f64, upper: f64, name: String) -> usize {
+    rows.bounds.lower.push(lower);
+    rows.bounds.upper.push(upper);
+    rows.names.push(name);
+    rows.bounds.lower.len() - 1
+}
+
+/// The defect rows of node `k >= 1` and their Jacobian entries `(row, local input, -)`: the
+/// model's residual sparsity pushed through the stencil.
+fn defect_rows(
+    k: usize,
+    smap: &StencilMap,
+    pat: &ModelPatterns,
+    res_names: &[String],
+    rows: &mut Rows,
+    erows: &mut Vec<usize>,
+    jac: &mut Vec<(usize, usize, usize)>,
+) {
+    let mut entries = BTreeSet::new();
+    for &(r, c) in &pat.res_sp {
+        let (cols, nc) = smap.columns(c, 1.0, 1.0);
+        for &(lc, _) in &cols[..nc] {
+            entries.insert((r, lc));
+        }
+    }
+    for (r, lc) in entries {
+        jac.push((r, lc, usize::MAX));
+    }
+    for name in res_names {
+        erows.push(push_row(
+            rows,
+            0.0,
+            0.0,
+            format!("dynamics node {k}: {name}"),
+        ));
+    }
+}
+
+/// The Hessian pattern of a node's defect through the chain rule (union of the exact pattern
+/// and the convexified blocks, so both Hessians share one structure, plus the `T` couplings),
+/// and the defect's Jacobian bookkeeping: entries on the current and previous state, and the
+/// global nonzeros each residual-sparsity entry scatters into.
+#[allow(clippy::type_complexity)]
+fn defect_hessian_pattern(
+    smap: &StencilMap,
+    pat: &ModelPatterns,
+    jac: &[(usize, usize, usize)],
+    hs: &mut BTreeSet<(usize, usize)>,
+) -> (Vec<(usize, usize, bool, usize)>, Vec<[usize; 3]>) {
+    let (n, blk, t_local) = (smap.n, smap.blk, smap.t_local);
+    let mut scatter = |a: usize, b: usize| {
+        let ((ca, na), (cb, nb)) = (smap.columns(a, 1.0, 1.0), smap.columns(b, 1.0, 1.0));
+        for &(al, _) in &ca[..na] {
+            for &(be, _) in &cb[..nb] {
+                hs.insert((al.max(be), al.min(be)));
+            }
+        }
+    };
+    for set in &pat.blocks {
+        for (i, &a) in set.iter().enumerate() {
+            for &b in &set[..=i] {
+                scatter(a, b);
+            }
+        }
+    }
+    for &(a, b) in &pat.pattern {
+        scatter(a, b);
+    }
+    for i in 0..n {
+        hs.insert((t_local, blk[2] + i));
+        hs.insert((t_local, blk[0] + i));
+    }
+    hs.insert((t_local, t_local));
+    let mut defect_state_jac = Vec::new();
+    for &(r, lc, nzi) in jac {
+        if r < n {
+            if lc >= blk[2] && lc < blk[2] + n {
+                defect_state_jac.push((r, lc - blk[2], false, nzi));
+            } else if lc >= blk[0] && lc < blk[0] + n {
+                defect_state_jac.push((r, lc - blk[0], true, nzi));
+            }
+        }
+    }
+    let index: std::collections::HashMap<(usize, usize), usize> =
+        jac.iter().map(|e| ((e.0, e.1), e.2)).collect();
+    let mut defect_scatter = Vec::new();
+    for &(r, c) in &pat.res_sp {
+        let (cols, nc) = smap.columns(c, 1.0, 1.0);
+        let mut t = [usize::MAX; 3];
+        for (q, &(lc, _)) in cols[..nc].iter().enumerate() {
+            t[q] = index.get(&(r, lc)).copied().unwrap_or(usize::MAX);
+        }
+        defect_scatter.push(t);
+    }
+    (defect_state_jac, defect_scatter)
+}
+
 /// The node elements `k = 0..=N`: local inputs, rows, Jacobian and Hessian patterns.
 pub(crate) fn node_elements<M: Dynamics, S: Transcription>(
     ocp: &Ocp<M, S>,
@@ -371,46 +533,10 @@ pub(crate) fn node_elements<M: Dynamics, S: Transcription>(
     check_len("residual_names", n, res_names.len())?;
     let prev_u = ocp.scheme.uses_previous_control();
     let stencil = ocp.scheme.stencil();
-    let mut path_deps = Vec::new();
-    for (q, pc) in ocp.path.iter().enumerate() {
-        path_deps.push(deps_or_dense(
-            pc.deps(),
-            n + m + np,
-            &format!("path constraint {q}"),
-        )?);
-    }
-    let mut running_deps = BTreeSet::new();
-    for (q, (_, c)) in ocp.running.iter().enumerate() {
-        running_deps.extend(deps_or_dense(
-            c.deps(),
-            n + m + np,
-            &format!("running cost {q}"),
-        )?);
-    }
-    let path_bounds: Vec<Bounds> = ocp.path.iter().map(|p| p.bounds()).collect();
-    for (q, p) in ocp.path.iter().enumerate() {
-        path_bounds[q].validate(&format!("path constraint {q} bounds"), p.n_rows())?;
-    }
+    let terms = node_terms(ocp, n + m + np)?;
     let mut elements = Vec::with_capacity(nn + 1);
     for k in 0..=nn {
-        let mut vars = Vec::new();
-        let mut blk = [usize::MAX; 5];
-        if k >= 1 {
-            blk[0] = vars.len();
-            vars.extend(l.xi(k - 1)..l.xi(k - 1) + n);
-            if prev_u {
-                blk[1] = vars.len();
-                vars.extend(l.ui(k - 1)..l.ui(k - 1) + m);
-            }
-        }
-        blk[2] = vars.len();
-        vars.extend(l.xi(k)..l.xi(k) + n);
-        blk[3] = vars.len();
-        vars.extend(l.ui(k)..l.ui(k) + m);
-        blk[4] = vars.len();
-        vars.extend(l.pi()..l.pi() + np);
-        let t_local = vars.len();
-        vars.push(l.ti());
+        let (vars, blk, t_local) = node_inputs(l, k, prev_u);
         let smap = StencilMap {
             stencil,
             blk,
@@ -420,26 +546,8 @@ pub(crate) fn node_elements<M: Dynamics, S: Transcription>(
         };
         let mut erows = Vec::new();
         let mut jac = Vec::new();
-        let mut local_out = 0;
         if k >= 1 {
-            let mut entries = BTreeSet::new();
-            for &(r, c) in &pat.res_sp {
-                let (cols, nc) = smap.columns(c, 1.0, 1.0);
-                for &(lc, _) in &cols[..nc] {
-                    entries.insert((r, lc));
-                }
-            }
-            for (r, lc) in entries {
-                jac.push((r, lc, usize::MAX));
-            }
-            for r in 0..n {
-                erows.push(rows.bounds.lower.len());
-                rows.bounds.lower.push(0.0);
-                rows.bounds.upper.push(0.0);
-                rows.names
-                    .push(format!("dynamics node {k}: {}", res_names[r]));
-            }
-            local_out = n;
+            defect_rows(k, &smap, pat, &res_names, rows, &mut erows, &mut jac);
         }
         let to_local = |d: usize| {
             if d < n {
@@ -450,22 +558,25 @@ pub(crate) fn node_elements<M: Dynamics, S: Transcription>(
                 blk[4] + d - n - m
             }
         };
+        let mut local_out = erows.len();
         for (q, p) in ocp.path.iter().enumerate() {
             let names = p.row_names();
+            let bounds = &terms.path_bounds[q];
             for r in 0..p.n_rows() {
-                for &d in &path_deps[q] {
+                for &d in &terms.path_deps[q] {
                     jac.push((local_out, to_local(d), usize::MAX));
                 }
-                erows.push(rows.bounds.lower.len());
-                rows.bounds.lower.push(path_bounds[q].lower[r]);
-                rows.bounds.upper.push(path_bounds[q].upper[r]);
-                rows.names.push(format!(
-                    "path node {k}: {}",
-                    names
-                        .get(r)
-                        .cloned()
-                        .unwrap_or_else(|| format!("path[{r}]"))
-                ));
+                let name = names
+                    .get(r)
+                    .cloned()
+                    .unwrap_or_else(|| format!("path[{r}]"));
+                let row = push_row(
+                    rows,
+                    bounds.lower[r],
+                    bounds.upper[r],
+                    format!("path node {k}: {name}"),
+                );
+                erows.push(row);
                 local_out += 1;
             }
         }
@@ -477,65 +588,22 @@ pub(crate) fn node_elements<M: Dynamics, S: Transcription>(
         let jac_range = (jac_start, rows.jac_structure.len());
         // Hessian structure: the defect through the chain rule, then the node part.
         let mut node_set = BTreeSet::new();
-        for d in path_deps.iter().flatten() {
+        for d in terms.path_deps.iter().flatten() {
             node_set.insert(to_local(*d));
         }
         if quad[k] != 0.0 && !ocp.running.is_empty() {
-            node_set.extend(running_deps.iter().map(|&d| to_local(d)));
+            node_set.extend(terms.running_deps.iter().map(|&d| to_local(d)));
             if !ocp.time_averaged {
                 node_set.insert(t_local);
             }
         }
         let node_active: Vec<usize> = node_set.into_iter().collect();
         let mut hs = BTreeSet::new();
-        let mut defect_state_jac = Vec::new();
-        let mut defect_scatter = Vec::new();
-        if k >= 1 {
-            let mut scatter = |a: usize, b: usize| {
-                let ((ca, na), (cb, nb)) = (smap.columns(a, 1.0, 1.0), smap.columns(b, 1.0, 1.0));
-                for &(al, _) in &ca[..na] {
-                    for &(be, _) in &cb[..nb] {
-                        hs.insert((al.max(be), al.min(be)));
-                    }
-                }
-            };
-            // Union of the exact pattern and the convexified blocks, so that both Hessians
-            // share one structure.
-            for set in &pat.blocks {
-                for (i, &a) in set.iter().enumerate() {
-                    for &b in &set[..=i] {
-                        scatter(a, b);
-                    }
-                }
-            }
-            for &(a, b) in &pat.pattern {
-                scatter(a, b);
-            }
-            for i in 0..n {
-                hs.insert((t_local, blk[2] + i));
-                hs.insert((t_local, blk[0] + i));
-            }
-            hs.insert((t_local, t_local));
-            for &(r, lc, nzi) in &jac {
-                if r < n {
-                    if lc >= blk[2] && lc < blk[2] + n {
-                        defect_state_jac.push((r, lc - blk[2], false, nzi));
-                    } else if lc >= blk[0] && lc < blk[0] + n {
-                        defect_state_jac.push((r, lc - blk[0], true, nzi));
-                    }
-                }
-            }
-            let index: std::collections::HashMap<(usize, usize), usize> =
-                jac.iter().map(|e| ((e.0, e.1), e.2)).collect();
-            for &(r, c) in &pat.res_sp {
-                let (cols, nc) = smap.columns(c, 1.0, 1.0);
-                let mut t = [usize::MAX; 3];
-                for (q, &(lc, _)) in cols[..nc].iter().enumerate() {
-                    t[q] = index.get(&(r, lc)).copied().unwrap_or(usize::MAX);
-                }
-                defect_scatter.push(t);
-            }
-        }
+        let (defect_state_jac, defect_scatter) = if k >= 1 {
+            defect_hessian_pattern(&smap, pat, &jac, &mut hs)
+        } else {
+            (Vec::new(), Vec::new())
+        };
         for &a in &node_active {
             for &b in &node_active {
                 if a >= b {

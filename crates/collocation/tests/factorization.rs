@@ -1,0 +1,141 @@
+//! The KKT factorisation is pluggable: the solver runs on a dense `LDL^T` stand-in written
+//! here (inertia from a symmetric eigendecomposition, solves by LU: nothing shared with faer's
+//! sparse `LBL^T`) and finds the same solutions as with the default.
+#![allow(clippy::needless_range_loop)]
+use collocation::*;
+use nalgebra::{DMatrix, DVector};
+use num_dual::DualNum;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
+
+/// Dense symmetric factorisation for tests: counts its numeric factorisations.
+struct Dense {
+    pattern: Option<LowerPattern>,
+    lu: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
+    calls: Arc<AtomicUsize>,
+}
+
+impl SymmetricFactorization for Dense {
+    fn analyse(&mut self, pattern: &LowerPattern) -> Result<(), String> {
+        if pattern.col_ptr.len() != pattern.dim + 1 {
+            return Err("bad column pointers".into());
+        }
+        self.pattern = Some(pattern.clone());
+        Ok(())
+    }
+
+    fn factorize(&mut self, values: &[f64]) -> Inertia {
+        self.calls.fetch_add(1, Ordering::Relaxed);
+        let p = self.pattern.as_ref().expect("analysed");
+        let mut a = DMatrix::<f64>::zeros(p.dim, p.dim);
+        for c in 0..p.dim {
+            for q in p.col_ptr[c]..p.col_ptr[c + 1] {
+                let r = p.row_idx[q];
+                a[(r, c)] = values[q];
+                a[(c, r)] = values[q];
+            }
+        }
+        let eig = a.clone().symmetric_eigen().eigenvalues;
+        // Zero below 1e-15 of the largest eigenvalue: the solver keeps a floor of 1e-9 on the
+        // constraint block, whose eigenvalues must keep their sign.
+        let scale = eig.amax().max(1.0);
+        let mut inertia = Inertia::default();
+        for &l in eig.iter() {
+            if !l.is_finite() || l.abs() <= 1e-15 * scale {
+                inertia.zero += 1;
+            } else if l > 0.0 {
+                inertia.positive += 1;
+            } else {
+                inertia.negative += 1;
+            }
+        }
+        self.lu = Some(a.lu());
+        inertia
+    }
+
+    fn solve_in_place(&mut self, rhs: &mut [f64]) {
+        let b = DVector::from_column_slice(rhs);
+        let x = self
+            .lu
+            .as_ref()
+            .and_then(|lu| lu.solve(&b))
+            .unwrap_or_else(|| DVector::from_element(rhs.len(), f64::NAN));
+        rhs.copy_from_slice(x.as_slice());
+    }
+}
+
+fn dense(calls: &Arc<AtomicUsize>) -> Factorization {
+    let calls = calls.clone();
+    Factorization::new(move || {
+        Box::new(Dense {
+            pattern: None,
+            lu: None,
+            calls: calls.clone(),
+        })
+    })
+}
+
+/// Pendulum theta'' = -g sin(theta) + u.
+struct Pendulum;
+impl ExplicitDynamics for Pendulum {
+    fn n_states(&self) -> usize {
+        2
+    }
+    fn n_controls(&self) -> usize {
+        1
+    }
+    fn state_names(&self) -> Vec<String> {
+        vec!["theta".into(), "omega".into()]
+    }
+    fn control_names(&self) -> Vec<String> {
+        vec!["torque".into()]
+    }
+    fn rhs<D: DualNum<Primitive = f64> + Copy>(&self, x: &[D], u: &[D], _p: &[D], out: &mut [D]) {
+        out[0] = x[1];
+        out[1] = -x[0].sin() * 9.81 + u[0];
+    }
+}
+
+struct Effort;
+impl RunningCost for Effort {
+    fn eval<D: DualNum<Primitive = f64> + Copy>(&self, _x: &[D], u: &[D], _p: &[D]) -> D {
+        u[0] * u[0]
+    }
+}
+
+#[test]
+fn a_dense_factorisation_plugged_in_finds_the_same_swing_up() {
+    // A swing-up with torque limits: nonconvex, so the inertia correction is exercised.
+    let n = 30;
+    let pi = std::f64::consts::PI;
+    let ocp = Ocp::new(Explicit(Pendulum), BackwardEuler, n)
+        .with_control_bounds(Bounds::uniform(1, -5.0, 5.0))
+        .with_duration(Duration::Fixed(5.0))
+        .add_running_cost(1.0, Effort)
+        .with_node_state(0, &[0.0, 0.0])
+        .with_node_state(n, &[pi, 0.0])
+        .with_guess(Guess::constant(&[0.0, 0.0], &[0.0], 5.0, &[], n));
+    let faer = ocp
+        .solve(&InteriorPoint::default(), &mut NoObserver)
+        .unwrap();
+    let calls = Arc::new(AtomicUsize::new(0));
+    let solver = InteriorPoint::default().with_factorization(dense(&calls));
+    let other = ocp.solve(&solver, &mut NoObserver).unwrap();
+    assert_eq!(faer.status, SolveStatus::Converged, "{:?}", faer.status);
+    assert_eq!(other.status, SolveStatus::Converged, "{:?}", other.status);
+    // Every factorisation of the solve went through the plugged-in solver.
+    assert_eq!(
+        calls.load(Ordering::Relaxed),
+        other.nlp.timings.n_factorizations
+    );
+    assert!(calls.load(Ordering::Relaxed) >= other.nlp.iterations);
+    assert!(
+        (faer.objective - other.objective).abs() < 1e-7 * faer.objective.abs(),
+        "{} vs {}",
+        faer.objective,
+        other.objective
+    );
+    for (a, b) in faer.nlp.x.iter().zip(&other.nlp.x) {
+        assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+    }
+}
