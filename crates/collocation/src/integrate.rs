@@ -271,6 +271,18 @@ fn rescue<M: Dynamics>(
     None
 }
 
+/// `max_i |v_i|`, NaN if any entry is NaN (`f64::max` would skip it and report a finite norm
+/// for a residual that is not a number).
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |a, &x| {
+        if x.is_nan() || a.is_nan() {
+            f64::NAN
+        } else {
+            a.max(x.abs())
+        }
+    })
+}
+
 /// Newton's method on `f(x, (alpha x - beta)/h, u) = 0` from `x`; `Ok((x, residual))` or
 /// `Err(residual)`.
 #[allow(clippy::too_many_arguments)]
@@ -291,7 +303,7 @@ fn newton_solve<M: Dynamics>(
     for _ in 0..settings.max_newton {
         let xd: Vec<f64> = (0..n).map(|i| (alpha * x[i] - beta[i]) / h).collect();
         model.residual(&x, &xd, u, p, &mut r);
-        res_norm = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        res_norm = max_abs(&r);
         if !res_norm.is_finite() {
             return Err(res_norm);
         }
@@ -309,11 +321,14 @@ fn newton_solve<M: Dynamics>(
         for i in 0..n {
             x[i] += dx[i];
         }
-        let scale = 1.0 + x.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let scale = 1.0 + max_abs(&x);
+        if !scale.is_finite() {
+            return Err(f64::NAN);
+        }
         if dx.amax() <= settings.step_tolerance * scale {
             let xd: Vec<f64> = (0..n).map(|i| (alpha * x[i] - beta[i]) / h).collect();
             model.residual(&x, &xd, u, p, &mut r);
-            res_norm = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            res_norm = max_abs(&r);
             return if res_norm.is_finite() {
                 Ok((x, res_norm))
             } else {

@@ -200,3 +200,62 @@ fn stop_condition_ends_the_run_and_keeps_the_states() {
     let t = *r.times.last().unwrap();
     assert!((t - 2f64.ln()).abs() < 0.02, "stopped at {t}");
 }
+
+/// `x' = -x` for `x >= 0.5`; below, the residual is not a number (a model evaluated outside its
+/// domain, like a muscle at a negative fibre length).
+struct NanBelowHalf;
+impl Dynamics for NanBelowHalf {
+    fn n_states(&self) -> usize {
+        2
+    }
+    fn n_controls(&self) -> usize {
+        1
+    }
+    fn state_names(&self) -> Vec<String> {
+        vec!["x".into(), "y".into()]
+    }
+    fn control_names(&self) -> Vec<String> {
+        vec!["u".into()]
+    }
+    fn residual<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        x: &[D],
+        xd: &[D],
+        _u: &[D],
+        _p: &[D],
+        out: &mut [D],
+    ) {
+        out[0] = xd[0] + x[0];
+        // Finite when x >= 0.5, NaN (sqrt of a negative number) below.
+        out[1] = xd[1] + x[1] + (x[0] - 0.5).sqrt() * 0.0;
+    }
+}
+
+#[test]
+fn a_residual_that_is_not_a_number_ends_the_run_as_a_failure() {
+    let r = integrate(
+        &NanBelowHalf,
+        &[1.0, 1.0],
+        &[],
+        0.0,
+        2.0,
+        &IntegratorSettings {
+            step: 0.01,
+            ..IntegratorSettings::default()
+        },
+        &mut |_, _| vec![0.0],
+        &mut |_, _| None,
+    )
+    .unwrap();
+    // x(t) = exp(-t) reaches 0.5 at t = ln 2: the run must stop there as a failure, never count
+    // the NaN residual as zero and go on.
+    assert!(
+        matches!(r.stop, StopReason::NewtonFailure { .. }),
+        "{:?}",
+        r.stop
+    );
+    let t_end = *r.times.last().unwrap();
+    assert!((t_end - 2f64.ln()).abs() < 0.02, "stopped at {t_end}");
+    assert!(r.states.iter().flatten().all(|v| v.is_finite()));
+    assert!(r.max_residual.is_finite());
+}

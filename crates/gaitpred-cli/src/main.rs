@@ -3,15 +3,30 @@
 use clap::{Parser, Subcommand};
 use gait::report::ModelReport;
 use gait::{paper_model, Gravity};
-use gaitpred::predict::{solve_half_cycle, PredictOptions, Progress};
-use gaitpred::results::{load_guess, read_trajectory, result_files, write_outputs};
-use gaitpred::simulate::{figure_cycles, simulate, write_simulation, Outcome, SimulateOptions};
+use gaitpred::output::OutputDir;
+use gaitpred::predict::{solve_half_cycle, PredictOptions, Progress, Status};
+use gaitpred::results::{load_guess, read_trajectory, result_files, write_outputs, Provenance};
+use gaitpred::simulate::{
+    figure_cycles, simulate_observed, write_simulation, Outcome, SimulateOptions,
+};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+mod signals;
+
 /// Predict human gait from a muscle-driven model (Wang et al.; van den Bogert's gait2d).
 #[derive(Parser)]
-#[command(name = "gaitpred", version, about, long_about = None)]
+#[command(
+    name = "gaitpred",
+    version,
+    about,
+    long_about = None,
+    after_help = "Exit status: 0 success; 1 bad input (options, files; the message names the \
+field and the value) or results that could not be written (the message says where they were \
+kept); 2 a prediction that did not succeed or a simulation whose integration failed (their \
+results are written); 130 (SIGINT) or 143 (SIGTERM) a run interrupted by the signal, its best \
+iterate written with status `interrupted` (a second signal stops at once, writing nothing)."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -54,7 +69,8 @@ enum Command {
     /// summary.json and figures (SVG, PNG) into --out; see docs/outputs.md. The default run is
     /// the paper's headline case: 1.1 m/s at lunar gravity, 100 nodes. Exit status 0 if the
     /// solver converged (or stopped at acceptable tolerances), 2 if it failed (outputs of its
-    /// best iterate are still written), 1 on bad input.
+    /// best iterate are still written), 1 on bad input, 130/143 when interrupted (Ctrl-C,
+    /// SIGTERM: the best iterate so far is written with status `interrupted`).
     Predict {
         /// Average walking speed (m/s), in (0, 5].
         #[arg(long, default_value_t = 1.1, allow_hyphen_values = true)]
@@ -63,12 +79,13 @@ enum Command {
         #[arg(long, default_value = "moon", allow_hyphen_values = true)]
         gravity: Gravity,
         /// Collocation intervals over the full gait cycle (even; a half cycle is solved).
-        #[arg(long, default_value_t = 100)]
+        #[arg(long, default_value_t = 100, allow_hyphen_values = true)]
         nodes: usize,
         /// Exponent of the activations in the objective (2 in the paper's Eq. 35).
         #[arg(long, default_value_t = 2.0, allow_hyphen_values = true)]
         exponent: f64,
-        /// Output directory (created if needed).
+        /// Output directory (created if needed). It must be new, empty, or hold an earlier
+        /// gaitpred result, which is replaced as a whole once the new one is complete.
         #[arg(long, default_value = "out/predict")]
         out: std::path::PathBuf,
         /// Initial guess: a directory (or trajectory.csv) of a previous result to warm-start from
@@ -86,7 +103,7 @@ enum Command {
         #[arg(long, allow_hyphen_values = true)]
         time_limit: Option<f64>,
         /// Iteration limit per solve stage (coarse start and full problem).
-        #[arg(long, default_value_t = 3000)]
+        #[arg(long, default_value_t = 3000, allow_hyphen_values = true)]
         max_iter: usize,
         /// Second derivatives: `exact` (shifted where its inertia is wrong), `fallback` (exact,
         /// convexified where it would need a large shift; the default), `convexified`
@@ -98,11 +115,12 @@ enum Command {
         /// muscles (docs/prediction.md).
         #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
         min_excitation: f64,
-        /// Intervals of the coarse first solve from the built-in guess (0: none).
-        #[arg(long, default_value_t = 24)]
-        coarse_nodes: usize,
+        /// Intervals of the coarse first solve from the built-in guess (0: none; fewer than
+        /// --nodes). Default 24 when --nodes exceeds 24, else none; never with --guess.
+        #[arg(long, allow_hyphen_values = true)]
+        coarse_nodes: Option<usize>,
         /// Perturb the built-in guess with this random seed (robustness studies).
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         perturb_seed: Option<u64>,
         /// Do not draw figures.
         #[arg(long)]
@@ -120,56 +138,67 @@ enum Command {
         /// A prediction's output directory, or its trajectory.csv.
         results: std::path::PathBuf,
         /// Gait cycles to simulate.
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
         strides: usize,
-        /// Output directory.
+        /// Output directory: new, empty, or an earlier gaitpred result (replaced as a whole).
         #[arg(long, default_value = "out/simulate")]
         out: std::path::PathBuf,
         /// Add joint feedback (--kp, --kd) to the predicted excitations.
         #[arg(long)]
         closed_loop: bool,
-        /// Feedback gain on joint-angle errors (excitation per rad).
-        #[arg(long, default_value_t = 5.0)]
-        kp: f64,
-        /// Feedback gain on joint-speed errors (excitation per rad/s).
-        #[arg(long, default_value_t = 0.2)]
-        kd: f64,
+        /// Feedback gain on joint-angle errors (excitation per rad). Default 5; needs
+        /// --closed-loop.
+        #[arg(long, requires = "closed_loop", allow_hyphen_values = true)]
+        kp: Option<f64>,
+        /// Feedback gain on joint-speed errors (excitation per rad/s). Default 0.2; needs
+        /// --closed-loop.
+        #[arg(long, requires = "closed_loop", allow_hyphen_values = true)]
+        kd: Option<f64>,
         /// Factor on the trunk-angle error, added to the hip errors of the loaded legs.
-        #[arg(long, default_value_t = 10.0)]
-        trunk_gain: f64,
+        /// Default 10; needs --closed-loop.
+        #[arg(long, requires = "closed_loop", allow_hyphen_values = true)]
+        trunk_gain: Option<f64>,
         /// Foot placement: swing-hip gain on the excess of the centre of mass ahead of the stance
-        /// ankle (rad/m).
-        #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
-        cd: f64,
-        /// Foot placement: swing-hip gain on the excess forward speed (rad per m/s).
-        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
-        cv: f64,
-        /// Integration step (s).
-        #[arg(long, default_value_t = 1e-3)]
+        /// ankle (rad/m). Default 0.5; needs --closed-loop.
+        #[arg(long, requires = "closed_loop", allow_hyphen_values = true)]
+        cd: Option<f64>,
+        /// Foot placement: swing-hip gain on the excess forward speed (rad per m/s). Default 0;
+        /// needs --closed-loop.
+        #[arg(long, requires = "closed_loop", allow_hyphen_values = true)]
+        cv: Option<f64>,
+        /// Integration step (s), in (0, 0.05].
+        #[arg(long, default_value_t = 1e-3, allow_hyphen_values = true)]
         step: f64,
-        /// Gravity of the model (must match the prediction's): earth, moon, mars or m/s^2.
-        /// Default: read from the prediction's summary.json, else earth.
+        /// Gravity of the model: earth, moon, mars or m/s^2. Default: the gravity recorded in
+        /// the prediction's summary.json; required without one; an error if it differs.
         #[arg(long, allow_hyphen_values = true)]
         gravity: Option<Gravity>,
         /// Do not draw figures.
         #[arg(long)]
         no_figures: bool,
+        /// No progress lines.
+        #[arg(long)]
+        quiet: bool,
+        /// Write the output even if it exceeds 100 MB.
+        #[arg(long)]
+        force: bool,
     },
 }
 
-fn run(cli: Cli) -> Result<ExitCode, String> {
+/// An error of the command: its message, and the results that were saved despite it.
+type CliResult = Result<ExitCode, String>;
+
+fn run(cli: Cli) -> CliResult {
     match cli.command {
         Command::Model { json, gravity } => {
             let model = paper_model(gravity.m_s2()).map_err(|e| e.to_string())?;
             let report = ModelReport::new(&model);
-            if json {
-                println!(
-                    "{}",
-                    serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?
-                );
+            let text = if json {
+                serde_json::to_string_pretty(&report).map_err(|e| e.to_string())? + "\n"
             } else {
-                print!("{}", report.to_text());
-            }
+                report.to_text()
+            };
+            out_text(&text).map_err(|e| format!("cannot write to standard output: {e}"))?;
             Ok(ExitCode::SUCCESS)
         }
         Command::Predict {
@@ -202,42 +231,75 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                 max_iterations: max_iter,
                 hessian: hessian.mode(),
                 min_excitation,
-                coarse_nodes,
+                // No coarse start from a given guess, nor on a mesh as coarse as the default one.
+                coarse_nodes: coarse_nodes.unwrap_or(if nodes > DEFAULT_COARSE_NODES {
+                    DEFAULT_COARSE_NODES
+                } else {
+                    0
+                }),
                 guess_seed: perturb_seed,
                 ..PredictOptions::default()
             };
             opts.validate().map_err(|e| e.to_string())?;
+            if guess.is_some() && coarse_nodes.is_some_and(|c| c > 0) {
+                return Err(
+                    "--coarse-nodes: a coarse start is solved from the built-in guess only; \
+                     it cannot be combined with --guess"
+                        .into(),
+                );
+            }
             let model = paper_model(g).map_err(|e| e.to_string())?;
             let initial = match &guess {
                 None => None,
                 Some(p) => Some(load_guess(&model, p).map_err(|e| format!("--guess: {e}"))?),
             };
+            // Before minutes of work: the output directory must be able to take the result.
+            let dir = OutputDir::prepare(&out).map_err(|e| format!("--out: {e}"))?;
+            let guess_name = guess
+                .as_ref()
+                .map_or("built-in".to_string(), |p| p.display().to_string());
             if !quiet {
                 eprintln!(
-                    "predicting: {speed} m/s, g = {g} m/s^2, {nodes} nodes, exponent {exponent}, guess {}",
-                    guess.as_ref().map_or("built-in".to_string(), |p| p.display().to_string())
+                    "predicting: {speed} m/s, g = {g} m/s^2, {nodes} nodes, exponent {exponent}, guess {guess_name}"
                 );
             }
-            let mut progress = Progress { every: 10, quiet };
+            signals::install();
+            let mut progress = Progress {
+                every: 10,
+                quiet,
+                stop: Some(&signals::STOP),
+            };
             let half = solve_half_cycle(&model, &opts, initial, &mut progress)
                 .map_err(|e| e.to_string())?;
-            let written = write_outputs(&model, &half, &out).map_err(|e| e.to_string())?;
+            let provenance = Provenance {
+                program: "gaitpred".into(),
+                version: env!("CARGO_PKG_VERSION").into(),
+                command_line: std::env::args().collect(),
+                guess: guess_name,
+            };
+            let written = write_outputs(&model, &half, dir.path(), Some(provenance))
+                .map_err(|e| kept(&dir, e))?;
             if !no_figures {
-                gaitpred_plot::save_all(&model, &out, &written.cycle, &written.derived, None)
-                    .map_err(|e| format!("figures in {}: {e}", out.display()))?;
+                gaitpred_plot::save_all(&model, dir.path(), &written.cycle, &written.derived, None)
+                    .map_err(|e| kept(&dir, format!("figures: {e}")))?;
             }
             let summary = written.summary;
+            let target = dir.commit().map_err(|e| e.to_string())?;
             out_text(&format!(
                 "{}outputs: {}\n",
                 summary.to_text(),
-                out.display()
-            ));
-            // 2: no usable prediction (the best iterate is written all the same)
-            Ok(if !summary.status.is_success() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::SUCCESS
-            })
+                target.display()
+            ))
+            .map_err(|e| {
+                format!(
+                    "cannot write the summary to standard output ({e}); the results are in {}",
+                    target.display()
+                )
+            })?;
+            Ok(exit_code(
+                summary.status == Status::Interrupted,
+                !summary.status.is_success(),
+            ))
         }
         Command::Simulate {
             results,
@@ -252,56 +314,151 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             step,
             gravity,
             no_figures,
+            quiet,
+            force,
         } => {
             let (csv, recorded) = result_files(&results);
-            let g = match gravity {
-                Some(g) => g.m_s2(),
-                None => recorded.unwrap_or(Gravity::Earth.m_s2()),
+            if !csv.is_file() {
+                return Err(format!(
+                    "cannot read {}: no such file (give a prediction's directory or its \
+                     trajectory.csv)",
+                    csv.display()
+                ));
+            }
+            let g = match (gravity, recorded) {
+                (Some(g), Some(r)) if (g.m_s2() - r).abs() > 1e-9 => {
+                    return Err(format!(
+                        "--gravity: {} m/s^2 differs from the {r} m/s^2 the prediction was solved \
+                         at (its summary.json); simulate it at its own gravity",
+                        g.m_s2()
+                    ))
+                }
+                (Some(g), _) => g.m_s2(),
+                (None, Some(r)) => r,
+                (None, None) => {
+                    return Err(format!(
+                        "{}: no summary.json beside it records the prediction's gravity; \
+                         give --gravity",
+                        results.display()
+                    ))
+                }
             };
             let model = paper_model(g).map_err(|e| e.to_string())?;
             let tr = read_trajectory(&model, &csv).map_err(|e| e.to_string())?;
+            let defaults = SimulateOptions::default();
             let opts = SimulateOptions {
                 strides,
                 step_s: step,
                 closed_loop,
-                kp_per_rad: kp,
-                kd_per_rad_s: kd,
-                trunk_gain,
-                placement: [cd, cv],
-                ..SimulateOptions::default()
+                kp_per_rad: kp.unwrap_or(defaults.kp_per_rad),
+                kd_per_rad_s: kd.unwrap_or(defaults.kd_per_rad_s),
+                trunk_gain: trunk_gain.unwrap_or(defaults.trunk_gain),
+                placement: [
+                    cd.unwrap_or(defaults.placement[0]),
+                    cv.unwrap_or(defaults.placement[1]),
+                ],
+                ..defaults
             };
-            let sim = simulate(&model, &tr, &opts).map_err(|e| e.to_string())?;
-            write_simulation(&model, &sim, &out).map_err(|e| e.to_string())?;
+            opts.validate().map_err(|e| e.to_string())?;
+            // The output is a row per step: refuse a file beyond 100 MB unless asked for.
+            let period = tr.times[tr.times.len() - 1] - tr.times[0];
+            let rows = strides as f64 * period / step + 1.0;
+            let row_bytes = std::fs::metadata(&csv)
+                .map_or(2000.0, |m| m.len() as f64 / (tr.times.len() + 1) as f64);
+            let estimate = rows * row_bytes;
+            if estimate > MAX_OUTPUT_BYTES && !force {
+                return Err(format!(
+                    "the simulation would write about {:.0} MB ({rows:.0} rows of {:.0} bytes); \
+                     use fewer --strides, a larger --step, or --force",
+                    estimate / 1e6,
+                    row_bytes
+                ));
+            }
+            let dir = OutputDir::prepare(&out).map_err(|e| format!("--out: {e}"))?;
+            signals::install();
+            let wall = std::time::Instant::now();
+            let mut last_report = 0.0;
+            let mut observe = |t: f64, t_end: f64| -> bool {
+                let w = wall.elapsed().as_secs_f64();
+                if !quiet && (w - last_report >= 2.0) {
+                    last_report = w;
+                    eprintln!(
+                        "simulated {t:.2} of {t_end:.2} s ({:.0} %), {w:.0} s wall",
+                        100.0 * t / t_end
+                    );
+                }
+                signals::STOP.load(std::sync::atomic::Ordering::Relaxed)
+            };
+            let mut sim =
+                simulate_observed(&model, &tr, &opts, &mut observe).map_err(|e| e.to_string())?;
+            sim.summary.input = Some(csv.display().to_string());
+            write_simulation(&model, &sim, dir.path()).map_err(|e| kept(&dir, e))?;
             if !no_figures {
                 if let Some([(first, d), (pred, dp)]) = figure_cycles(&model, &sim, &tr) {
                     gaitpred_plot::save_all(
                         &model,
-                        &out,
+                        dir.path(),
                         &first,
                         &d,
                         Some(("prediction", &pred, &dp)),
                     )
-                    .map_err(|e| format!("figures in {}: {e}", out.display()))?;
+                    .map_err(|e| kept(&dir, format!("figures: {e}")))?;
                 }
             }
+            let target = dir.commit().map_err(|e| e.to_string())?;
             out_text(&format!(
                 "{}outputs: {}\n",
                 sim.summary.to_text(),
-                out.display()
-            ));
-            Ok(if sim.summary.outcome == Outcome::IntegrationFailure {
-                ExitCode::from(2)
-            } else {
-                ExitCode::SUCCESS
-            })
+                target.display()
+            ))
+            .map_err(|e| {
+                format!(
+                    "cannot write the summary to standard output ({e}); the results are in {}",
+                    target.display()
+                )
+            })?;
+            Ok(exit_code(
+                sim.summary.outcome == Outcome::Interrupted,
+                sim.summary.outcome == Outcome::IntegrationFailure,
+            ))
         }
     }
 }
 
-/// Prints to stdout, ignoring a closed pipe (e.g. `| head`) instead of panicking.
-fn out_text(s: &str) {
+/// Coarse-start intervals when `--coarse-nodes` is not given.
+const DEFAULT_COARSE_NODES: usize = 24;
+
+/// Largest simulation output written without `--force` (bytes).
+const MAX_OUTPUT_BYTES: f64 = 100e6;
+
+/// The exit status of a finished run: 130/143 if a signal interrupted it (its best iterate is
+/// written), 2 if it failed (also written), 0 otherwise.
+fn exit_code(interrupted: bool, failed: bool) -> ExitCode {
+    if interrupted {
+        ExitCode::from(signals::exit_status().unwrap_or(130))
+    } else if failed {
+        ExitCode::from(2)
+    } else {
+        ExitCode::SUCCESS
+    }
+}
+
+/// The message of an error while writing into `dir`: the files written so far stay in its
+/// staging directory, which the message names.
+fn kept(dir: &OutputDir, e: impl std::fmt::Display) -> String {
+    format!(
+        "writing the result failed: {e}; what was written is kept in {} ({} is unchanged)",
+        dir.path().display(),
+        dir.target().display()
+    )
+}
+
+/// Prints to stdout; a closed pipe or a full disk is an error, not a panic.
+fn out_text(s: &str) -> std::io::Result<()> {
     use std::io::Write;
-    let _ = std::io::stdout().write_all(s.as_bytes());
+    let mut out = std::io::stdout().lock();
+    out.write_all(s.as_bytes())?;
+    out.flush()
 }
 
 fn main() -> ExitCode {

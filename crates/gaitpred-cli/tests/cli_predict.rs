@@ -64,7 +64,7 @@ fn a_failed_solve_still_writes_its_best_iterate() {
     // No temporary files are left behind.
     for e in std::fs::read_dir(&dir).unwrap() {
         let name = e.unwrap().file_name().to_string_lossy().to_string();
-        assert!(!name.contains(".tmp"), "left {name}");
+        assert!(!name.contains(".partial"), "left {name}");
     }
     // simulate reads the result back (a short run of a 3-iteration iterate: it may fall); the
     // exit status says whether the integration failed: 2 exactly when the summary says so

@@ -189,13 +189,13 @@ fn save_figure(
         root.present().map_err(|e| drawing(stem)(Box::new(e)))?;
     }
     write_file(&dir.join(format!("{stem}.svg")), svg.as_bytes())?;
-    let tmp = dir.join(format!("{stem}.tmp.png"));
+    let png = dir.join(format!("{stem}.png"));
+    let tmp = gaitpred::output::partial_path(&png);
     {
         let root = BitMapBackend::new(&tmp, size).into_drawing_area();
         fig.draw(&root).map_err(drawing(stem))?;
         root.present().map_err(|e| drawing(stem)(Box::new(e)))?;
     }
-    let png = dir.join(format!("{stem}.png"));
     std::fs::rename(&tmp, &png).map_err(|source| PlotError::Io { path: png, source })
 }
 

@@ -9,8 +9,10 @@
 //! * [`predict`]: the optimal-control problem of section 3.2 and its solution.
 //! * [`results`]: full cycle, derived quantities, summary, comparison with measured data, files.
 //! * [`simulate`]: forward simulation of a prediction, open and closed loop.
+//! * [`output`]: result directories written whole.
 
 mod error;
+pub mod output;
 pub mod predict;
 pub mod results;
 pub mod simulate;

@@ -164,6 +164,16 @@ impl PredictOptions {
                 "must be 0 (no coarse start) or an even number >= 4",
             ));
         }
+        if self.coarse_nodes > self.nodes {
+            return Err(Error::invalid(
+                "coarse_nodes",
+                self.coarse_nodes,
+                &format!(
+                    "must not exceed nodes = {} (a coarse start is solved on fewer nodes; 0 for none)",
+                    self.nodes
+                ),
+            ));
+        }
         if self.time_limit_s.is_nan() || self.time_limit_s < 0.0 {
             return Err(Error::invalid(
                 "time_limit",
@@ -496,12 +506,15 @@ pub fn guess_from_full_cycle(
     })
 }
 
-/// Progress printing: one line per iteration to stderr.
+/// Progress printing: one line per iteration to stderr; an optional stop flag (set by a signal
+/// handler, say) ends the solve at the end of the current iteration with status `interrupted`.
 pub struct Progress {
     /// Print every `every`-th iteration (and the last).
     pub every: usize,
     /// Suppress all output.
     pub quiet: bool,
+    /// When set, the solve stops with its best iterate.
+    pub stop: Option<&'static std::sync::atomic::AtomicBool>,
 }
 
 impl Observer for Progress {
@@ -535,6 +548,10 @@ impl Observer for Progress {
                 }
             );
         }
+    }
+    fn stop_requested(&mut self) -> bool {
+        self.stop
+            .is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed))
     }
     fn on_finish(&mut self, s: &NlpSolution) {
         if !self.quiet {

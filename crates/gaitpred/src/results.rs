@@ -371,6 +371,120 @@ pub struct Summary {
     pub physics: PhysicsChecks,
     /// Agreement with Winter's measured walking (Earth gravity only), right side, by curve.
     pub winter_agreement: Option<BTreeMap<String, Agreement>>,
+    /// Solutions on a bound that is not part of the paper's problem (the cycle duration's
+    /// range, the generous coordinate and speed boxes, the fibre-length range): such a
+    /// solution is shaped by that bound, not only by the physics.
+    pub warnings: Vec<String>,
+    /// The solver settings of the run.
+    pub settings: Settings,
+    /// How the run was made (set by the program that ran it).
+    pub provenance: Option<Provenance>,
+}
+
+/// The solver settings recorded in `summary.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct Settings {
+    /// Scaled optimality tolerance.
+    pub tolerance: f64,
+    /// Constraint tolerance (N, N m, rad/s, 1/s).
+    pub constraint_tolerance: f64,
+    /// Iteration limit per stage.
+    pub max_iterations: usize,
+    /// Wall-clock limit (s), `null` for none.
+    pub time_limit_s: Option<f64>,
+    /// Second-derivative strategy.
+    pub hessian: String,
+    /// Lower bound of the excitations.
+    pub min_excitation: f64,
+    /// Intervals of the coarse first solve (0: none; no coarse solve from a given guess).
+    pub coarse_nodes: usize,
+    /// Excitation floor of the coarse solve.
+    pub coarse_min_excitation: f64,
+    /// Range of the cycle duration (s).
+    pub duration_bounds_s: (f64, f64),
+    /// Factor on the objective inside the solver.
+    pub objective_scale: f64,
+    /// Initial barrier parameter.
+    pub mu_init: f64,
+    /// Seed of the perturbation of the built-in guess, if any.
+    pub guess_seed: Option<u64>,
+}
+
+impl Settings {
+    /// The settings of `o`.
+    pub fn of(o: &crate::predict::PredictOptions) -> Self {
+        Self {
+            tolerance: o.tolerance,
+            constraint_tolerance: o.constraint_tolerance,
+            max_iterations: o.max_iterations,
+            time_limit_s: o.time_limit_s.is_finite().then_some(o.time_limit_s),
+            hessian: format!("{:?}", o.hessian),
+            min_excitation: o.min_excitation,
+            coarse_nodes: o.coarse_nodes,
+            coarse_min_excitation: o.coarse_min_excitation,
+            duration_bounds_s: o.duration_bounds_s,
+            objective_scale: o.objective_scale,
+            mu_init: o.mu_init,
+            guess_seed: o.guess_seed,
+        }
+    }
+}
+
+/// How a result was made: program, version, command line, starting guess.
+#[derive(Clone, Debug, Serialize)]
+pub struct Provenance {
+    /// Program name.
+    pub program: String,
+    /// Program version.
+    pub version: String,
+    /// The command line, one argument per entry.
+    pub command_line: Vec<String>,
+    /// The starting guess: `built-in`, or the path of the result it started from.
+    pub guess: String,
+}
+
+/// The nodes where the solution `sol` of a prediction with options `o` sits on a bound that is
+/// not part of the paper's problem: one message per bound touched (within 1e-6 of its range).
+pub fn hidden_bound_warnings<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
+    o: &crate::predict::PredictOptions,
+    sol: &collocation::OcpSolution,
+) -> Vec<String> {
+    let mut out = Vec::new();
+    let t = 2.0 * sol.duration;
+    let (lo, hi) = o.duration_bounds_s;
+    let tol = 1e-6 * (hi - lo);
+    if t <= lo + tol || t >= hi - tol {
+        out.push(format!(
+            "the cycle duration {t:.4} s is at its bound [{lo}, {hi}] s, which is not part of \
+             the paper's problem"
+        ));
+    }
+    let b = model.state_bounds();
+    let names = model.state_names();
+    let l = model.layout();
+    // Activations in [0, 1] are the paper's (Eq. 32 with the activation dynamics); the others
+    // are boxes of this implementation.
+    for (i, name) in names.iter().enumerate().take(l.act()) {
+        let (lo, hi) = (b.lower[i], b.upper[i]);
+        let tol = 1e-6 * (hi - lo).max(1.0);
+        let nodes: Vec<usize> = (0..sol.states.len())
+            .filter(|&k| {
+                let v = sol.states[k][i];
+                v <= lo + tol || v >= hi - tol
+            })
+            .collect();
+        if let Some(&k) = nodes.first() {
+            out.push(format!(
+                "{} is at its bound [{lo}, {hi}] at {} node(s) of the half cycle (first: node \
+                 {k}, {:.6}); the bound is not part of the paper's problem",
+                name,
+                nodes.len(),
+                sol.states[k][i]
+            ));
+        }
+    }
+    out
 }
 
 /// Right-leg muscle names for reports: psoas, glutei, ...
@@ -543,6 +657,9 @@ pub fn summarize<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
             grf_within_2_percent: (mean_bw - 1.0).abs() <= 0.02,
         },
         winter_agreement: winter,
+        warnings: hidden_bound_warnings(model, o, sol),
+        settings: Settings::of(o),
+        provenance: None,
     }
 }
 
@@ -607,12 +724,10 @@ pub fn winter_agreement(c: &FullCycle, d: &Derived) -> BTreeMap<String, Agreemen
     out
 }
 
-/// Writes `bytes` to `path` completely or not at all (temporary file, then rename).
+/// Writes `bytes` to `path` completely or not at all (written to
+/// [`crate::output::partial_path`], then renamed).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let tmp = path.with_extension(format!(
-        "{}.tmp",
-        path.extension().and_then(|e| e.to_str()).unwrap_or("")
-    ));
+    let tmp = crate::output::partial_path(path);
     {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
@@ -822,12 +937,44 @@ pub fn load_guess<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
         path.to_path_buf()
     };
     let tr = read_trajectory(model, &p)?;
+    check_one_cycle(model, &p, &tr)?;
     let duration = tr.times[tr.times.len() - 1] - tr.times[0];
     crate::predict::guess_from_full_cycle(model.layout(), &tr.states, &tr.controls, duration)
         .map_err(|e| match e {
             Error::InvalidGuess(m) => Error::InvalidGuess(format!("{}: {m}", p.display())),
             e => e,
         })
+}
+
+/// Refuses a trajectory that is not one full periodic cycle (a partial cycle, a simulation of
+/// several strides): its last row must repeat its first in every state but the forward
+/// position, within `1e-3 (1 + |x|)`.
+fn check_one_cycle<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
+    path: &Path,
+    tr: &Trajectory,
+) -> Result<(), Error> {
+    let l = model.layout();
+    let names = model.state_names();
+    let (first, last) = (&tr.states[0], &tr.states[tr.states.len() - 1]);
+    for i in 0..l.n_states() {
+        if Some(i) == l.forward() {
+            continue;
+        }
+        let d = (last[i] - first[i]).abs();
+        if d.is_nan() || d > 1e-3 * (1.0 + first[i].abs()) {
+            return Err(Error::InvalidGuess(format!(
+                "{}: not one full gait cycle ({} rows over {:.3} s): {} at the last row differs \
+                 from the first by {d:.3e}; give the trajectory.csv of a prediction (a full, \
+                 periodic cycle)",
+                path.display(),
+                tr.states.len(),
+                tr.times[tr.times.len() - 1] - tr.times[0],
+                names[i]
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// The trajectory file of a result (a directory's `trajectory.csv`, or the file itself) and the
@@ -857,17 +1004,20 @@ pub struct Written {
     pub derived: Derived,
 }
 
-/// Writes `trajectory.csv` and `summary.json` of a solved half cycle into `dir` (created if
-/// needed) and returns them with the full cycle. Files are written completely or not at all.
+/// Writes `trajectory.csv` and `summary.json` (with `provenance`, if given) of a solved half
+/// cycle into `dir` (created if needed) and returns them with the full cycle. Files are written
+/// completely or not at all; [`crate::output::OutputDir`] makes the whole set so.
 pub fn write_outputs<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     model: &GaitModel<S, M, P, C>,
     half: &HalfCycle,
     dir: &Path,
+    provenance: Option<Provenance>,
 ) -> Result<Written, Error> {
     std::fs::create_dir_all(dir).map_err(Error::io("create directory", dir))?;
     let c = full_cycle(model, half)?;
     let d = derive(model, &c);
-    let summary = summarize(model, half, &c, &d);
+    let mut summary = summarize(model, half, &c, &d);
+    summary.provenance = provenance;
     let csv = dir.join("trajectory.csv");
     write_atomic(&csv, trajectory_csv(model, &c, &d).as_bytes())
         .map_err(Error::io("write", &csv))?;
@@ -933,6 +1083,9 @@ impl Summary {
                 })
                 .collect();
             s += &format!("vs Winter: {}\n", parts.join("; "));
+        }
+        for w in &self.warnings {
+            s += &format!("warning: {w}\n");
         }
         s
     }

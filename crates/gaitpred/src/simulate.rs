@@ -119,7 +119,8 @@ pub enum Mode {
     ClosedLoop,
 }
 
-/// How a simulation ended (serialised `completed`, `fell`, `integration_failure`).
+/// How a simulation ended (serialised `completed`, `fell`, `integration_failure`,
+/// `interrupted`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Outcome {
@@ -127,8 +128,10 @@ pub enum Outcome {
     Completed,
     /// The model fell (root below the fall height, or trunk beyond 1.2 rad).
     Fell,
-    /// The integrator's Newton iteration failed.
+    /// The integrator's Newton iteration failed (also for a residual that is not a number).
     IntegrationFailure,
+    /// Stopped on request (an interrupt); what was simulated is kept.
+    Interrupted,
 }
 
 impl std::fmt::Display for Mode {
@@ -146,6 +149,7 @@ impl std::fmt::Display for Outcome {
             Outcome::Completed => "completed",
             Outcome::Fell => "fell",
             Outcome::IntegrationFailure => "integration_failure",
+            Outcome::Interrupted => "interrupted",
         })
     }
 }
@@ -175,10 +179,12 @@ pub struct SimulationSummary {
     pub rescued_steps: usize,
     /// Largest final Newton residual.
     pub max_residual: f64,
-    /// Feedback gains (closed loop).
-    pub kp_per_rad: f64,
-    /// Feedback gains (closed loop).
-    pub kd_per_rad_s: f64,
+    /// Gravity of the model simulated (m/s^2).
+    pub gravity_m_s2: f64,
+    /// The feedback gains used (closed loop only; `null` open loop).
+    pub gains: Option<FeedbackGains>,
+    /// The prediction simulated (set by the caller; `null` if not given).
+    pub input: Option<String>,
     /// Per-cycle deviation from the prediction.
     pub deviation: Vec<CycleDeviation>,
     /// Wall-clock time (s).
@@ -367,7 +373,7 @@ pub fn feedback<D: Scalar, S: Skeleton, M: Muscle, P: MusclePath, C: ContactMode
 }
 
 /// Gains of [`feedback`].
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct FeedbackGains {
     /// Joint-angle gain (excitation per rad).
     pub kp: f64,
@@ -455,6 +461,17 @@ pub fn simulate<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     tr: &Trajectory,
     opts: &SimulateOptions,
 ) -> Result<Simulation, Error> {
+    simulate_observed(model, tr, opts, &mut |_, _| false)
+}
+
+/// As [`simulate`], calling `observe(simulated_s, requested_s)` after every step (for progress);
+/// `true` stops the run with [`Outcome::Interrupted`], keeping what was simulated.
+pub fn simulate_observed<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
+    tr: &Trajectory,
+    opts: &SimulateOptions,
+    observe: &mut dyn FnMut(f64, f64) -> bool,
+) -> Result<Simulation, Error> {
     opts.validate()?;
     let wall = std::time::Instant::now();
     let layout = model.layout();
@@ -485,8 +502,12 @@ pub fn simulate<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
         u
     };
     let fall = opts.fall_height_m;
+    let interrupted = std::cell::Cell::new(false);
     let mut stop = |t: f64, x: &[f64]| -> Option<String> {
-        if x[vertical] < fall {
+        if observe(t - t0, t_end - t0) {
+            interrupted.set(true);
+            Some(format!("interrupted at t = {t:.3} s"))
+        } else if x[vertical] < fall {
             Some(format!(
                 "fell: hip at {:.3} m < {fall} m at t = {t:.3} s",
                 x[vertical]
@@ -538,6 +559,7 @@ pub fn simulate<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
             Outcome::Completed,
             "reached the requested strides".to_string(),
         ),
+        StopReason::Condition(s) if interrupted.get() => (Outcome::Interrupted, s.clone()),
         StopReason::Condition(s) => (Outcome::Fell, s.clone()),
         StopReason::NewtonFailure { residual } => (
             Outcome::IntegrationFailure,
@@ -624,8 +646,9 @@ pub fn simulate<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
             newton_iterations: res.newton_iterations,
             rescued_steps: res.rescued_steps,
             max_residual: res.max_residual,
-            kp_per_rad: opts.kp_per_rad,
-            kd_per_rad_s: opts.kd_per_rad_s,
+            gravity_m_s2: model.skeleton.gravity_m_s2(),
+            gains: opts.closed_loop.then(|| opts.gains()),
+            input: None,
             deviation,
             wall_time_s: wall.elapsed().as_secs_f64(),
         },

@@ -77,7 +77,7 @@ fn reduced_earth_prediction_passes_physics_checks() {
         "last dual infeasibilities (newest first) {du:?}"
     );
     let dir = tmpdir("reduced");
-    let s = write_outputs(&model, &half, &dir).unwrap().summary;
+    let s = write_outputs(&model, &half, &dir, None).unwrap().summary;
     // Physics checks (docs/validation.md).
     assert!(
         (s.physics.mean_vertical_grf_bw - 1.0).abs() <= 0.02,
@@ -92,6 +92,13 @@ fn reduced_earth_prediction_passes_physics_checks() {
     assert!(s.physics.periodicity_residual <= opts.constraint_tolerance);
     assert!(s.max_constraint_violation <= 10.0 * opts.constraint_tolerance);
     assert!(s.cycle_duration_s > 0.4 && s.cycle_duration_s < 4.0);
+    // The cycle duration is free (inside its range); at 24 nodes the hamstrings' fibre length
+    // touches its floor of 0.1 L_ceopt at one node, which the summary reports.
+    assert!(
+        !s.warnings.iter().any(|w| w.contains("cycle duration")),
+        "{:?}",
+        s.warnings
+    );
     // Every activation within its bounds, the feet touch the ground at some point.
     assert!(s.peak_activation.values().all(|a| (0.0..=1.0).contains(a)));
     assert!(s.duty_factor > 0.0 && s.peak_vertical_grf_bw > 0.5);
@@ -247,4 +254,33 @@ fn malformed_trajectory_files_are_named_errors() {
         e => panic!("expected an I/O error, got {e}"),
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_solution_on_a_bound_outside_the_paper_is_flagged() {
+    // The free Earth optimum at 1.1 m/s has a cycle of about 1.3 s; capped at 1.0 s, the
+    // solution sits on that cap, and the summary must say so.
+    let g = lowlimb_dyn::EARTH_GRAVITY;
+    let model = paper_model(g).unwrap();
+    let opts = PredictOptions {
+        nodes: 24,
+        gravity_m_s2: g,
+        speed_m_s: 1.1,
+        duration_bounds_s: (0.4, 1.0),
+        max_iterations: 2000,
+        ..PredictOptions::default()
+    };
+    let half =
+        solve_half_cycle(&model, &opts, None, &mut collocation::NoObserver).expect("valid problem");
+    assert!(
+        half.solution.status.is_success(),
+        "{:?}",
+        half.solution.status
+    );
+    let w = gaitpred::results::hidden_bound_warnings(&model, &opts, &half.solution);
+    assert!(
+        w.iter().any(|m| m.contains("cycle duration")),
+        "T = {} s: {w:?}",
+        2.0 * half.solution.duration
+    );
 }

@@ -20,6 +20,7 @@ fn transcribed_gait_hessian_matches_finite_differences() {
     let model = paper_model(9.81).unwrap();
     let opts = PredictOptions {
         nodes: 4,
+        coarse_nodes: 0,
         gravity_m_s2: 9.81,
         ..PredictOptions::default()
     };

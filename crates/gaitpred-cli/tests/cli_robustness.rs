@@ -1,0 +1,331 @@
+//! Nothing lost, nothing silently wrong: output errors, result directories written whole,
+//! inputs checked before the work, interrupts that keep the best iterate, provenance.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+fn gaitpred(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_gaitpred"))
+        .args(args)
+        .output()
+        .expect("run gaitpred")
+}
+
+fn stderr(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stderr).to_string()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("gaitpred-robust-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn names(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+        .collect();
+    v.sort();
+    v
+}
+
+/// A quick 8-node prediction (`max_iter` iterations) at Earth gravity into `dir`.
+fn quick_prediction(dir: &Path, max_iter: &str, extra: &[&str]) -> std::process::Output {
+    let mut args = vec![
+        "predict",
+        "--gravity",
+        "earth",
+        "--nodes",
+        "8",
+        "--max-iter",
+        max_iter,
+        "--quiet",
+        "--out",
+    ];
+    args.push(dir.to_str().unwrap());
+    args.extend_from_slice(extra);
+    gaitpred(&args)
+}
+
+#[test]
+fn a_full_or_closed_standard_output_is_an_error_not_a_panic() {
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_gaitpred"))
+        .args(["model", "--json"])
+        .stdout(full)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("standard output"), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+    // A closed pipe: the reader is gone before the model is printed.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_gaitpred"))
+        .args(["model", "--json"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    assert_ne!(o.status.code(), Some(101), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+}
+
+#[test]
+fn an_unusable_output_directory_is_refused_before_solving() {
+    let base = scratch("out");
+    std::fs::create_dir_all(&base).unwrap();
+    let file = base.join("a_file");
+    std::fs::write(&file, "x").unwrap();
+    let o = quick_prediction(&file, "3000", &[]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--out"), "{}", stderr(&o));
+    assert!(o.stdout.is_empty(), "no summary: nothing was solved");
+    // A directory with files that are not a gaitpred result is not taken (nor emptied).
+    let foreign = base.join("thesis");
+    std::fs::create_dir_all(&foreign).unwrap();
+    std::fs::write(foreign.join("chapter1.tex"), "text").unwrap();
+    let o = quick_prediction(&foreign, "3", &[]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("chapter1.tex"), "{}", stderr(&o));
+    assert_eq!(names(&foreign), vec!["chapter1.tex".to_string()]);
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+#[test]
+fn a_result_directory_holds_one_run_and_records_how_it_was_made() {
+    let dir = scratch("whole");
+    // An older run with figures.
+    let o = quick_prediction(&dir, "3", &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(names(&dir).contains(&"grf.png".to_string()));
+    // A new run without figures replaces it as a whole: no old figures beside new files.
+    let o = quick_prediction(&dir, "2", &["--no-figures"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert_eq!(
+        names(&dir),
+        vec!["summary.json".to_string(), "trajectory.csv".to_string()]
+    );
+    // No staging directory is left beside it.
+    let parent = dir.parent().unwrap();
+    let stem = dir.file_name().unwrap().to_string_lossy().to_string();
+    assert!(!names(parent)
+        .iter()
+        .any(|n| n.contains(&stem) && n.contains(".partial")));
+    let s = json(&dir.join("summary.json"));
+    assert_eq!(s["stages"][0]["iterations"], 2);
+    let p = &s["provenance"];
+    assert_eq!(p["program"], "gaitpred");
+    assert_eq!(p["version"], env!("CARGO_PKG_VERSION"));
+    assert_eq!(p["guess"], "built-in");
+    let cmd: Vec<&str> = p["command_line"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    assert!(cmd.windows(2).any(|w| w == ["--max-iter", "2"]), "{cmd:?}");
+    assert_eq!(s["settings"]["tolerance"], 1e-6);
+    assert_eq!(s["settings"]["max_iterations"], 2);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn inconsistent_or_partial_inputs_are_refused() {
+    let dir = scratch("inputs");
+    let pred = dir.join("pred");
+    let o = quick_prediction(&pred, "3", &["--no-figures"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let p = pred.to_str().unwrap();
+    let sim = dir.join("sim");
+    let s = sim.to_str().unwrap();
+    for (args, word) in [
+        // gains without feedback would be ignored
+        (
+            vec!["simulate", p, "--kp", "1000", "--out", s],
+            "--closed-loop",
+        ),
+        // a gravity other than the prediction's
+        (vec!["simulate", p, "--gravity", "moon", "--out", s], "9.81"),
+        // negative numbers without '=' get the same message as with it
+        (vec!["predict", "--nodes", "-5"], "--nodes"),
+        (
+            vec!["simulate", p, "--strides", "-2", "--out", s],
+            "--strides",
+        ),
+        // an output of gigabytes (a row per step) needs --force
+        (
+            vec![
+                "simulate",
+                p,
+                "--strides",
+                "1000",
+                "--step",
+                "0.0001",
+                "--out",
+                s,
+            ],
+            "--force",
+        ),
+        // a coarse start finer than the requested mesh
+        (
+            vec!["predict", "--coarse-nodes", "200", "--nodes", "24"],
+            "coarse_nodes",
+        ),
+    ] {
+        let o = gaitpred(&args);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(word), "{args:?}: {}", stderr(&o));
+    }
+    assert!(!sim.exists(), "nothing simulated");
+    // A trajectory without the summary.json that records its gravity.
+    let lonely = dir.join("lonely");
+    std::fs::create_dir_all(&lonely).unwrap();
+    std::fs::copy(pred.join("trajectory.csv"), lonely.join("trajectory.csv")).unwrap();
+    let o = gaitpred(&["simulate", lonely.to_str().unwrap(), "--out", s]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--gravity"), "{}", stderr(&o));
+    // A partial cycle as a guess: the first 5 of 9 rows.
+    let text = std::fs::read_to_string(pred.join("trajectory.csv")).unwrap();
+    let part: Vec<&str> = text.lines().take(1 + 5).collect();
+    let partial = dir.join("partial.csv");
+    std::fs::write(&partial, part.join("\n")).unwrap();
+    let o = gaitpred(&[
+        "predict",
+        "--gravity",
+        "earth",
+        "--nodes",
+        "8",
+        "--guess",
+        partial.to_str().unwrap(),
+        "--out",
+        dir.join("p2").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("not one full gait cycle"),
+        "{}",
+        stderr(&o)
+    );
+    // Simulated open loop, the summary records what was used: gravity, input, no gains.
+    let o = gaitpred(&["simulate", p, "--out", s, "--no-figures", "--quiet"]);
+    assert!(
+        matches!(o.status.code(), Some(0) | Some(2)),
+        "{}",
+        stderr(&o)
+    );
+    let sj = json(&sim.join("summary.json"));
+    assert_eq!(sj["gravity_m_s2"], 9.81);
+    assert!(sj["gains"].is_null());
+    assert!(sj["input"].as_str().unwrap().ends_with("trajectory.csv"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_interrupt_writes_the_best_iterate_with_status_interrupted() {
+    let dir = scratch("sigint");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_gaitpred"))
+        .args([
+            "predict",
+            "--gravity",
+            "earth",
+            "--nodes",
+            "40",
+            "--no-figures",
+            "--out",
+            dir.to_str().unwrap(),
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the solver prints its first iteration lines, then send SIGINT.
+    let err = child.stderr.take().unwrap();
+    let mut lines = BufReader::new(err).lines();
+    let mut seen = Vec::new();
+    for line in lines.by_ref() {
+        let line = line.unwrap();
+        let started = line.trim_start().starts_with("10 ");
+        seen.push(line);
+        if started {
+            break;
+        }
+    }
+    let pid = child.id() as i32;
+    // SAFETY: kill(2) on our own child process.
+    assert_eq!(unsafe { libc::kill(pid, libc::SIGINT) }, 0);
+    let rest: Vec<String> = lines.map(|l| l.unwrap()).collect();
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130), "{seen:?} {rest:?}");
+    let s = json(&dir.join("summary.json"));
+    assert_eq!(s["status"], "interrupted", "{rest:?}");
+    let rows = std::fs::read_to_string(dir.join("trajectory.csv"))
+        .unwrap()
+        .lines()
+        .count();
+    assert!(rows > 10, "{rows} rows");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_coarse_integration_step_never_reports_not_a_number_as_success() {
+    let dir = scratch("step");
+    let pred = dir.join("pred");
+    let o = quick_prediction(&pred, "3", &["--no-figures"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    for step in ["0.02", "0.05"] {
+        let sim = dir.join(format!("sim{step}"));
+        let o = gaitpred(&[
+            "simulate",
+            pred.to_str().unwrap(),
+            "--step",
+            step,
+            "--strides",
+            "2",
+            "--quiet",
+            "--out",
+            sim.to_str().unwrap(),
+        ]);
+        let s = json(&sim.join("summary.json"));
+        let outcome = s["outcome"].as_str().unwrap();
+        let want = if outcome == "integration_failure" {
+            2
+        } else {
+            0
+        };
+        assert_eq!(
+            o.status.code(),
+            Some(want),
+            "{step}: {outcome} {}",
+            stderr(&o)
+        );
+        assert!(
+            s["max_residual"].as_f64().is_some_and(f64::is_finite),
+            "{s}"
+        );
+        for d in s["deviation"].as_array().unwrap() {
+            assert!(
+                d["max_joint_rms_deg"].as_f64().is_some_and(f64::is_finite),
+                "{d}"
+            );
+        }
+        let csv = std::fs::read_to_string(sim.join("trajectory.csv")).unwrap();
+        for line in csv.lines().skip(1) {
+            for cell in line.split(',') {
+                let v: f64 = cell.parse().unwrap();
+                assert!(v.is_finite(), "{step}: {line}");
+            }
+        }
+        assert!(!names(&sim).iter().any(|n| n.contains(".partial")));
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,0 +1,216 @@
+//! Result directories written whole: a run's files go into a staging directory beside the
+//! target, which replaces the target only when every file is complete.
+//!
+//! What a reader can rely on (also in `docs/outputs.md`): a directory named by `--out` holds the
+//! files of exactly one run, all complete. While a run writes, or after it was killed, its
+//! files are in `.<name>.partial-<pid>` beside the target (the earlier run, if any, is still in
+//! the target); a committed run replaces the earlier one in two renames, and between them the
+//! earlier run is in `.<name>.old-<pid>`. Every temporary name of gaitpred starts with a dot
+//! and contains `.partial` (or `.old` for a replaced run).
+
+use std::path::{Path, PathBuf};
+
+use crate::Error;
+
+/// The file names gaitpred writes into a result directory (predictions and simulations).
+const RESULT_FILES: [&str; 2] = ["trajectory.csv", "summary.json"];
+
+/// The figure stems gaitpred writes (as `.svg` and `.png`).
+const FIGURE_EXTENSIONS: [&str; 2] = ["svg", "png"];
+
+/// A result directory being written.
+#[derive(Debug)]
+pub struct OutputDir {
+    target: PathBuf,
+    staging: PathBuf,
+    committed: bool,
+}
+
+/// The temporary name of `path` while it is written (`dir/.name.partial`, its extension kept so
+/// that a format can still be chosen by it: `dir/.grf.partial.png`).
+pub fn partial_path(path: &Path) -> PathBuf {
+    let dir = path.parent().unwrap_or_else(|| Path::new("."));
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    match path.extension() {
+        Some(ext) => dir.join(format!(".{stem}.partial.{}", ext.to_string_lossy())),
+        None => dir.join(format!(".{stem}.partial")),
+    }
+}
+
+/// Whether `name` is a file a gaitpred result directory may hold.
+fn is_result_file(name: &str) -> bool {
+    if RESULT_FILES.contains(&name) || name.starts_with('.') && name.contains(".partial") {
+        return true;
+    }
+    match name.rsplit_once('.') {
+        Some((stem, ext)) => {
+            FIGURE_EXTENSIONS.contains(&ext)
+                && !stem.is_empty()
+                && stem
+                    .chars()
+                    .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
+        }
+        None => false,
+    }
+}
+
+impl OutputDir {
+    /// Checks, before any work, that `target` can take a result: it is absent, an empty
+    /// directory, or a directory holding only an earlier gaitpred result (its files are
+    /// replaced as a whole); and that its parent directory is writable. Creates the staging
+    /// directory.
+    pub fn prepare(target: &Path) -> Result<Self, Error> {
+        if target.as_os_str().is_empty() {
+            return Err(Error::invalid("out", "''", "must name a directory"));
+        }
+        if target.exists() {
+            if !target.is_dir() {
+                return Err(Error::invalid(
+                    "out",
+                    target.display(),
+                    "exists and is not a directory",
+                ));
+            }
+            let entries = std::fs::read_dir(target).map_err(Error::io("read", target))?;
+            for e in entries {
+                let e = e.map_err(Error::io("read", target))?;
+                let name = e.file_name().to_string_lossy().into_owned();
+                if !is_result_file(&name) || e.path().is_dir() {
+                    return Err(Error::invalid(
+                        "out",
+                        target.display(),
+                        &format!(
+                            "holds '{name}', which is not a gaitpred result file; \
+                             choose a new or empty directory"
+                        ),
+                    ));
+                }
+            }
+        }
+        let name = target
+            .file_name()
+            .map(|s| s.to_string_lossy().into_owned())
+            .ok_or_else(|| Error::invalid("out", target.display(), "must name a directory"))?;
+        let parent = match target.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        std::fs::create_dir_all(&parent).map_err(Error::io("create directory", &parent))?;
+        let staging = parent.join(format!(".{name}.partial-{}", std::process::id()));
+        if staging.exists() {
+            std::fs::remove_dir_all(&staging).map_err(Error::io("remove", &staging))?;
+        }
+        std::fs::create_dir(&staging).map_err(Error::io("create directory", &staging))?;
+        // A probe: a directory may exist yet not take files (permissions, a full disk).
+        let probe = staging.join(".probe.partial");
+        std::fs::write(&probe, b"gaitpred").map_err(Error::io("write", &probe))?;
+        std::fs::remove_file(&probe).map_err(Error::io("remove", &probe))?;
+        Ok(Self {
+            target: target.to_path_buf(),
+            staging,
+            committed: false,
+        })
+    }
+
+    /// Where the files of the run are written until [`OutputDir::commit`].
+    pub fn path(&self) -> &Path {
+        &self.staging
+    }
+
+    /// The directory the result goes to.
+    pub fn target(&self) -> &Path {
+        &self.target
+    }
+
+    /// Replaces the target by the staging directory. On failure the complete result stays in
+    /// the staging directory, and the error names it.
+    pub fn commit(mut self) -> Result<PathBuf, Error> {
+        let old = self.target.parent().map_or_else(
+            || PathBuf::from("."),
+            |p| {
+                if p.as_os_str().is_empty() {
+                    PathBuf::from(".")
+                } else {
+                    p.to_path_buf()
+                }
+            },
+        );
+        let name = self
+            .target
+            .file_name()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let old = old.join(format!(".{name}.old-{}", std::process::id()));
+        let kept = |e: std::io::Error| Error::Io {
+            action: "move the complete result into place; it is kept in",
+            path: self.staging.clone(),
+            source: e,
+        };
+        if self.target.exists() {
+            std::fs::rename(&self.target, &old).map_err(kept)?;
+        }
+        if let Err(e) = std::fs::rename(&self.staging, &self.target) {
+            // Put the earlier run back; the new one stays in the staging directory.
+            let _ = std::fs::rename(&old, &self.target);
+            return Err(kept(e));
+        }
+        if old.exists() {
+            std::fs::remove_dir_all(&old).map_err(Error::io("remove the replaced run", &old))?;
+        }
+        self.committed = true;
+        Ok(self.target.clone())
+    }
+}
+
+impl Drop for OutputDir {
+    /// An output directory dropped without a commit (an error before anything was written)
+    /// removes its staging directory if it is still empty; one with files is kept.
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_dir(&self.staging);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn result_file_names() {
+        for ok in [
+            "trajectory.csv",
+            "summary.json",
+            "grf.svg",
+            "stick_figures.png",
+            ".grf.partial.png",
+        ] {
+            assert!(is_result_file(ok), "{ok}");
+        }
+        for bad in [
+            "notes.txt",
+            "thesis.tex",
+            "Data.svg",
+            "a.csv",
+            ".bashrc",
+            "png",
+        ] {
+            assert!(!is_result_file(bad), "{bad}");
+        }
+    }
+
+    #[test]
+    fn partial_names_keep_the_extension() {
+        assert_eq!(
+            partial_path(Path::new("out/grf.png")),
+            PathBuf::from("out/.grf.partial.png")
+        );
+        assert_eq!(
+            partial_path(Path::new("out/summary.json")),
+            PathBuf::from("out/.summary.partial.json")
+        );
+    }
+}
