@@ -4,7 +4,7 @@ use clap::{Parser, Subcommand};
 use gait::report::ModelReport;
 use gait::{paper_model, Gravity};
 use gaitpred::output::OutputDir;
-use gaitpred::predict::{solve_half_cycle, PredictOptions, Progress, Status};
+use gaitpred::predict::{solve_half_cycle, GaitConstraint, PredictOptions, Progress, Status};
 use gaitpred::results::{load_guess, read_trajectory, result_files, write_outputs, Provenance};
 use gaitpred::simulate::{
     figure_cycles, simulate_observed, write_simulation, Outcome, SimulateOptions,
@@ -30,6 +30,17 @@ iterate written with status `interrupted` (a second signal stops at once, writin
 struct Cli {
     #[command(subcommand)]
     command: Command,
+}
+
+/// `--gait` values.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum GaitArg {
+    /// No constraint (the paper's problem).
+    Any,
+    /// Load on the feet at every node (at least 0.05 body weights): no flight phase.
+    Walk,
+    /// A flight phase (at most 0.005 body weights on the feet at one node).
+    Run,
 }
 
 /// `--hessian` values.
@@ -122,6 +133,14 @@ enum Command {
         /// Perturb the built-in guess with this random seed (robustness studies).
         #[arg(long, allow_hyphen_values = true)]
         perturb_seed: Option<u64>,
+        /// Gait constraint: `any` (the paper's problem), `walk` (no flight phase) or `run` (a
+        /// flight phase). See docs/prediction.md.
+        #[arg(long, value_enum, default_value_t = GaitArg::Any)]
+        gait: GaitArg,
+        /// Fix the full cycle duration (s) instead of leaving it free (the paper's lunar walk:
+        /// 1).
+        #[arg(long, allow_hyphen_values = true)]
+        cycle_duration: Option<f64>,
         /// Do not draw figures.
         #[arg(long)]
         no_figures: bool,
@@ -218,6 +237,8 @@ fn run(cli: Cli) -> CliResult {
             min_excitation,
             coarse_nodes,
             perturb_seed,
+            gait,
+            cycle_duration,
         } => {
             let g = gravity.m_s2();
             let opts = PredictOptions {
@@ -238,6 +259,12 @@ fn run(cli: Cli) -> CliResult {
                     0
                 }),
                 guess_seed: perturb_seed,
+                gait: match gait {
+                    GaitArg::Any => GaitConstraint::Any,
+                    GaitArg::Walk => GaitConstraint::Walk,
+                    GaitArg::Run => GaitConstraint::Run,
+                },
+                cycle_duration_s: cycle_duration,
                 ..PredictOptions::default()
             };
             opts.validate().map_err(|e| e.to_string())?;

@@ -15,8 +15,8 @@ fn main() {
     };
     let model = paper_model(g).expect("model");
     println!("{name}, 1.1 m/s, 100 nodes, default options");
-    println!("| guess | status | iterations (coarse + fine) | time (s) | objective (Eq. 35) | cycle (s) | gait | flight |");
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("| guess | status | iterations (coarse + fine) | time (s) | coarse objective | objective (Eq. 35) | cycle (s) | gait | flight |");
+    println!("|---|---|---|---|---|---|---|---|---|");
     for seed in [None, Some(1), Some(2), Some(3), Some(4), Some(5)] {
         let opts = PredictOptions {
             gravity_m_s2: g,
@@ -36,11 +36,12 @@ fn main() {
             .map(|st| st.iterations.to_string())
             .collect();
         println!(
-            "| {} | {} | {} = {} | {wall:.1} | {:.6} | {:.3} | {} | {:.0} % |",
+            "| {} | {} | {} = {} | {wall:.1} | {:.6} | {:.6} | {:.3} | {} | {:.0} % |",
             seed.map_or("built-in".to_string(), |s| format!("seed {s}")),
             s.status,
             its.join(" + "),
             half.stages.iter().map(|st| st.iterations).sum::<usize>(),
+            half.stages[0].objective,
             s.objective,
             s.cycle_duration_s,
             s.gait,

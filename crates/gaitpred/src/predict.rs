@@ -20,7 +20,7 @@ use crate::Error;
 use collocation::{
     BackwardEuler, Duration, EndpointConstraint, Guess, HessianMode, InteriorPoint, IpmSettings,
     IterationRecord, LinearEndpointConstraint, NlpSolution, Observer, Ocp, OcpSolution,
-    RunningCost, SolveStatus,
+    PathConstraint, RunningCost, SolveStatus,
 };
 use contact::ContactModel;
 use gait::model::{GaitModel, Layout};
@@ -86,6 +86,116 @@ pub struct PredictOptions {
     /// while the solver looks for a gait from the built-in sketch; the requested solve then
     /// has [`PredictOptions::min_excitation`].
     pub coarse_min_excitation: f64,
+    /// Which gaits are allowed ([`GaitConstraint`]). Default [`GaitConstraint::Any`] (the
+    /// paper's problem).
+    pub gait: GaitConstraint,
+    /// A fixed full cycle duration (s) instead of a free one (the paper's lunar walk has 1 s).
+    /// Default `None`: free within [`PredictOptions::duration_bounds_s`].
+    pub cycle_duration_s: Option<f64>,
+}
+
+/// Gaits a prediction may find. The total vertical ground reaction force (both feet, in body
+/// weights at the model's gravity) decides: a walk has load at every node, a run a node
+/// without load.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GaitConstraint {
+    /// No constraint (the paper's problem).
+    #[default]
+    Any,
+    /// At every node the feet carry at least [`WALK_MIN_SUPPORT_BW`]: no flight phase.
+    Walk,
+    /// At the first node of the cycle the feet carry at most [`RUN_MAX_SUPPORT_BW`]: a flight
+    /// phase. The cycle is periodic and may start anywhere, so requiring the flight at node 0
+    /// loses no run; it keeps the condition smooth (one inequality, not a minimum over nodes).
+    Run,
+}
+
+/// Least total vertical force (body weights) of every node of a walk: well above the
+/// classifier's 0.02 BW per foot, so that no node counts as flight.
+pub const WALK_MIN_SUPPORT_BW: f64 = 0.05;
+
+/// Largest total vertical force (body weights) at the flight node of a run: below the
+/// classifier's 0.02 BW contact threshold.
+pub const RUN_MAX_SUPPORT_BW: f64 = 0.005;
+
+/// The total vertical ground reaction force of both feet over the body weight at a node,
+/// bounded to `[lower, upper]`: the walk constraint (a path constraint at every node) and the
+/// run constraint (an endpoint constraint at node 0).
+#[derive(Clone)]
+pub struct Support<S, M, P, C> {
+    model: GaitModel<S, M, P, C>,
+    lower: f64,
+    upper: f64,
+}
+
+impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> Support<S, M, P, C> {
+    fn total_bw<D: DualNum<Primitive = f64> + Copy>(&self, x: &[D]) -> D {
+        let n = self.model.layout().n_dof;
+        let bw = self.model.skeleton.total_mass_kg() * self.model.skeleton.gravity_m_s2();
+        let f = self.model.foot_forces(&x[..n], &x[n..2 * n]);
+        let mut s = D::from(0.0);
+        for leg in &f {
+            s += leg.total[1];
+        }
+        s * (1.0 / bw)
+    }
+}
+
+impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> PathConstraint
+    for Support<S, M, P, C>
+{
+    fn n_rows(&self) -> usize {
+        1
+    }
+    fn row_names(&self) -> Vec<String> {
+        vec![format!("walk: total vertical GRF >= {} BW", self.lower)]
+    }
+    fn bounds(&self) -> collocation::Bounds {
+        collocation::Bounds {
+            lower: vec![self.lower],
+            upper: vec![self.upper],
+        }
+    }
+    fn eval<D: DualNum<Primitive = f64> + Copy>(&self, x: &[D], _u: &[D], _p: &[D], out: &mut [D]) {
+        out[0] = self.total_bw(x);
+    }
+    fn dependencies(&self) -> Option<Vec<usize>> {
+        Some((0..2 * self.model.layout().n_dof).collect())
+    }
+}
+
+impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> EndpointConstraint
+    for Support<S, M, P, C>
+{
+    fn n_rows(&self) -> usize {
+        1
+    }
+    fn row_names(&self) -> Vec<String> {
+        vec![format!(
+            "run: total vertical GRF <= {} BW at node 0",
+            self.upper
+        )]
+    }
+    fn bounds(&self) -> collocation::Bounds {
+        collocation::Bounds {
+            lower: vec![self.lower],
+            upper: vec![self.upper],
+        }
+    }
+    fn eval<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        x0: &[D],
+        _xn: &[D],
+        _p: &[D],
+        _t: D,
+        out: &mut [D],
+    ) {
+        out[0] = self.total_bw(x0);
+    }
+    fn dependencies(&self) -> Option<Vec<usize>> {
+        Some((0..2 * self.model.layout().n_dof).collect())
+    }
 }
 
 impl Default for PredictOptions {
@@ -108,6 +218,8 @@ impl Default for PredictOptions {
             mu_init: 0.01,
             min_excitation: 0.0,
             coarse_min_excitation: 0.02,
+            gait: GaitConstraint::Any,
+            cycle_duration_s: None,
         }
     }
 }
@@ -180,6 +292,16 @@ impl PredictOptions {
                 self.time_limit_s,
                 "must be a non-negative number of seconds",
             ));
+        }
+        if let Some(t) = self.cycle_duration_s {
+            let (lo, hi) = self.duration_bounds_s;
+            if !(t.is_finite() && t >= lo && t <= hi) {
+                return Err(Error::invalid(
+                    "cycle_duration",
+                    t,
+                    &format!("must be a number of seconds in [{lo}, {hi}]"),
+                ));
+            }
         }
         if self.max_iterations == 0 {
             return Err(Error::invalid("max_iterations", 0, "must be at least 1"));
@@ -374,8 +496,9 @@ pub fn builtin_guess<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
             }
         }
     };
-    let t_full =
+    let t_random =
         (1.1 * (1.0 + 0.15 * r())).clamp(opts.duration_bounds_s.0, opts.duration_bounds_s.1);
+    let t_full = opts.cycle_duration_s.unwrap_or(t_random);
     let hip_gain = 1.0 + 0.25 * r();
     let knee_gain = 1.0 + 0.25 * r();
     let offsets = [0.08 * r(), 0.08 * r(), 0.08 * r()];
@@ -578,7 +701,13 @@ pub struct HalfCycle {
 pub type PredictionOcp<'a, S, M, P, C> = Ocp<&'a GaitModel<S, M, P, C>, BackwardEuler>;
 
 /// The optimal-control problem of a prediction, ready to transcribe or solve.
-pub fn build_ocp<'a, S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+pub fn build_ocp<
+    'a,
+    S: Skeleton + Clone + 'static,
+    M: Muscle + Clone + 'static,
+    P: MusclePath + Clone + 'static,
+    C: ContactModel + Clone + 'static,
+>(
     model: &'a GaitModel<S, M, P, C>,
     opts: &PredictOptions,
     guess: Option<Guess>,
@@ -606,14 +735,30 @@ pub fn build_ocp<'a, S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
         .with_state_bounds(model.state_bounds())
         .with_control_bounds(excitations)
         .with_node_state_bounds(0, start)
-        .with_duration(Duration::Free {
-            lower: lo / 2.0,
-            upper: hi / 2.0,
+        .with_duration(match opts.cycle_duration_s {
+            Some(t) => Duration::Fixed(t / 2.0),
+            None => Duration::Free {
+                lower: lo / 2.0,
+                upper: hi / 2.0,
+            },
         })
         .add_running_cost(opts.objective_scale, Effort::new(model, opts.exponent))
         .with_time_averaged_running_cost(true)
         .add_linear_endpoint_constraint(symmetry_constraint(layout, forward, opts.speed_m_s))
         .with_guess(guess);
+    let ocp = match opts.gait {
+        GaitConstraint::Any => ocp,
+        GaitConstraint::Walk => ocp.add_path_constraint(Support {
+            model: model.clone(),
+            lower: WALK_MIN_SUPPORT_BW,
+            upper: f64::INFINITY,
+        }),
+        GaitConstraint::Run => ocp.add_endpoint_constraint(Support {
+            model: model.clone(),
+            lower: f64::NEG_INFINITY,
+            upper: RUN_MAX_SUPPORT_BW,
+        }),
+    };
     Ok(if opts.anchor_phase {
         ocp.add_endpoint_constraint(PhaseAnchor::new(layout))
     } else {
@@ -683,7 +828,12 @@ pub struct Stage {
 /// first on `coarse_nodes` intervals (if fewer than `nodes`), whose solution, interpolated,
 /// then starts the full problem (mesh continuation: the coarse problem is cheap and forgiving,
 /// and a dynamically consistent start is what the fine one needs).
-pub fn solve_half_cycle<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+pub fn solve_half_cycle<
+    S: Skeleton + Clone + 'static,
+    M: Muscle + Clone + 'static,
+    P: MusclePath + Clone + 'static,
+    C: ContactModel + Clone + 'static,
+>(
     model: &GaitModel<S, M, P, C>,
     opts: &PredictOptions,
     guess: Option<Guess>,

@@ -408,6 +408,10 @@ pub struct Settings {
     pub mu_init: f64,
     /// Seed of the perturbation of the built-in guess, if any.
     pub guess_seed: Option<u64>,
+    /// Gait constraint: `any`, `walk` or `run`.
+    pub gait_constraint: crate::predict::GaitConstraint,
+    /// Fixed full cycle duration (s), `null` if free.
+    pub cycle_duration_s: Option<f64>,
 }
 
 impl Settings {
@@ -426,6 +430,8 @@ impl Settings {
             objective_scale: o.objective_scale,
             mu_init: o.mu_init,
             guess_seed: o.guess_seed,
+            gait_constraint: o.gait,
+            cycle_duration_s: o.cycle_duration_s,
         }
     }
 }
@@ -454,7 +460,7 @@ pub fn hidden_bound_warnings<S: Skeleton, M: Muscle, P: MusclePath, C: ContactMo
     let t = 2.0 * sol.duration;
     let (lo, hi) = o.duration_bounds_s;
     let tol = 1e-6 * (hi - lo);
-    if t <= lo + tol || t >= hi - tol {
+    if o.cycle_duration_s.is_none() && (t <= lo + tol || t >= hi - tol) {
         out.push(format!(
             "the cycle duration {t:.4} s is at its bound [{lo}, {hi}] s, which is not part of \
              the paper's problem"
