@@ -4,7 +4,9 @@ use clap::{Parser, Subcommand};
 use gait::report::ModelReport;
 use gait::{paper_model, Gravity};
 use gaitpred::output::OutputDir;
-use gaitpred::predict::{solve_half_cycle, GaitConstraint, PredictOptions, Progress, Status};
+use gaitpred::predict::{
+    solve_half_cycle, GaitConstraint, PredictOptions, Progress, Status, Symmetry,
+};
 use gaitpred::results::{load_guess, read_trajectory, result_files, write_outputs, Provenance};
 use gaitpred::simulate::{
     figure_cycles, simulate_observed, write_simulation, Outcome, SimulateOptions,
@@ -41,6 +43,15 @@ enum GaitArg {
     Walk,
     /// A flight phase (at most 0.005 body weights on the feet at one node).
     Run,
+}
+
+/// `--symmetry` values.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum SymmetryArg {
+    /// Left/right symmetry imposed: half a cycle is solved (the paper's assumption).
+    Half,
+    /// No symmetry imposed: the full cycle is solved, so skipping or galloping can emerge.
+    None,
 }
 
 /// `--hessian` values.
@@ -141,6 +152,10 @@ enum Command {
         /// 1).
         #[arg(long, allow_hyphen_values = true)]
         cycle_duration: Option<f64>,
+        /// Left/right symmetry: `half` (imposed; half the cycle is solved) or `none` (the full
+        /// cycle with plain periodicity: twice the unknowns, asymmetric gaits possible).
+        #[arg(long, value_enum, default_value_t = SymmetryArg::Half)]
+        symmetry: SymmetryArg,
         /// Do not draw figures.
         #[arg(long)]
         no_figures: bool,
@@ -239,6 +254,7 @@ fn run(cli: Cli) -> CliResult {
             perturb_seed,
             gait,
             cycle_duration,
+            symmetry,
         } => {
             let g = gravity.m_s2();
             let opts = PredictOptions {
@@ -265,6 +281,10 @@ fn run(cli: Cli) -> CliResult {
                     GaitArg::Run => GaitConstraint::Run,
                 },
                 cycle_duration_s: cycle_duration,
+                symmetry: match symmetry {
+                    SymmetryArg::Half => Symmetry::Half,
+                    SymmetryArg::None => Symmetry::None,
+                },
                 ..PredictOptions::default()
             };
             opts.validate().map_err(|e| e.to_string())?;
@@ -278,7 +298,9 @@ fn run(cli: Cli) -> CliResult {
             let model = paper_model(g).map_err(|e| e.to_string())?;
             let initial = match &guess {
                 None => None,
-                Some(p) => Some(load_guess(&model, p).map_err(|e| format!("--guess: {e}"))?),
+                Some(p) => Some(
+                    load_guess(&model, p, opts.symmetry).map_err(|e| format!("--guess: {e}"))?,
+                ),
             };
             // Before minutes of work: the output directory must be able to take the result.
             let dir = OutputDir::prepare(&out).map_err(|e| format!("--out: {e}"))?;

@@ -92,6 +92,22 @@ pub struct PredictOptions {
     /// A fixed full cycle duration (s) instead of a free one (the paper's lunar walk has 1 s).
     /// Default `None`: free within [`PredictOptions::duration_bounds_s`].
     pub cycle_duration_s: Option<f64>,
+    /// Left/right symmetry: [`Symmetry::Half`] (default, the paper's assumption) or
+    /// [`Symmetry::None`] (the full cycle, so that skipping or galloping can emerge).
+    pub symmetry: Symmetry,
+}
+
+/// How left/right symmetry enters the problem.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Symmetry {
+    /// Imposed: half a cycle is solved, its end the mirror image of its start moved on by half
+    /// a stride ([`symmetry_constraint`]).
+    #[default]
+    Half,
+    /// Not imposed: the full cycle is solved with plain periodicity, its end its start moved on
+    /// by a stride ([`periodicity_constraint`]).
+    None,
 }
 
 /// Gaits a prediction may find. The total vertical ground reaction force (both feet, in body
@@ -220,6 +236,7 @@ impl Default for PredictOptions {
             coarse_min_excitation: 0.02,
             gait: GaitConstraint::Any,
             cycle_duration_s: None,
+            symmetry: Symmetry::Half,
         }
     }
 }
@@ -317,9 +334,21 @@ impl PredictOptions {
         Ok(())
     }
 
-    /// Intervals of the solved half cycle.
+    /// Intervals of the solved part of the cycle: half of `nodes` with [`Symmetry::Half`], all
+    /// of them with [`Symmetry::None`].
     pub fn half_intervals(&self) -> usize {
-        self.nodes / 2
+        match self.symmetry {
+            Symmetry::Half => self.nodes / 2,
+            Symmetry::None => self.nodes,
+        }
+    }
+
+    /// The fraction of the cycle that is solved: 1/2 or 1.
+    pub fn solved_fraction(&self) -> f64 {
+        match self.symmetry {
+            Symmetry::Half => 0.5,
+            Symmetry::None => 1.0,
+        }
     }
 }
 
@@ -410,6 +439,16 @@ pub fn symmetry_constraint(
             .collect(),
     )
     .with_shift(forward, 0.0, speed_m_s)
+}
+
+/// Periodicity of the full cycle (no symmetry imposed): `x_N = x_0` for every state but the
+/// horizontal root position, which moves on by a stride: `x_N[forward] = x_0[forward] + v T`.
+pub fn periodicity_constraint(
+    layout: &Layout,
+    forward: usize,
+    speed_m_s: f64,
+) -> LinearEndpointConstraint {
+    LinearEndpointConstraint::periodic(layout.n_states()).with_shift(forward, 0.0, speed_m_s)
 }
 
 /// Phase anchor: right and left hip flexion are equal at the start of the half cycle (the legs
@@ -557,8 +596,9 @@ pub fn builtin_guess<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     let dt = 1e-4;
     let act = if opts.guess_seed.is_some() { act } else { 0.05 };
     let mut states = Vec::with_capacity(nh + 1);
+    let t_solved = t_full * opts.solved_fraction();
     for k in 0..=nh {
-        let t = t_full / 2.0 * k as f64 / nh as f64;
+        let t = t_solved * k as f64 / nh as f64;
         let q = pose(t);
         let (qp, qm) = (pose(t + dt), pose(t - dt));
         let mut x = vec![0.0; layout.n_states()];
@@ -577,19 +617,20 @@ pub fn builtin_guess<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     Ok(Guess {
         states,
         controls: vec![vec![act; nm]; nh + 1],
-        duration: t_full / 2.0,
+        duration: t_solved,
         parameters: vec![],
     })
 }
 
-/// A guess from a previous full-cycle result: its first half (`nodes/2 + 1` rows of the full
-/// cycle of `states`, `controls`, duration `full_duration_s`), interpolated to the new node
-/// count by the solver.
+/// A guess from a previous full-cycle result (`states`, `controls`, duration
+/// `full_duration_s`): its first half for [`Symmetry::Half`], all of it for [`Symmetry::None`];
+/// the solver interpolates it to the new node count.
 pub fn guess_from_full_cycle(
     layout: &Layout,
     states: &[Vec<f64>],
     controls: &[Vec<f64>],
     full_duration_s: f64,
+    symmetry: Symmetry,
 ) -> Result<Guess, Error> {
     let n = states.len();
     if n < 3 || n.is_multiple_of(2) || controls.len() != n {
@@ -620,11 +661,14 @@ pub fn guess_from_full_cycle(
             )));
         }
     }
-    let half = (n - 1) / 2;
+    let (last, duration) = match symmetry {
+        Symmetry::Half => ((n - 1) / 2, full_duration_s / 2.0),
+        Symmetry::None => (n - 1, full_duration_s),
+    };
     Ok(Guess {
-        states: states[..=half].to_vec(),
-        controls: controls[..=half].to_vec(),
-        duration: full_duration_s / 2.0,
+        states: states[..=last].to_vec(),
+        controls: controls[..=last].to_vec(),
+        duration,
         parameters: vec![],
     })
 }
@@ -736,15 +780,18 @@ pub fn build_ocp<
         .with_control_bounds(excitations)
         .with_node_state_bounds(0, start)
         .with_duration(match opts.cycle_duration_s {
-            Some(t) => Duration::Fixed(t / 2.0),
+            Some(t) => Duration::Fixed(t * opts.solved_fraction()),
             None => Duration::Free {
-                lower: lo / 2.0,
-                upper: hi / 2.0,
+                lower: lo * opts.solved_fraction(),
+                upper: hi * opts.solved_fraction(),
             },
         })
         .add_running_cost(opts.objective_scale, Effort::new(model, opts.exponent))
         .with_time_averaged_running_cost(true)
-        .add_linear_endpoint_constraint(symmetry_constraint(layout, forward, opts.speed_m_s))
+        .add_linear_endpoint_constraint(match opts.symmetry {
+            Symmetry::Half => symmetry_constraint(layout, forward, opts.speed_m_s),
+            Symmetry::None => periodicity_constraint(layout, forward, opts.speed_m_s),
+        })
         .with_guess(guess);
     let ocp = match opts.gait {
         GaitConstraint::Any => ocp,

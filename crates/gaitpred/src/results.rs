@@ -58,18 +58,26 @@ pub fn full_cycle<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     let sol = &half.solution;
     let v = half.options.speed_m_s;
     let nh = sol.states.len() - 1;
-    let n = 2 * nh;
     let th = sol.duration;
     let shift = v * th;
     let mut states = sol.states.clone();
     let mut controls = sol.controls.clone();
-    // u_0 is not used by backward Euler; report the periodic value u_N = mirror(u_{N/2}).
-    controls[0] = mirror_controls(layout, &sol.controls[nh]);
-    for k in 1..=nh {
-        states.push(mirror(layout, fwd, &sol.states[k], shift));
-        controls.push(mirror_controls(layout, &sol.controls[k]));
-    }
-    let t = 2.0 * th;
+    let (n, t) = match half.options.symmetry {
+        crate::predict::Symmetry::Half => {
+            // u_0 is not used by backward Euler; report the periodic value
+            // u_N = mirror(u_{N/2}).
+            controls[0] = mirror_controls(layout, &sol.controls[nh]);
+            for k in 1..=nh {
+                states.push(mirror(layout, fwd, &sol.states[k], shift));
+                controls.push(mirror_controls(layout, &sol.controls[k]));
+            }
+            (2 * nh, 2.0 * th)
+        }
+        crate::predict::Symmetry::None => {
+            controls[0] = sol.controls[nh].clone();
+            (nh, th)
+        }
+    };
     let bw = model.skeleton.total_mass_kg() * model.skeleton.gravity_m_s2();
     let nq = layout.n_dof;
     let vertical_r = |x: &[f64]| model.foot_forces(&x[..nq], &x[nq..2 * nq])[0].total[1] / bw;
@@ -287,17 +295,82 @@ pub struct PhysicsChecks {
     pub grf_within_2_percent: bool,
 }
 
-/// The kind of gait, from the contact pattern of the cycle (serialised `walk`, `run`,
-/// `other`).
+/// The kind of gait, from the contact pattern of the cycle ([`classify`]; serialised `walk`,
+/// `run`, `skip`, `gallop`, `other`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum GaitType {
-    /// Double support and no flight phase.
+    /// One contact per foot and cycle, double support, no flight phase.
     Walk,
-    /// Flight phases and no double support (running or hopping: the lunar double hop too).
+    /// One contact per foot and cycle, flight phases, no double support, the feet half a cycle
+    /// apart (within 0.1 cycle).
     Run,
-    /// Both or neither (e.g. a gait that never lifts a foot).
+    /// Bilateral skipping: each foot lands twice in a row (step and hop: right, right, left,
+    /// left), with flight phases (Minetti 1998).
+    Skip,
+    /// Unilateral skipping (galloping): one contact per foot, with flight, one foot's contact
+    /// following the other's by clearly less (or more) than half a cycle (more than 0.1 cycle
+    /// off), so the same foot always leads.
+    Gallop,
+    /// Anything else (flight and double support in one cycle, a foot that never lifts, ...).
     Other,
+}
+
+/// The measures of a cycle's contact pattern that [`classify`] uses.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ContactPattern {
+    /// Fraction of the cycle each foot (right, left) is loaded.
+    pub duty_factors: [f64; 2],
+    /// Fraction with both feet loaded.
+    pub double_support: f64,
+    /// Fraction with neither foot loaded.
+    pub flight: f64,
+    /// Contacts (touch-downs) of each foot per cycle.
+    pub contacts: [usize; 2],
+    /// Flight phases per cycle.
+    pub flight_phases: usize,
+    /// With one contact per foot: the left touch-down after the right one, as a fraction of the
+    /// cycle in [0, 1) (0.5 for a symmetric gait); `None` otherwise.
+    pub phase_lag: Option<f64>,
+}
+
+/// The gait of a periodic contact pattern: `on[s][k]` says whether foot `s` (0 right, 1 left)
+/// is loaded at node `k` of the cycle (`k = 0..n`, node `n` is node 0 again and not given).
+pub fn classify(on: [&[bool]; 2]) -> (GaitType, ContactPattern) {
+    let n = on[0].len().min(on[1].len());
+    let frac = |c: usize| c as f64 / n.max(1) as f64;
+    let prev = |k: usize| if k == 0 { n - 1 } else { k - 1 };
+    let onsets =
+        |s: usize| -> Vec<usize> { (0..n).filter(|&k| on[s][k] && !on[s][prev(k)]).collect() };
+    let (r, l) = (onsets(0), onsets(1));
+    let contacts = [r.len(), l.len()];
+    let both = (0..n).filter(|&k| on[0][k] && on[1][k]).count();
+    let flying: Vec<bool> = (0..n).map(|k| !on[0][k] && !on[1][k]).collect();
+    let flight_phases = (0..n).filter(|&k| flying[k] && !flying[prev(k)]).count();
+    let phase_lag = (r.len() == 1 && l.len() == 1).then(|| frac((l[0] + n - r[0]) % n));
+    let p = ContactPattern {
+        duty_factors: [
+            frac(on[0][..n].iter().filter(|&&c| c).count()),
+            frac(on[1][..n].iter().filter(|&&c| c).count()),
+        ],
+        double_support: frac(both),
+        flight: frac(flying.iter().filter(|&&f| f).count()),
+        contacts,
+        flight_phases,
+        phase_lag,
+    };
+    let g = match (contacts, p.flight > 0.0, p.double_support > 0.0, phase_lag) {
+        ([1, 1], false, true, _) => GaitType::Walk,
+        ([1, 1], true, false, Some(lag)) if (lag - 0.5).abs() <= 0.1 => GaitType::Run,
+        ([1, 1], true, _, Some(lag))
+            if (lag - 0.5).abs() > 0.1 && (p.double_support == 0.0 || flight_phases == 1) =>
+        {
+            GaitType::Gallop
+        }
+        ([2, 2], true, _, _) => GaitType::Skip,
+        _ => GaitType::Other,
+    };
+    (g, p)
 }
 
 impl GaitType {
@@ -306,6 +379,8 @@ impl GaitType {
         match self {
             GaitType::Walk => "walk",
             GaitType::Run => "run",
+            GaitType::Skip => "skip",
+            GaitType::Gallop => "gallop",
             GaitType::Other => "other",
         }
     }
@@ -352,9 +427,11 @@ pub struct Summary {
     pub double_support_fraction: f64,
     /// Fraction of the cycle with neither foot on the ground.
     pub flight_fraction: f64,
-    /// walk, run or other (from the contact pattern; skipping cannot emerge from the imposed
-    /// left/right symmetry).
+    /// walk, run, skip, gallop or other ([`classify`]; skipping and galloping need
+    /// `symmetry: none`).
     pub gait: GaitType,
+    /// The contact measures the classification used.
+    pub contact: ContactPattern,
     /// Peak vertical GRF of one foot (body weights at the simulated gravity).
     pub peak_vertical_grf_bw: f64,
     /// Peak vertical GRF of one foot (N).
@@ -412,6 +489,8 @@ pub struct Settings {
     pub gait_constraint: crate::predict::GaitConstraint,
     /// Fixed full cycle duration (s), `null` if free.
     pub cycle_duration_s: Option<f64>,
+    /// Left/right symmetry: `half` (imposed) or `none`.
+    pub symmetry: crate::predict::Symmetry,
 }
 
 impl Settings {
@@ -432,6 +511,7 @@ impl Settings {
             guess_seed: o.guess_seed,
             gait_constraint: o.gait,
             cycle_duration_s: o.cycle_duration_s,
+            symmetry: o.symmetry,
         }
     }
 }
@@ -457,7 +537,7 @@ pub fn hidden_bound_warnings<S: Skeleton, M: Muscle, P: MusclePath, C: ContactMo
     sol: &collocation::OcpSolution,
 ) -> Vec<String> {
     let mut out = Vec::new();
-    let t = 2.0 * sol.duration;
+    let t = sol.duration / o.solved_fraction();
     let (lo, hi) = o.duration_bounds_s;
     let tol = 1e-6 * (hi - lo);
     if o.cycle_duration_s.is_none() && (t <= lo + tol || t >= hi - tol) {
@@ -566,13 +646,14 @@ pub fn summarize<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     let o = &half.options;
     let n = c.states.len() - 1;
     let (duty, ds, fl) = contact_fractions(d);
-    let gait = if fl == 0.0 && ds > 0.0 {
-        GaitType::Walk
-    } else if fl > 0.0 && ds == 0.0 {
-        GaitType::Run
-    } else {
-        GaitType::Other
-    };
+    let on: Vec<Vec<bool>> = (0..2)
+        .map(|s| {
+            (0..n)
+                .map(|k| d.grf_n[s][k][1] / d.body_weight_n >= CONTACT_THRESHOLD_BW)
+                .collect()
+        })
+        .collect();
+    let (gait, contact) = classify([&on[0], &on[1]]);
     let mut peak_v: f64 = 0.0;
     for s in 0..2 {
         for f in &d.grf_n[s] {
@@ -606,7 +687,16 @@ pub fn summarize<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     let per = match forward_coordinate(&c.layout) {
         Ok(fwd) => {
             let nh = sol.states.len() - 1;
-            let target = mirror(&c.layout, fwd, &sol.states[0], o.speed_m_s * sol.duration);
+            let target = match o.symmetry {
+                crate::predict::Symmetry::Half => {
+                    mirror(&c.layout, fwd, &sol.states[0], o.speed_m_s * sol.duration)
+                }
+                crate::predict::Symmetry::None => {
+                    let mut x = sol.states[0].clone();
+                    x[fwd] += o.speed_m_s * sol.duration;
+                    x
+                }
+            };
             target
                 .iter()
                 .zip(&sol.states[nh])
@@ -650,6 +740,7 @@ pub fn summarize<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
         double_support_fraction: ds,
         flight_fraction: fl,
         gait,
+        contact,
         peak_vertical_grf_bw: peak_v / d.body_weight_n,
         peak_vertical_grf_n: peak_v,
         peak_activation: peak_act,
@@ -936,6 +1027,7 @@ pub fn read_trajectory<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
 pub fn load_guess<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     model: &GaitModel<S, M, P, C>,
     path: &Path,
+    symmetry: crate::predict::Symmetry,
 ) -> Result<collocation::Guess, Error> {
     let p = if path.is_dir() {
         path.join("trajectory.csv")
@@ -945,11 +1037,17 @@ pub fn load_guess<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     let tr = read_trajectory(model, &p)?;
     check_one_cycle(model, &p, &tr)?;
     let duration = tr.times[tr.times.len() - 1] - tr.times[0];
-    crate::predict::guess_from_full_cycle(model.layout(), &tr.states, &tr.controls, duration)
-        .map_err(|e| match e {
-            Error::InvalidGuess(m) => Error::InvalidGuess(format!("{}: {m}", p.display())),
-            e => e,
-        })
+    crate::predict::guess_from_full_cycle(
+        model.layout(),
+        &tr.states,
+        &tr.controls,
+        duration,
+        symmetry,
+    )
+    .map_err(|e| match e {
+        Error::InvalidGuess(m) => Error::InvalidGuess(format!("{}: {m}", p.display())),
+        e => e,
+    })
 }
 
 /// Refuses a trajectory that is not one full periodic cycle (a partial cycle, a simulation of

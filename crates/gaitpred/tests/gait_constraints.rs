@@ -74,3 +74,45 @@ fn the_walk_constraint_keeps_load_on_the_feet_on_the_moon() {
         s.cycle_duration_s
     );
 }
+
+#[test]
+fn without_imposed_symmetry_a_symmetric_walk_emerges_at_earth_gravity() {
+    use gaitpred::predict::Symmetry;
+    let g = lowlimb_dyn::EARTH_GRAVITY;
+    let model = paper_model(g).unwrap();
+    let opts = PredictOptions {
+        nodes: 24,
+        coarse_nodes: 0,
+        gravity_m_s2: g,
+        symmetry: Symmetry::None,
+        ..PredictOptions::default()
+    };
+    let half = solve_half_cycle(&model, &opts, None, &mut collocation::NoObserver).unwrap();
+    assert!(
+        half.solution.status.is_success(),
+        "{:?}",
+        half.solution.status
+    );
+    // The full cycle is solved: 24 intervals, not 12.
+    assert_eq!(half.solution.states.len(), 25);
+    let c = full_cycle(&model, &half).unwrap();
+    let d = derive(&model, &c);
+    let s = summarize(&model, &half, &c, &d);
+    assert_eq!(s.gait, GaitType::Walk);
+    let lag = s.contact.phase_lag.expect("one contact per foot");
+    assert!((lag - 0.5).abs() <= 1.0 / 24.0 + 1e-12, "phase lag {lag}");
+    // Symmetry emerged: each right joint angle repeats as the left one half a cycle later.
+    let l = model.layout();
+    let mut worst: f64 = 0.0;
+    for k in 0..24 {
+        let (x, y) = (&c.states[k], &c.states[(k + 12) % 24]);
+        for (jr, jl) in [
+            (l.legs[0].hip, l.legs[1].hip),
+            (l.legs[0].knee, l.legs[1].knee),
+            (l.legs[0].ankle, l.legs[1].ankle),
+        ] {
+            worst = worst.max((x[jr] - y[jl]).abs().to_degrees());
+        }
+    }
+    assert!(worst < 2.0, "largest left/right difference {worst} deg");
+}

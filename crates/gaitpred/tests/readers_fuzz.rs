@@ -62,7 +62,7 @@ fn check(bytes: &[u8], case: &str) -> Result<(), TestCaseError> {
         Err(e) => prop_assert!(false, "unexpected error kind: {e}"),
     }
     // The guess reader may also refuse a file that is not one full cycle.
-    match load_guess(&model, &p) {
+    match load_guess(&model, &p, gaitpred::predict::Symmetry::Half) {
         Ok(_) | Err(Error::Data { .. } | Error::Io { .. } | Error::InvalidGuess(_)) => {}
         Err(e) => prop_assert!(false, "unexpected error kind: {e}"),
     }
