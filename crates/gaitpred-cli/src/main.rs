@@ -11,6 +11,7 @@ use gaitpred::results::{load_guess, read_trajectory, result_files, write_outputs
 use gaitpred::simulate::{
     figure_cycles, simulate_observed, write_simulation, Outcome, SimulateOptions,
 };
+use gaitpred::sweep;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -217,6 +218,82 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Predict over a plan: every combination of --speeds, --gravities, --gaits and
+    /// --symmetries. Each (gravity, gait, symmetry) is a chain solved in ascending speed, each
+    /// cell warm-started from the previous one; chains run --jobs at a time, and --shard I/N
+    /// runs a deterministic share of them (for job arrays). Cells go to DIR/cells/<name> (each
+    /// an ordinary result directory); a rerun skips cells with a result. Writes DIR/sweep.csv
+    /// and DIR/gait_map.svg/.png. `gaitpred sweep merge DIR` rebuilds the table and figure from
+    /// the cells (after sharded runs). See docs/sweep.md.
+    #[command(args_conflicts_with_subcommands = true)]
+    Sweep {
+        #[command(subcommand)]
+        action: Option<SweepAction>,
+        #[command(flatten)]
+        run: SweepArgs,
+    },
+}
+
+#[derive(Subcommand)]
+enum SweepAction {
+    /// Rebuild sweep.csv and the gait map of DIR from its cells.
+    Merge {
+        /// The sweep directory.
+        dir: PathBuf,
+    },
+}
+
+#[derive(clap::Args)]
+struct SweepArgs {
+    /// Speeds (m/s), comma-separated.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "0.8,1.1,1.4",
+        allow_hyphen_values = true
+    )]
+    speeds: Vec<f64>,
+    /// Gravities, comma-separated: earth, moon, mars or m/s^2.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "earth,moon",
+        allow_hyphen_values = true
+    )]
+    gravities: Vec<Gravity>,
+    /// Gait constraints, comma-separated: any, walk, run.
+    #[arg(long, value_delimiter = ',', value_enum, default_value = "any")]
+    gaits: Vec<GaitArg>,
+    /// Symmetries, comma-separated: half, none.
+    #[arg(long, value_delimiter = ',', value_enum, default_value = "half")]
+    symmetries: Vec<SymmetryArg>,
+    /// Collocation intervals over the full cycle, per cell.
+    #[arg(long, default_value_t = 50, allow_hyphen_values = true)]
+    nodes: usize,
+    /// Iteration limit per solve stage, per cell.
+    #[arg(long, default_value_t = 3000, allow_hyphen_values = true)]
+    max_iter: usize,
+    /// Wall-clock limit per cell (s).
+    #[arg(long, allow_hyphen_values = true)]
+    time_limit: Option<f64>,
+    /// The sweep directory.
+    #[arg(long, default_value = "out/sweep")]
+    out: PathBuf,
+    /// Run shard I of N (1-based): chain c of the plan goes to shard c mod N + 1.
+    #[arg(long, default_value = "1/1")]
+    shard: String,
+    /// Chains solved at a time on this machine.
+    #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
+    jobs: usize,
+    /// Solve again the cells whose earlier result did not succeed.
+    #[arg(long)]
+    redo_failed: bool,
+    /// No gait map figure.
+    #[arg(long)]
+    no_figures: bool,
+    /// No line per cell.
+    #[arg(long)]
+    quiet: bool,
 }
 
 /// An error of the command: its message, and the results that were saved despite it.
@@ -471,7 +548,91 @@ fn run(cli: Cli) -> CliResult {
                 sim.summary.outcome == Outcome::IntegrationFailure,
             ))
         }
+        Command::Sweep { action, run } => match action {
+            Some(SweepAction::Merge { dir }) => {
+                let rows = sweep::merge(&dir).map_err(|e| e.to_string())?;
+                gaitpred_plot::save_gait_map(&dir, &rows).map_err(|e| e.to_string())?;
+                out_text(&format!(
+                    "{} cells merged into {}\n",
+                    rows.len(),
+                    dir.join("sweep.csv").display()
+                ))
+                .map_err(|e| format!("cannot write to standard output: {e}"))?;
+                Ok(ExitCode::SUCCESS)
+            }
+            None => run_sweep(run),
+        },
     }
+}
+
+fn run_sweep(a: SweepArgs) -> CliResult {
+    let shard = sweep::Shard::parse(&a.shard).map_err(|e| format!("--shard: {e}"))?;
+    if a.jobs == 0 {
+        return Err("invalid option jobs = 0: must be at least 1".into());
+    }
+    let plan = sweep::Plan {
+        speeds: a.speeds,
+        gravities: a.gravities.iter().map(|g| g.m_s2()).collect(),
+        gaits: a
+            .gaits
+            .iter()
+            .map(|g| match g {
+                GaitArg::Any => GaitConstraint::Any,
+                GaitArg::Walk => GaitConstraint::Walk,
+                GaitArg::Run => GaitConstraint::Run,
+            })
+            .collect(),
+        symmetries: a
+            .symmetries
+            .iter()
+            .map(|s| match s {
+                SymmetryArg::Half => Symmetry::Half,
+                SymmetryArg::None => Symmetry::None,
+            })
+            .collect(),
+        base: PredictOptions {
+            nodes: a.nodes,
+            max_iterations: a.max_iter,
+            time_limit_s: a.time_limit.unwrap_or(f64::INFINITY),
+            coarse_nodes: if a.nodes > DEFAULT_COARSE_NODES {
+                DEFAULT_COARSE_NODES
+            } else {
+                0
+            },
+            ..PredictOptions::default()
+        },
+    };
+    plan.validate().map_err(|e| e.to_string())?;
+    signals::install();
+    let quiet = a.quiet;
+    let report = |cell: &sweep::Cell, r: &sweep::CellRun| {
+        if !quiet {
+            let what = match r {
+                sweep::CellRun::Solved(s) => s.to_string(),
+                sweep::CellRun::Skipped => "done earlier, skipped".into(),
+                sweep::CellRun::Error(e) => format!("error: {e}"),
+            };
+            eprintln!("{}: {what}", cell.name());
+        }
+    };
+    let stop = || signals::STOP.load(std::sync::atomic::Ordering::Relaxed);
+    let rows = sweep::run(&plan, &a.out, shard, a.jobs, a.redo_failed, &stop, &report)
+        .map_err(|e| e.to_string())?;
+    if !a.no_figures {
+        gaitpred_plot::save_gait_map(&a.out, &rows).map_err(|e| format!("gait map: {e}"))?;
+    }
+    let failed = rows
+        .iter()
+        .filter(|r| !matches!(r.status.as_str(), "converged" | "acceptable"))
+        .count();
+    out_text(&format!(
+        "{} cells in {} ({} not successful)\n",
+        rows.len(),
+        a.out.join("sweep.csv").display(),
+        failed
+    ))
+    .map_err(|e| format!("cannot write to standard output: {e}"))?;
+    Ok(exit_code(signals::exit_status().is_some(), failed > 0))
 }
 
 /// Coarse-start intervals when `--coarse-nodes` is not given.

@@ -204,6 +204,7 @@ fn draw_panels<DB: DrawingBackend>(
     title: &str,
     panels: &[Panel],
     cols: usize,
+    x_axis: &XAxis,
 ) -> DrawResult
 where
     DB::ErrorType: 'static,
@@ -235,10 +236,10 @@ where
             .margin(6)
             .x_label_area_size(28)
             .y_label_area_size(44)
-            .build_cartesian_2d(0.0..100.0, (lo - pad)..(hi + pad))?;
+            .build_cartesian_2d(x_axis.range.0..x_axis.range.1, (lo - pad)..(hi + pad))?;
         chart
             .configure_mesh()
-            .x_desc("gait cycle (%)")
+            .x_desc(x_axis.label.as_str())
             .y_desc(&p.ylabel)
             .label_style(("sans-serif", 11))
             .light_line_style(WHITE.mix(0.0))
@@ -285,6 +286,26 @@ struct Panels<'a> {
     title: &'a str,
     panels: &'a [Panel],
     cols: usize,
+    x_axis: XAxis,
+}
+
+/// The horizontal axis of a panel figure: label (with unit) and range.
+#[derive(Clone, Debug)]
+pub struct XAxis {
+    /// Label.
+    pub label: String,
+    /// Range.
+    pub range: (f64, f64),
+}
+
+impl XAxis {
+    /// The gait cycle, 0-100 %.
+    pub fn cycle() -> Self {
+        Self {
+            label: "gait cycle (%)".into(),
+            range: (0.0, 100.0),
+        }
+    }
 }
 
 impl Figure for Panels<'_> {
@@ -292,17 +313,29 @@ impl Figure for Panels<'_> {
     where
         DB::ErrorType: 'static,
     {
-        draw_panels(root, self.title, self.panels, self.cols)
+        draw_panels(root, self.title, self.panels, self.cols, &self.x_axis)
     }
 }
 
-/// Renders the panels to `<dir>/<stem>.svg` and `<dir>/<stem>.png`.
+/// Renders the panels (over the gait cycle) to `<dir>/<stem>.svg` and `<dir>/<stem>.png`.
 pub fn save_panels(
     dir: &Path,
     stem: &str,
     title: &str,
     panels: &[Panel],
     cols: usize,
+) -> Result<(), PlotError> {
+    save_panels_over(dir, stem, title, panels, cols, XAxis::cycle())
+}
+
+/// As [`save_panels`], over another horizontal axis.
+pub fn save_panels_over(
+    dir: &Path,
+    stem: &str,
+    title: &str,
+    panels: &[Panel],
+    cols: usize,
+    x_axis: XAxis,
 ) -> Result<(), PlotError> {
     let rows = panels.len().div_ceil(cols) as u32;
     let size = (420 * cols as u32, 300 * rows + 40);
@@ -314,6 +347,97 @@ pub fn save_panels(
             title,
             panels,
             cols,
+            x_axis,
+        },
+    )
+}
+
+/// The gait map of a sweep (`gait_map.svg`, `.png` in `dir`): Eq. 35 per distance against speed,
+/// one panel per gravity, one curve per gait constraint and symmetry (converged or acceptable
+/// cells only), the cheapest cell at each speed marked by a point.
+pub fn save_gait_map(dir: &Path, rows: &[gaitpred::sweep::Row]) -> Result<(), PlotError> {
+    let ok: Vec<&gaitpred::sweep::Row> = rows
+        .iter()
+        .filter(|r| matches!(r.status.as_str(), "converged" | "acceptable"))
+        .collect();
+    let mut gravities: Vec<f64> = ok.iter().map(|r| r.gravity_m_s2).collect();
+    gravities.sort_by(f64::total_cmp);
+    gravities.dedup();
+    let colours = [
+        RIGHT,
+        LEFT,
+        OTHER,
+        RGBColor(150, 90, 0),
+        RGBColor(120, 0, 150),
+    ];
+    let mut panels = Vec::new();
+    let (mut vlo, mut vhi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &g in &gravities {
+        let here: Vec<&&gaitpred::sweep::Row> = ok.iter().filter(|r| r.gravity_m_s2 == g).collect();
+        let mut keys: Vec<(String, String)> = here
+            .iter()
+            .map(|r| (r.gait_constraint.clone(), r.symmetry.clone()))
+            .collect();
+        keys.sort();
+        keys.dedup();
+        let mut series = Vec::new();
+        for (i, (gait, sym)) in keys.iter().enumerate() {
+            let pts: Vec<&&&gaitpred::sweep::Row> = here
+                .iter()
+                .filter(|r| &r.gait_constraint == gait && &r.symmetry == sym)
+                .collect();
+            let x: Vec<f64> = pts.iter().map(|r| r.speed_m_s).collect();
+            let y: Vec<f64> = pts.iter().map(|r| r.effort_per_distance).collect();
+            for &v in &x {
+                vlo = vlo.min(v);
+                vhi = vhi.max(v);
+            }
+            series.push(Series::line(
+                format!("{gait}, symmetry {sym}"),
+                colours[i % colours.len()],
+                x,
+                y,
+            ));
+        }
+        let mut speeds: Vec<f64> = here.iter().map(|r| r.speed_m_s).collect();
+        speeds.sort_by(f64::total_cmp);
+        speeds.dedup();
+        let best: Vec<(f64, f64)> = speeds
+            .iter()
+            .filter_map(|&v| {
+                here.iter()
+                    .filter(|r| r.speed_m_s == v)
+                    .map(|r| r.effort_per_distance)
+                    .min_by(f64::total_cmp)
+                    .map(|e| (v, e))
+            })
+            .collect();
+        series.push(Series::points(
+            "cheapest",
+            BLACK,
+            best.iter().map(|b| b.0).collect(),
+            best.iter().map(|b| b.1).collect(),
+        ));
+        panels.push(Panel {
+            title: format!("g = {g} m/s^2"),
+            ylabel: "Eq. 35 per distance (s/m)".into(),
+            series,
+            band: None,
+        });
+    }
+    if panels.is_empty() {
+        return Ok(());
+    }
+    let pad = ((vhi - vlo) * 0.05).max(0.05);
+    save_panels_over(
+        dir,
+        "gait_map",
+        "Effort per distance against speed",
+        &panels,
+        panels.len().min(3),
+        XAxis {
+            label: "speed (m/s)".into(),
+            range: (vlo - pad, vhi + pad),
         },
     )
 }

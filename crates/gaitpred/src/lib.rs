@@ -10,12 +10,14 @@
 //! * [`results`]: full cycle, derived quantities, summary, comparison with measured data, files.
 //! * [`simulate`]: forward simulation of a prediction, open and closed loop.
 //! * [`output`]: result directories written whole.
+//! * [`sweep`]: predictions over speeds x gravities x gaits x symmetries, sharded, resumable.
 
 mod error;
 pub mod output;
 pub mod predict;
 pub mod results;
 pub mod simulate;
+pub mod sweep;
 
 pub use error::Error;
 pub use gait::model;

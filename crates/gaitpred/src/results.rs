@@ -427,8 +427,7 @@ pub struct Summary {
     pub double_support_fraction: f64,
     /// Fraction of the cycle with neither foot on the ground.
     pub flight_fraction: f64,
-    /// walk, run, skip, gallop or other ([`classify`]; skipping and galloping need
-    /// `symmetry: none`).
+    /// walk, run, skip, gallop or other ([`classify`]; galloping needs `symmetry: none`).
     pub gait: GaitType,
     /// The contact measures the classification used.
     pub contact: ContactPattern,
