@@ -934,6 +934,49 @@ pub fn solve_half_cycle<
         if sol.status.is_success() {
             guess = Some(sol.to_guess());
         }
+        // With the walk constraint, one more mesh between the coarse and the requested one
+        // (docs/prediction.md, decision 13): from the coarse solution straight to 100 nodes the
+        // lunar walk did not converge in 3,000 iterations; through 50 nodes it does.
+        let mid = (opts.nodes / 2) & !1;
+        if opts.gait == GaitConstraint::Walk && guess.is_some() && mid > opts.coarse_nodes {
+            let intermediate = PredictOptions {
+                nodes: mid,
+                ..opts.clone()
+            };
+            let ocp = build_ocp(model, &intermediate, guess.clone())?;
+            let mut sol = ocp.solve(&solver(&intermediate, Start::Cold, left(t0))?, observer)?;
+            sol.objective /= opts.objective_scale;
+            stages.push(Stage {
+                nodes: mid,
+                status: Status::from(&sol.status),
+                iterations: sol.nlp.iterations,
+                time_s: sol.nlp.timings.total_s,
+                objective: sol.objective,
+            });
+            if matches!(
+                sol.status,
+                SolveStatus::TimeLimit | SolveStatus::Interrupted
+            ) {
+                return Ok(HalfCycle {
+                    options: intermediate,
+                    solution: sol,
+                    stages,
+                });
+            }
+            if sol.status.is_success() {
+                let g = sol.to_guess();
+                let probe = build_ocp(model, opts, Some(g.clone()))?;
+                let nlp = probe.transcribe()?;
+                let x0 = collocation::Nlp::initial_point(&nlp);
+                let worst = nlp.violations(&x0, 1).first().map_or(0.0, |v| v.violation);
+                start = if worst <= 100.0 * opts.constraint_tolerance {
+                    Start::Refine
+                } else {
+                    Start::Continuation
+                };
+                guess = Some(g);
+            }
+        }
     }
     let ocp = build_ocp(model, opts, guess)?;
     let mut solution = ocp.solve(&solver(opts, start, left(t0))?, observer)?;
