@@ -410,6 +410,13 @@ fn run(cli: Cli) -> CliResult {
                     .map_err(|e| kept(&dir, format!("figures: {e}")))?;
             }
             let summary = written.summary;
+            let title = format!(
+                "gaitpred predict: {} m/s, g = {} m/s^2, {} nodes",
+                opts.speed_m_s, opts.gravity_m_s2, opts.nodes
+            );
+            let value = serde_json::to_value(&summary).map_err(|e| e.to_string())?;
+            gaitpred_plot::save_report(&model, dir.path(), &title, &written.cycle, &value)
+                .map_err(|e| kept(&dir, format!("report: {e}")))?;
             let target = dir.commit().map_err(|e| e.to_string())?;
             out_text(&format!(
                 "{}outputs: {}\n",
@@ -519,17 +526,29 @@ fn run(cli: Cli) -> CliResult {
                 simulate_observed(&model, &tr, &opts, &mut observe).map_err(|e| e.to_string())?;
             sim.summary.input = Some(csv.display().to_string());
             write_simulation(&model, &sim, dir.path()).map_err(|e| kept(&dir, e))?;
+            let cycles = figure_cycles(&model, &sim, &tr);
             if !no_figures {
-                if let Some([(first, d), (pred, dp)]) = figure_cycles(&model, &sim, &tr) {
+                if let Some([(first, d), (pred, dp)]) = &cycles {
                     gaitpred_plot::save_all(
                         &model,
                         dir.path(),
-                        &first,
-                        &d,
-                        Some(("prediction", &pred, &dp)),
+                        first,
+                        d,
+                        Some(("prediction", pred, dp)),
                     )
                     .map_err(|e| kept(&dir, format!("figures: {e}")))?;
                 }
+            }
+            if let Some([(first, _), _]) = &cycles {
+                let title = format!(
+                    "gaitpred simulate: {} ({}), {} strides",
+                    csv.display(),
+                    sim.summary.mode,
+                    strides
+                );
+                let value = serde_json::to_value(&sim.summary).map_err(|e| e.to_string())?;
+                gaitpred_plot::save_report(&model, dir.path(), &title, first, &value)
+                    .map_err(|e| kept(&dir, format!("report: {e}")))?;
             }
             let target = dir.commit().map_err(|e| e.to_string())?;
             out_text(&format!(

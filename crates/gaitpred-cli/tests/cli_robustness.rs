@@ -113,7 +113,11 @@ fn a_result_directory_holds_one_run_and_records_how_it_was_made() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert_eq!(
         names(&dir),
-        vec!["summary.json".to_string(), "trajectory.csv".to_string()]
+        vec![
+            "report.html".to_string(),
+            "summary.json".to_string(),
+            "trajectory.csv".to_string()
+        ]
     );
     // No staging directory is left beside it.
     let parent = dir.parent().unwrap();

@@ -5,7 +5,11 @@
 //! The figures read the state layout from the cycle ([`FullCycle::layout`]), so they draw any
 //! skeleton's results; the stick figures need the skeleton to say how it is drawn
 //! ([`StickFigure`], implemented for the paper's [`SevenSegment`] and for a renumbered
-//! skeleton).
+//! skeleton). [`save_report`] writes `report.html`, one self-contained page with the summary,
+//! the figures and an animation.
+
+mod report;
+pub use report::save_report;
 
 use contact::ContactModel;
 use gait::model::GaitModel;

@@ -44,7 +44,32 @@ fn every_figure_is_written_as_png_and_svg() {
     }
     for e in std::fs::read_dir(&dir).unwrap() {
         let name = e.unwrap().file_name().to_string_lossy().to_string();
-        assert!(!name.contains("tmp"), "left {name}");
+        assert!(!name.contains("partial"), "left {name}");
     }
+    // report.html: self-contained, every figure inlined, one animation frame per row.
+    let summary = serde_json::json!({"status": "converged", "objective": 0.0113,
+        "warnings": ["a <warning> & more"], "physics": {"mean_vertical_grf_bw": 1.0}});
+    gaitpred_plot::save_report(&model, &dir, "test <run>", &cycle, &summary).unwrap();
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    assert_eq!(html.matches("<figure class=\"fig\"").count(), 5);
+    assert!(html.contains("<canvas id=\"player\"") && html.contains("id=\"slider\""));
+    assert!(html.contains("test &lt;run&gt;") && html.contains("a &lt;warning&gt; &amp; more"));
+    // Nothing is loaded from elsewhere (the inlined SVGs only declare their XML namespace).
+    for external in [
+        "src=\"http",
+        "href=\"http",
+        "src=\"//",
+        "url(http",
+        "@import",
+    ] {
+        assert!(!html.contains(external), "{external}");
+    }
+    let frames_json = html
+        .split("<script id=\"frames\" type=\"application/json\">")
+        .nth(1)
+        .and_then(|t| t.split("</script>").next())
+        .unwrap();
+    let frames: serde_json::Value = serde_json::from_str(frames_json).unwrap();
+    assert_eq!(frames.as_array().unwrap().len(), n);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use crate::Error;
 
 /// The file names gaitpred writes into a result directory (predictions and simulations).
-const RESULT_FILES: [&str; 2] = ["trajectory.csv", "summary.json"];
+const RESULT_FILES: [&str; 3] = ["trajectory.csv", "summary.json", "report.html"];
 
 /// The figure stems gaitpred writes (as `.svg` and `.png`).
 const FIGURE_EXTENSIONS: [&str; 2] = ["svg", "png"];
