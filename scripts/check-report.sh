@@ -19,7 +19,13 @@ rm -rf "$profile"
 fail() { echo "FAIL: $*"; exit 1; }
 echo "$dom" | grep -q 'data-animation="ready"' || fail "the animation script did not run"
 rows=$(($(wc -l < "$dir/trajectory.csv") - 1))
-echo "$dom" | grep -q "data-frames=\"$rows\"" || fail "frame count is not the $rows rows"
+frames=$(echo "$dom" | sed -n 's/.*data-frames="\([0-9]*\)".*/\1/p' | head -1)
+# A prediction animates every row; a simulation its first cycle at the prediction's nodes.
+if grep -q '"mode"' "$dir/summary.json"; then
+  [ "$frames" -ge 2 ] && [ "$frames" -le "$rows" ] || fail "$frames frames for $rows rows"
+else
+  [ "$frames" -eq "$rows" ] || fail "$frames frames, not the $rows rows"
+fi
 frame=$(echo "$dom" | sed -n 's/.*data-frame="\([0-9]*\)".*/\1/p' | head -1)
 [ -n "$frame" ] || fail "no frame drawn"
 [ "$frame" -gt 0 ] || fail "the animation did not advance (frame $frame)"
@@ -29,4 +35,4 @@ inlined=$(echo "$dom" | grep -o '<figure class="fig"' | wc -l)
 echo "$dom" | grep -q '<canvas id="player"' || fail "no canvas"
 echo "$dom" | grep -q 'id="slider"' || fail "no slider"
 if grep -Eq '(src|href)="(https?:)?//' "$dir/report.html"; then fail "external reference"; fi
-echo "OK: animation ready at frame $frame of $rows, $inlined figures inlined, no external assets; screenshot $shot"
+echo "OK: animation ready at frame $frame of $frames, $inlined figures inlined, no external assets; screenshot $shot"
