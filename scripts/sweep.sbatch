@@ -7,13 +7,16 @@
 #       --gravities earth,mars,moon --gaits any,walk,run
 #   sbatch --dependency=afterany:<array job id> --wrap "target/release/gaitpred sweep merge out/sweep"
 #
-# Every task gets the same arguments; the shard comes from the array (task I of N). A rerun
-# of the same array skips the cells that are done.
+# Every task gets the same arguments; the shard comes from the array: task I of N, with N =
+# $SHARDS if set, else the array's task count. Use --array=1-N. To rerun some tasks of an
+# N-shard sweep, give N: `SHARDS=4 sbatch --array=3 scripts/sweep.sbatch ...` (cells that are
+# done are skipped).
 #SBATCH --job-name=gaitpred-sweep
 #SBATCH --cpus-per-task=2
 #SBATCH --output=slurm-%A_%a.out
 set -eu
 dir=$1
 shift
+shards=${SHARDS:-$SLURM_ARRAY_TASK_COUNT}
 exec target/release/gaitpred sweep --out "$dir" \
-    --shard "${SLURM_ARRAY_TASK_ID}/${SLURM_ARRAY_TASK_COUNT}" --no-figures "$@"
+    --shard "${SLURM_ARRAY_TASK_ID}/${shards}" --no-figures "$@"

@@ -122,7 +122,7 @@ enum Command {
         #[arg(long, default_value_t = 1e-4, allow_hyphen_values = true)]
         constr_tol: f64,
         /// Wall-clock limit of the whole prediction (s); the best iterate is written with status
-        /// `time limit`.
+        /// `time_limit`.
         #[arg(long, allow_hyphen_values = true)]
         time_limit: Option<f64>,
         /// Iteration limit per solve stage (coarse start and full problem).
@@ -624,7 +624,14 @@ fn run_sweep(a: SweepArgs) -> CliResult {
     plan.validate().map_err(|e| e.to_string())?;
     signals::install();
     let quiet = a.quiet;
+    // This run's unsuccessful cells (others in the table may come from other shards or runs).
+    let failed = std::sync::atomic::AtomicUsize::new(0);
     let report = |cell: &sweep::Cell, r: &sweep::CellRun| {
+        if matches!(r, sweep::CellRun::Solved(s) if !s.is_success())
+            || matches!(r, sweep::CellRun::Error(_))
+        {
+            failed.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        }
         if !quiet {
             let what = match r {
                 sweep::CellRun::Solved(s) => s.to_string(),
@@ -640,12 +647,9 @@ fn run_sweep(a: SweepArgs) -> CliResult {
     if !a.no_figures {
         gaitpred_plot::save_gait_map(&a.out, &rows).map_err(|e| format!("gait map: {e}"))?;
     }
-    let failed = rows
-        .iter()
-        .filter(|r| !matches!(r.status.as_str(), "converged" | "acceptable"))
-        .count();
+    let failed = failed.into_inner();
     out_text(&format!(
-        "{} cells in {} ({} not successful)\n",
+        "{} cells in {}; {} of this run's cells not successful\n",
         rows.len(),
         a.out.join("sweep.csv").display(),
         failed

@@ -96,7 +96,7 @@ fn an_unusable_output_directory_is_refused_before_solving() {
     std::fs::write(foreign.join("chapter1.tex"), "text").unwrap();
     let o = quick_prediction(&foreign, "3", &[]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(stderr(&o).contains("chapter1.tex"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no gaitpred result"), "{}", stderr(&o));
     assert_eq!(names(&foreign), vec!["chapter1.tex".to_string()]);
     let _ = std::fs::remove_dir_all(&base);
 }

@@ -3,9 +3,9 @@
 //!
 //! What a reader can rely on (also in `docs/outputs.md`): a directory named by `--out` holds the
 //! files of exactly one run, all complete. While a run writes, or after it was killed, its
-//! files are in `.<name>.partial-<pid>` beside the target (the earlier run, if any, is still in
+//! files are in `.<name>.partial-<pid>-<unique>` beside the target (the earlier run, if any, is still in
 //! the target); a committed run replaces the earlier one in two renames, and between them the
-//! earlier run is in `.<name>.old-<pid>`. Every temporary name of gaitpred starts with a dot
+//! earlier run is in `.<name>.old-<pid>-<unique>`. Every temporary name of gaitpred starts with a dot
 //! and contains `.partial` (or `.old` for a replaced run).
 
 use std::path::{Path, PathBuf};
@@ -15,8 +15,29 @@ use crate::Error;
 /// The file names gaitpred writes into a result directory (predictions and simulations).
 const RESULT_FILES: [&str; 3] = ["trajectory.csv", "summary.json", "report.html"];
 
-/// The figure stems gaitpred writes (as `.svg` and `.png`).
-const FIGURE_EXTENSIONS: [&str; 2] = ["svg", "png"];
+/// The figures gaitpred writes into a result directory (as `.svg` and `.png`).
+const FIGURE_STEMS: [&str; 5] = [
+    "excitations",
+    "elongations",
+    "joint_angles",
+    "grf",
+    "stick_figures",
+];
+
+/// A suffix unique to this process, thread and call, for temporary names: the process id alone
+/// repeats (every container's first process is 1) and threads of one process write at once.
+pub fn unique_suffix() -> String {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.subsec_nanos());
+    format!(
+        "{}-{nanos:09}-{}",
+        std::process::id(),
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    )
+}
 
 /// A result directory being written.
 #[derive(Debug)]
@@ -26,17 +47,19 @@ pub struct OutputDir {
     committed: bool,
 }
 
-/// The temporary name of `path` while it is written (`dir/.name.partial`, its extension kept so
-/// that a format can still be chosen by it: `dir/.grf.partial.png`).
+/// A temporary name for `path` while it is written, unique to the writer
+/// (`dir/.name.partial-<unique>.ext`, the extension kept so that a format can still be chosen
+/// by it: `dir/.grf.partial-41-000012345-0.png`).
 pub fn partial_path(path: &Path) -> PathBuf {
     let dir = path.parent().unwrap_or_else(|| Path::new("."));
     let stem = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
+    let u = unique_suffix();
     match path.extension() {
-        Some(ext) => dir.join(format!(".{stem}.partial.{}", ext.to_string_lossy())),
-        None => dir.join(format!(".{stem}.partial")),
+        Some(ext) => dir.join(format!(".{stem}.partial-{u}.{}", ext.to_string_lossy())),
+        None => dir.join(format!(".{stem}.partial-{u}")),
     }
 }
 
@@ -46,22 +69,16 @@ fn is_result_file(name: &str) -> bool {
         return true;
     }
     match name.rsplit_once('.') {
-        Some((stem, ext)) => {
-            FIGURE_EXTENSIONS.contains(&ext)
-                && !stem.is_empty()
-                && stem
-                    .chars()
-                    .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
-        }
+        Some((stem, ext)) => matches!(ext, "svg" | "png") && FIGURE_STEMS.contains(&stem),
         None => false,
     }
 }
 
 impl OutputDir {
     /// Checks, before any work, that `target` can take a result: it is absent, an empty
-    /// directory, or a directory holding only an earlier gaitpred result (its files are
-    /// replaced as a whole); and that its parent directory is writable. Creates the staging
-    /// directory.
+    /// directory, or a directory holding an earlier gaitpred result (its `summary.json` and
+    /// only files gaitpred writes; replaced as a whole); and that its parent directory is
+    /// writable. Creates the staging directory, under a name no other run uses.
     pub fn prepare(target: &Path) -> Result<Self, Error> {
         if target.as_os_str().is_empty() {
             return Err(Error::invalid("out", "''", "must name a directory"));
@@ -74,7 +91,17 @@ impl OutputDir {
                     "exists and is not a directory",
                 ));
             }
-            let entries = std::fs::read_dir(target).map_err(Error::io("read", target))?;
+            let mut entries = std::fs::read_dir(target)
+                .map_err(Error::io("read", target))?
+                .peekable();
+            if entries.peek().is_some() && !target.join("summary.json").is_file() {
+                return Err(Error::invalid(
+                    "out",
+                    target.display(),
+                    "is not empty and holds no gaitpred result (no summary.json); choose a new \
+                     or empty directory",
+                ));
+            }
             for e in entries {
                 let e = e.map_err(Error::io("read", target))?;
                 let name = e.file_name().to_string_lossy().into_owned();
@@ -99,10 +126,8 @@ impl OutputDir {
             _ => PathBuf::from("."),
         };
         std::fs::create_dir_all(&parent).map_err(Error::io("create directory", &parent))?;
-        let staging = parent.join(format!(".{name}.partial-{}", std::process::id()));
-        if staging.exists() {
-            std::fs::remove_dir_all(&staging).map_err(Error::io("remove", &staging))?;
-        }
+        let staging = parent.join(format!(".{name}.partial-{}", unique_suffix()));
+        // `create_dir` fails if the name exists: nothing of another run is ever removed.
         std::fs::create_dir(&staging).map_err(Error::io("create directory", &staging))?;
         // A probe: a directory may exist yet not take files (permissions, a full disk).
         let probe = staging.join(".probe.partial");
@@ -143,7 +168,7 @@ impl OutputDir {
             .file_name()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default();
-        let old = old.join(format!(".{name}.old-{}", std::process::id()));
+        let old = old.join(format!(".{name}.old-{}", unique_suffix()));
         let kept = |e: std::io::Error| Error::Io {
             action: "move the complete result into place; it is kept in",
             path: self.staging.clone(),
@@ -157,10 +182,12 @@ impl OutputDir {
             let _ = std::fs::rename(&old, &self.target);
             return Err(kept(e));
         }
-        if old.exists() {
-            std::fs::remove_dir_all(&old).map_err(Error::io("remove the replaced run", &old))?;
-        }
         self.committed = true;
+        // The new result is in place; a replaced run that cannot be removed is left as
+        // `.<name>.old-*` (a stale copy, not an error).
+        if old.exists() {
+            let _ = std::fs::remove_dir_all(&old);
+        }
         Ok(self.target.clone())
     }
 }
@@ -203,14 +230,15 @@ mod tests {
     }
 
     #[test]
-    fn partial_names_keep_the_extension() {
-        assert_eq!(
-            partial_path(Path::new("out/grf.png")),
-            PathBuf::from("out/.grf.partial.png")
+    fn partial_names_keep_the_extension_and_are_unique() {
+        let a = partial_path(Path::new("out/grf.png"));
+        let b = partial_path(Path::new("out/grf.png"));
+        assert_ne!(a, b);
+        let name = a.file_name().unwrap().to_string_lossy().to_string();
+        assert!(
+            name.starts_with(".grf.partial-") && name.ends_with(".png"),
+            "{name}"
         );
-        assert_eq!(
-            partial_path(Path::new("out/summary.json")),
-            PathBuf::from("out/.summary.partial.json")
-        );
+        assert_eq!(a.parent(), Some(Path::new("out")));
     }
 }

@@ -57,7 +57,7 @@ pub struct PredictOptions {
     /// Solver tolerance on the constraint violation (N, N m, rad/s, 1/s). Default 1e-4.
     pub constraint_tolerance: f64,
     /// Wall-clock limit of the whole prediction (s), all stages together; the solve then ends
-    /// with status `time limit` and its best iterate. Default: none (infinite).
+    /// with status `time_limit` and its best iterate. Default: none (infinite).
     pub time_limit_s: f64,
     /// Iteration limit per solve stage. Default 3000.
     pub max_iterations: usize,

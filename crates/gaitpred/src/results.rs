@@ -289,7 +289,8 @@ pub struct PhysicsChecks {
     pub average_speed_m_s: f64,
     /// Largest `|x_{N/2} - (S x_0 + v T/2 e_x)|` over the states of the solved half cycle:
     /// the residual of the symmetry rows (paper Eq. 33-34 for the half cycle), which the
-    /// assembled full cycle then satisfies by construction.
+    /// assembled full cycle then satisfies by construction; with `symmetry: none`,
+    /// `|x_N - (x_0 + v T e_x)|` of the solved full cycle.
     pub periodicity_residual: f64,
     /// Whether the mean vertical GRF is within 2 % of body weight.
     pub grf_within_2_percent: bool,
@@ -306,7 +307,7 @@ pub enum GaitType {
     /// apart (within 0.1 cycle).
     Run,
     /// Bilateral skipping: each foot lands twice in a row (step and hop: right, right, left,
-    /// left), with flight phases (Minetti 1998).
+    /// left), with a flight before each hop landing (Minetti 1998).
     Skip,
     /// Unilateral skipping (galloping): one contact per foot, with flight, one foot's contact
     /// following the other's by clearly less (or more) than half a cycle (more than 0.1 cycle
@@ -332,6 +333,33 @@ pub struct ContactPattern {
     /// With one contact per foot: the left touch-down after the right one, as a fraction of the
     /// cycle in [0, 1) (0.5 for a symmetric gait); `None` otherwise.
     pub phase_lag: Option<f64>,
+}
+
+/// Whether touch-downs `r` (right) and `l` (left), two each, come in the cyclic order right,
+/// right, left, left (bilateral skipping), not alternating, with a flight of at least 2 % of
+/// the cycle before each foot's second landing (the hop).
+fn skip_order(r: &[usize], l: &[usize], flying: &[bool]) -> bool {
+    let n = flying.len();
+    let mut events: Vec<(usize, usize)> = r.iter().map(|&k| (k, 0)).collect();
+    events.extend(l.iter().map(|&k| (k, 1)));
+    events.sort();
+    let feet: Vec<usize> = events.iter().map(|e| e.1).collect();
+    let rotations = [[0, 0, 1, 1], [0, 1, 1, 0], [1, 1, 0, 0], [1, 0, 0, 1]];
+    let paired = rotations.iter().any(|p| feet == p);
+    // The hop: a flight of at least 2 % of the cycle before a foot lands the second time in a
+    // row (a load that dips below the threshold for a node mid-stance is not a hop). The step
+    // onto the other foot may follow with little or no flight.
+    let m = ((0.02 * n as f64).round() as usize).max(1);
+    let hops = (0..events.len()).filter(|&i| {
+        let prev = events[(i + events.len() - 1) % events.len()];
+        prev.1 == events[i].1
+    });
+    let flight_before_hops = hops
+        .map(|i| events[i].0)
+        .collect::<Vec<_>>()
+        .iter()
+        .all(|&k| (1..=m).all(|d| flying[(k + n - d) % n]));
+    paired && flight_before_hops
 }
 
 /// The gait of a periodic contact pattern: `on[s][k]` says whether foot `s` (0 right, 1 left)
@@ -367,7 +395,7 @@ pub fn classify(on: [&[bool]; 2]) -> (GaitType, ContactPattern) {
         {
             GaitType::Gallop
         }
-        ([2, 2], true, _, _) => GaitType::Skip,
+        ([2, 2], true, _, _) if skip_order(&r, &l, &flying) => GaitType::Skip,
         _ => GaitType::Other,
     };
     (g, p)
@@ -561,7 +589,7 @@ pub fn hidden_bound_warnings<S: Skeleton, M: Muscle, P: MusclePath, C: ContactMo
             .collect();
         if let Some(&k) = nodes.first() {
             out.push(format!(
-                "{} is at its bound [{lo}, {hi}] at {} node(s) of the half cycle (first: node \
+                "{} is at its bound [{lo}, {hi}] at {} node(s) of the solved cycle (first: node \
                  {k}, {:.6}); the bound is not part of the paper's problem",
                 name,
                 nodes.len(),

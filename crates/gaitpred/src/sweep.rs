@@ -87,17 +87,18 @@ impl Plan {
                 return Err(Error::invalid(field, "[]", "needs at least one value"));
             }
         }
+        let mut names = std::collections::BTreeSet::new();
         for chain in self.chains() {
             for c in &chain {
                 self.options(c).validate()?;
-            }
-            let names: std::collections::BTreeSet<String> = chain.iter().map(Cell::name).collect();
-            if names.len() != chain.len() {
-                return Err(Error::invalid(
-                    "speeds",
-                    format!("{:?}", self.speeds),
-                    "has duplicates (to 1 mm/s)",
-                ));
+                if !names.insert(c.name()) {
+                    return Err(Error::invalid(
+                        "plan",
+                        c.name(),
+                        "appears twice: speeds (to 1 mm/s), gravities (to 0.001 m/s^2), gaits \
+                         and symmetries must not repeat",
+                    ));
+                }
             }
         }
         Ok(())
@@ -201,9 +202,23 @@ fn is_success(status: &str) -> bool {
     matches!(status, "converged" | "acceptable")
 }
 
+/// Whether a recorded status counts as done for a rerun: an interrupted cell is solved again.
+fn is_done(status: &str) -> bool {
+    status != "interrupted"
+}
+
+/// The node count recorded in a cell's `summary.json`.
+fn recorded_nodes(dir: &Path) -> Option<usize> {
+    let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    v["nodes"].as_u64().map(|n| n as usize)
+}
+
 /// Runs the chains of `shard` of `plan` into `dir/cells`, `jobs` chains at a time; skips cells
-/// with a result (also failed ones unless `redo_failed`); `stop()` true ends the run after the
-/// current cells. `report(cell, outcome)` is called after each cell. Then merges the table.
+/// with a result (also failed ones unless `redo_failed`; an interrupted one is solved again; a
+/// result on another node count is an error for that cell); `stop()` true ends the running
+/// solves at the end of their iteration (written with status `interrupted`) and the run.
+/// `report(cell, outcome)` is called after each cell. Then merges the table.
 pub fn run(
     plan: &Plan,
     dir: &Path,
@@ -245,7 +260,19 @@ fn run_chain(
             return;
         }
         let cdir = cells.join(cell.name());
-        let done = recorded_status(&cdir);
+        let done = recorded_status(&cdir).filter(|s| is_done(s));
+        if done.is_some() && recorded_nodes(&cdir) != Some(plan.base.nodes) {
+            report(
+                cell,
+                &CellRun::Error(format!(
+                    "{} holds a result on {:?} nodes, the plan has {}; use another --out",
+                    cdir.display(),
+                    recorded_nodes(&cdir),
+                    plan.base.nodes
+                )),
+            );
+            continue;
+        }
         if let Some(s) = &done {
             if is_success(s) || !redo_failed {
                 if is_success(s) {
@@ -255,7 +282,7 @@ fn run_chain(
                 continue;
             }
         }
-        let outcome = match solve_cell(plan, cell, &cdir, previous.as_deref()) {
+        let outcome = match solve_cell(plan, cell, &cdir, previous.as_deref(), stop) {
             Ok(status) => {
                 if status.is_success() {
                     previous = Some(cdir.clone());
@@ -268,11 +295,21 @@ fn run_chain(
     }
 }
 
+/// Stops a cell's solve at the end of an iteration when the sweep is asked to stop.
+struct StopObserver<'a>(&'a (dyn Fn() -> bool + Sync));
+
+impl collocation::Observer for StopObserver<'_> {
+    fn stop_requested(&mut self) -> bool {
+        (self.0)()
+    }
+}
+
 fn solve_cell(
     plan: &Plan,
     cell: &Cell,
     cdir: &Path,
     previous: Option<&Path>,
+    stop: &(dyn Fn() -> bool + Sync),
 ) -> Result<crate::predict::Status, Error> {
     let opts = plan.options(cell);
     let model = gait::paper_model(cell.gravity_m_s2)?;
@@ -280,7 +317,7 @@ fn solve_cell(
         .map(|p| load_guess(&model, p, cell.symmetry))
         .transpose()?;
     let out = OutputDir::prepare(cdir)?;
-    let half = solve_half_cycle(&model, &opts, guess, &mut collocation::NoObserver)?;
+    let half = solve_half_cycle(&model, &opts, guess, &mut StopObserver(stop))?;
     let provenance = Provenance {
         program: "gaitpred sweep".into(),
         version: env!("CARGO_PKG_VERSION").into(),
@@ -346,10 +383,9 @@ pub fn merge(dir: &Path) -> Result<Vec<Row>, Error> {
         };
         let v: serde_json::Value =
             serde_json::from_str(&text).map_err(|e| Error::data(&js, None, None, e.to_string()))?;
-        let num = |k: &str| -> Result<f64, Error> {
-            v[k].as_f64()
-                .ok_or_else(|| Error::data(&js, None, Some(k), "missing or not a number"))
-        };
+        // A value the solver left undefined is written as null: NaN in the table, not an
+        // error that would stop the merge of every other cell.
+        let num = |k: &str| -> Result<f64, Error> { Ok(v[k].as_f64().unwrap_or(f64::NAN)) };
         let st = |k: &str| -> String { v["settings"][k].as_str().unwrap_or("").to_string() };
         let (g, speed) = (num("gravity_m_s2")?, num("speed_m_s")?);
         let objective = num("objective")?;

@@ -53,3 +53,22 @@ fn walk_run_skip_gallop_and_others() {
     assert_eq!(g, GaitType::Other);
     assert_eq!(p.contacts, [0, 1]);
 }
+
+#[test]
+fn alternating_double_contacts_are_not_a_skip() {
+    // Two strides in one cycle (right, left, right, left with flights): two contacts per foot,
+    // but alternating, so not bilateral skipping.
+    let (g, p) = classify([
+        &foot(&[(0.0, 0.15), (0.5, 0.65)]),
+        &foot(&[(0.25, 0.4), (0.75, 0.9)]),
+    ]);
+    assert_eq!(p.contacts, [2, 2]);
+    assert_ne!(g, GaitType::Skip);
+    // A run whose stance dips below the threshold for one node: two contacts per foot without
+    // a flight before the second, not a skip either.
+    let (g, _) = classify([
+        &foot(&[(0.0, 0.14), (0.15, 0.3)]),
+        &foot(&[(0.5, 0.64), (0.65, 0.8)]),
+    ]);
+    assert_ne!(g, GaitType::Skip);
+}

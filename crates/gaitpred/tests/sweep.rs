@@ -137,3 +137,15 @@ fn a_stopped_sweep_keeps_its_finished_cells_and_resumes() {
     assert_eq!(skipped, 3, "{runs:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_plan_with_repeated_cells_is_refused() {
+    let mut p = plan();
+    p.gravities = vec![1.62, 1.6201];
+    assert!(
+        matches!(p.validate(), Err(gaitpred::Error::InvalidOption { field, .. }) if field == "plan")
+    );
+    let mut p = plan();
+    p.gaits = vec![GaitConstraint::Any, GaitConstraint::Any];
+    assert!(p.validate().is_err());
+}
