@@ -1,8 +1,9 @@
 //! The `gaitpred` command line.
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use gait::report::ModelReport;
 use gait::{paper_model, Gravity};
+use gaitpred::config;
 use gaitpred::output::OutputDir;
 use gaitpred::predict::{
     solve_half_cycle, GaitConstraint, PredictOptions, Progress, Status, Symmetry,
@@ -64,7 +65,35 @@ enum HessianArg {
     Bfgs,
 }
 
+impl GaitArg {
+    fn name(self) -> &'static str {
+        match self {
+            GaitArg::Any => "any",
+            GaitArg::Walk => "walk",
+            GaitArg::Run => "run",
+        }
+    }
+}
+
+impl SymmetryArg {
+    fn name(self) -> &'static str {
+        match self {
+            SymmetryArg::Half => "half",
+            SymmetryArg::None => "none",
+        }
+    }
+}
+
 impl HessianArg {
+    fn name(self) -> &'static str {
+        match self {
+            HessianArg::Exact => "exact",
+            HessianArg::Fallback => "fallback",
+            HessianArg::Convexified => "convexified",
+            HessianArg::Bfgs => "bfgs",
+        }
+    }
+
     fn mode(self) -> collocation::HessianMode {
         match self {
             HessianArg::Exact => collocation::HessianMode::Exact,
@@ -157,6 +186,12 @@ enum Command {
         /// cycle with plain periodicity: twice the unknowns, asymmetric gaits possible).
         #[arg(long, value_enum, default_value_t = SymmetryArg::Half)]
         symmetry: SymmetryArg,
+        /// An experiment file (TOML) with any of these options (keys: the long names with `_`
+        /// for `-`); options on the command line take precedence. Every result directory gets
+        /// `config.toml` with the effective options, so `--config DIR/config.toml` repeats a
+        /// run. See docs/outputs.md.
+        #[arg(long)]
+        config: Option<PathBuf>,
         /// Do not draw figures.
         #[arg(long)]
         no_figures: bool,
@@ -332,6 +367,7 @@ fn run(cli: Cli) -> CliResult {
             gait,
             cycle_duration,
             symmetry,
+            config: _,
         } => {
             let g = gravity.m_s2();
             let opts = PredictOptions {
@@ -410,6 +446,29 @@ fn run(cli: Cli) -> CliResult {
                     .map_err(|e| kept(&dir, format!("figures: {e}")))?;
             }
             let summary = written.summary;
+            let effective = config::PredictConfig {
+                version: Some(env!("CARGO_PKG_VERSION").into()),
+                speed: Some(speed),
+                gravity: Some(config::GravityValue::Value(g)),
+                nodes: Some(nodes),
+                exponent: Some(exponent),
+                out: Some(out.clone()),
+                guess: guess.clone(),
+                tol: Some(tol),
+                constr_tol: Some(constr_tol),
+                time_limit,
+                max_iter: Some(max_iter),
+                no_figures: Some(no_figures),
+                quiet: Some(quiet),
+                hessian: Some(hessian.name().into()),
+                min_excitation: Some(min_excitation),
+                coarse_nodes: Some(opts.coarse_nodes),
+                perturb_seed,
+                gait: Some(gait.name().into()),
+                cycle_duration,
+                symmetry: Some(symmetry.name().into()),
+            };
+            config::write_predict_config(dir.path(), &effective).map_err(|e| kept(&dir, e))?;
             let title = format!(
                 "gaitpred predict: {} m/s, g = {} m/s^2, {} nodes",
                 opts.speed_m_s, opts.gravity_m_s2, opts.nodes
@@ -694,19 +753,81 @@ fn out_text(s: &str) -> std::io::Result<()> {
     out.flush()
 }
 
+/// The options of an experiment file as command-line arguments (`--key=value`, flags bare).
+fn config_args(c: &config::PredictConfig) -> Vec<(&'static str, String)> {
+    let mut v: Vec<(&'static str, String)> = Vec::new();
+    let mut num = |id: &'static str, x: Option<String>| {
+        if let Some(x) = x {
+            v.push((id, format!("--{}={x}", id.replace('_', "-"))));
+        }
+    };
+    num("speed", c.speed.map(|x| x.to_string()));
+    num("gravity", c.gravity.as_ref().map(|g| g.as_arg()));
+    num("nodes", c.nodes.map(|x| x.to_string()));
+    num("exponent", c.exponent.map(|x| x.to_string()));
+    num("out", c.out.as_ref().map(|p| p.display().to_string()));
+    num("guess", c.guess.as_ref().map(|p| p.display().to_string()));
+    num("tol", c.tol.map(|x| x.to_string()));
+    num("constr_tol", c.constr_tol.map(|x| x.to_string()));
+    num("time_limit", c.time_limit.map(|x| x.to_string()));
+    num("max_iter", c.max_iter.map(|x| x.to_string()));
+    num("hessian", c.hessian.clone());
+    num("min_excitation", c.min_excitation.map(|x| x.to_string()));
+    num("coarse_nodes", c.coarse_nodes.map(|x| x.to_string()));
+    num("perturb_seed", c.perturb_seed.map(|x| x.to_string()));
+    num("gait", c.gait.clone());
+    num("cycle_duration", c.cycle_duration.map(|x| x.to_string()));
+    num("symmetry", c.symmetry.clone());
+    for (id, on) in [("no_figures", c.no_figures), ("quiet", c.quiet)] {
+        if on == Some(true) {
+            v.push((id, format!("--{}", id.replace('_', "-"))));
+        }
+    }
+    v
+}
+
+/// Parses the command line; for `predict --config FILE`, the file's options come first and
+/// the command line's own options replace them. On an error (or --help) the exit status.
+fn parse_cli() -> Result<Cli, ExitCode> {
+    let args: Vec<std::ffi::OsString> = std::env::args_os().collect();
+    let fail = |e: clap::Error| {
+        let _ = e.print();
+        if e.use_stderr() {
+            ExitCode::FAILURE
+        } else {
+            ExitCode::SUCCESS
+        }
+    };
+    let m = Cli::command().try_get_matches_from(&args).map_err(fail)?;
+    if let Some(("predict", pm)) = m.subcommand() {
+        if let Some(path) = pm.get_one::<PathBuf>("config") {
+            let cfg = config::read_predict_config(path).map_err(|e| {
+                eprintln!("error: --config: {e}");
+                ExitCode::FAILURE
+            })?;
+            let mut argv: Vec<std::ffi::OsString> = vec![args[0].clone(), "predict".into()];
+            for (id, arg) in config_args(&cfg) {
+                if pm.value_source(id) != Some(clap::parser::ValueSource::CommandLine) {
+                    argv.push(arg.into());
+                }
+            }
+            let at = args.iter().position(|a| a == "predict").unwrap_or(1);
+            argv.extend(args[at + 1..].iter().cloned());
+            return Cli::try_parse_from(argv).map_err(|e| {
+                eprintln!("error: in the options of --config {}:", path.display());
+                fail(e)
+            });
+        }
+    }
+    Cli::from_arg_matches(&m).map_err(fail)
+}
+
 fn main() -> ExitCode {
     // Bad input, whether clap or the library finds it, exits with 1 (2 is a failed solve);
     // --help and --version exit with 0.
-    let cli = match Cli::try_parse() {
+    let cli = match parse_cli() {
         Ok(c) => c,
-        Err(e) => {
-            let _ = e.print();
-            return if e.use_stderr() {
-                ExitCode::FAILURE
-            } else {
-                ExitCode::SUCCESS
-            };
-        }
+        Err(code) => return code,
     };
     match run(cli) {
         Ok(code) => code,

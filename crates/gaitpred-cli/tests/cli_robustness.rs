@@ -114,6 +114,7 @@ fn a_result_directory_holds_one_run_and_records_how_it_was_made() {
     assert_eq!(
         names(&dir),
         vec![
+            "config.toml".to_string(),
             "report.html".to_string(),
             "summary.json".to_string(),
             "trajectory.csv".to_string()

@@ -59,6 +59,20 @@ pub enum Error {
         /// What is wrong.
         reason: String,
     },
+    /// An experiment file that does not parse: the file, the line (1-based) and the key.
+    #[error("{}{}{}: {reason}", path.display(),
+        line.map(|l| format!(" line {l}")).unwrap_or_default(),
+        key.as_ref().map(|k| format!(", key '{k}'")).unwrap_or_default())]
+    Config {
+        /// The file.
+        path: PathBuf,
+        /// Line, 1-based.
+        line: Option<usize>,
+        /// The key on that line.
+        key: Option<String>,
+        /// What is wrong.
+        reason: String,
+    },
     /// A summary that could not be serialised.
     #[error("serialising {what}: {source}")]
     Json {

@@ -12,6 +12,7 @@
 //! * [`output`]: result directories written whole.
 //! * [`sweep`]: predictions over speeds x gravities x gaits x symmetries, sharded, resumable.
 
+pub mod config;
 mod error;
 pub mod output;
 pub mod predict;

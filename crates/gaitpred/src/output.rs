@@ -13,7 +13,12 @@ use std::path::{Path, PathBuf};
 use crate::Error;
 
 /// The file names gaitpred writes into a result directory (predictions and simulations).
-const RESULT_FILES: [&str; 3] = ["trajectory.csv", "summary.json", "report.html"];
+const RESULT_FILES: [&str; 4] = [
+    "trajectory.csv",
+    "summary.json",
+    "report.html",
+    "config.toml",
+];
 
 /// The figures gaitpred writes into a result directory (as `.svg` and `.png`).
 const FIGURE_STEMS: [&str; 5] = [
