@@ -235,14 +235,27 @@ where
             continue;
         }
         let pad = ((hi - lo) * 0.08).max(1e-3);
+        // Head room above the curves for the legend, so that it does not cover them.
+        let top = hi + pad + 0.35 * (hi - lo + 2.0 * pad);
         let mut chart = ChartBuilder::on(area)
             .caption(&p.title, ("sans-serif", 15))
             .margin(6)
+            .margin_right(16)
             .x_label_area_size(28)
             .y_label_area_size(44)
-            .build_cartesian_2d(x_axis.range.0..x_axis.range.1, (lo - pad)..(hi + pad))?;
+            .build_cartesian_2d(x_axis.range.0..x_axis.range.1, (lo - pad)..top)?;
+        // Whole-number ticks over the gait cycle (every 10 %).
+        let cycle_axis = x_axis.range == (0.0, 100.0);
         chart
             .configure_mesh()
+            .x_labels(if cycle_axis { 11 } else { 8 })
+            .x_label_formatter(&|v: &f64| {
+                if cycle_axis {
+                    format!("{:.0}", v)
+                } else {
+                    format!("{v:.2}")
+                }
+            })
             .x_desc(x_axis.label.as_str())
             .y_desc(&p.ylabel)
             .label_style(("sans-serif", 11))
@@ -251,10 +264,11 @@ where
         if let Some((x, l, u)) = &p.band {
             let mut poly: Vec<(f64, f64)> = x.iter().copied().zip(u.iter().copied()).collect();
             poly.extend(x.iter().copied().zip(l.iter().copied()).rev());
-            chart.draw_series(std::iter::once(Polygon::new(
-                poly,
-                RGBColor(160, 160, 160).mix(0.35).filled(),
-            )))?;
+            let grey = RGBColor(160, 160, 160).mix(0.35);
+            chart
+                .draw_series(std::iter::once(Polygon::new(poly, grey.filled())))?
+                .label("measured (Winter), mean +- SD")
+                .legend(move |(x, y)| Rectangle::new([(x, y - 4), (x + 16, y + 4)], grey.filled()));
         }
         for s in &p.series {
             let pts: Vec<(f64, f64)> = s.x.iter().copied().zip(s.y.iter().copied()).collect();
@@ -278,6 +292,7 @@ where
         }
         chart
             .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK)
             .label_font(("sans-serif", 11))
