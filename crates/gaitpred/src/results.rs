@@ -131,6 +131,23 @@ pub struct Derived {
     pub elongation_mm: Vec<Vec<f64>>,
     /// Body weight at the simulated gravity (N).
     pub body_weight_n: f64,
+    /// Fibre velocities `lce'` (optimal lengths per s; negative shortening) per node and muscle:
+    /// the collocation's own backward differences.
+    pub fiber_velocity: Vec<Vec<f64>>,
+    /// Moment of the leg's muscles about its hip, knee and ankle (N m; flexion / dorsiflexion
+    /// positive), `sum_i r_ij F_i`, per node and leg.
+    pub muscle_moment_nm: Vec<Vec<[f64; 3]>>,
+    /// Power of those moments at the joints (W), moment times joint angular velocity, per node
+    /// and leg (positive: the muscles do work on the skeleton).
+    pub joint_power_w: Vec<Vec<[f64; 3]>>,
+    /// Mechanical power of each muscle-tendon unit (W), `F (-dL_mt/dt)` (positive shortening),
+    /// per node and muscle.
+    pub muscle_power_w: Vec<Vec<f64>>,
+    /// Centre of pressure of each foot along the ground (m, world x), `NaN` while the foot
+    /// carries less than 0.02 body weights, per node and leg.
+    pub cop_x_m: Vec<Vec<f64>>,
+    /// Whole-body centre of mass `[x, y]` (m) per node.
+    pub com_m: Vec<[f64; 2]>,
 }
 
 /// Evaluates forces and lengths along the cycle. Fibre velocities are the backward differences
@@ -147,6 +164,14 @@ pub fn derive<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     let mut grf = [Vec::new(), Vec::new()];
     let mut force = Vec::new();
     let mut elong = Vec::new();
+    let mut fiber_velocity = Vec::new();
+    let mut moments = Vec::new();
+    let mut joint_power = Vec::new();
+    let mut muscle_power = Vec::new();
+    let mut cop = Vec::new();
+    let mut com = Vec::new();
+    let bw = model.skeleton.total_mass_kg() * model.skeleton.gravity_m_s2();
+    let n_bodies = model.skeleton.body_names().len();
     for k in 0..=n {
         let x = &c.states[k];
         // backward difference; at the first row the periodic one, or a forward difference
@@ -162,15 +187,71 @@ pub fn derive<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
             grf[s].push(ff[s].total);
         }
         let lce_dot: Vec<f64> = (0..nm).map(|i| (a[lce + i] - b[lce + i]) / h).collect();
-        force.push(model.muscle_forces(x, &lce_dot));
-        let l = model.muscle_lengths(&x[..nq]);
-        elong.push((0..nm).map(|i| 1000.0 * (l[i] - stand[i])).collect());
+        let f = model.muscle_forces(x, &lce_dot);
+        let len = model.muscle_lengths(&x[..nq]);
+        elong.push((0..nm).map(|i| 1000.0 * (len[i] - stand[i])).collect());
+        // Joint moments and powers from the moment arms at this pose.
+        let mut m_leg = vec![[0.0; 3]; l.legs.len()];
+        let mut p_mus = vec![0.0; nm];
+        for i in 0..nm {
+            let joints = l.angles_of(i);
+            let angles = joints.map(|j| x[j]);
+            let mut arms = [0.0; 3];
+            model.muscle(i).path.moment_arms(&angles, &mut arms);
+            let leg = i / l.muscles_per_leg;
+            for j in 0..3 {
+                m_leg[leg][j] += arms[j] * f[i];
+                p_mus[i] += f[i] * arms[j] * x[nq + joints[j]];
+            }
+        }
+        let p_leg: Vec<[f64; 3]> = l
+            .legs
+            .iter()
+            .zip(&m_leg)
+            .map(|(leg, m)| {
+                let w = [leg.hip, leg.knee, leg.ankle].map(|j| x[nq + j]);
+                [m[0] * w[0], m[1] * w[1], m[2] * w[2]]
+            })
+            .collect();
+        cop.push(
+            ff.iter()
+                .map(|foot| {
+                    let fy: f64 = foot.points.iter().map(|(_, f)| f[1]).sum();
+                    if fy / bw < CONTACT_THRESHOLD_BW {
+                        f64::NAN
+                    } else {
+                        foot.points.iter().map(|(p, f)| p[0] * f[1]).sum::<f64>() / fy
+                    }
+                })
+                .collect(),
+        );
+        let st = model.skeleton.body_states(&x[..nq], &x[nq..2 * nq]);
+        let (mut mass, mut cx, mut cy) = (0.0, 0.0, 0.0);
+        for (bi, s) in st.iter().enumerate().take(n_bodies) {
+            let (mb, c_local, _) = model.skeleton.body_inertia(bi);
+            let p = s.point(c_local).position;
+            mass += mb;
+            cx += mb * p[0];
+            cy += mb * p[1];
+        }
+        com.push([cx / mass, cy / mass]);
+        force.push(f);
+        fiber_velocity.push(lce_dot);
+        moments.push(m_leg);
+        joint_power.push(p_leg);
+        muscle_power.push(p_mus);
     }
     Derived {
         grf_n: grf,
         muscle_force_n: force,
         elongation_mm: elong,
-        body_weight_n: model.skeleton.total_mass_kg() * model.skeleton.gravity_m_s2(),
+        body_weight_n: bw,
+        fiber_velocity,
+        muscle_moment_nm: moments,
+        joint_power_w: joint_power,
+        muscle_power_w: muscle_power,
+        cop_x_m: cop,
+        com_m: com,
     }
 }
 
@@ -892,8 +973,21 @@ pub fn trajectory_csv<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
             head.push(format!("force_{m}_{s}_n"));
             head.push(format!("elongation_{m}_{s}_mm"));
             head.push(format!("fiber_length_{m}_{s}"));
+            head.push(format!("fiber_velocity_{m}_{s}_lceopt_per_s"));
+            head.push(format!("muscle_power_{m}_{s}_w"));
         }
     }
+    for s in &sides {
+        for j in Joint::ALL {
+            head.push(format!("muscle_moment_{}_{s}_nm", j.name()));
+        }
+        for j in Joint::ALL {
+            head.push(format!("joint_power_{}_{s}_w", j.name()));
+        }
+        head.push(format!("cop_x_{s}_m"));
+    }
+    head.push("com_x_m".into());
+    head.push("com_y_m".into());
     let mut out = head.join(",");
     out.push('\n');
     let n = c.states.len() - 1;
@@ -923,8 +1017,16 @@ pub fn trajectory_csv<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
                 row.push(d.muscle_force_n[k][i]);
                 row.push(d.elongation_mm[k][i]);
                 row.push(x[l.lce() + i]);
+                row.push(d.fiber_velocity[k][i]);
+                row.push(d.muscle_power_w[k][i]);
             }
         }
+        for side in 0..sides.len() {
+            row.extend(d.muscle_moment_nm[k][side]);
+            row.extend(d.joint_power_w[k][side]);
+            row.push(d.cop_x_m[k][side]);
+        }
+        row.extend(d.com_m[k]);
         let cells: Vec<String> = row.iter().map(|v| format!("{v:.9e}")).collect();
         out.push_str(&cells.join(","));
         out.push('\n');

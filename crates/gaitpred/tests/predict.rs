@@ -9,7 +9,7 @@
 use collocation::Nlp;
 use gaitpred::model::paper_model;
 use gaitpred::predict::{build_ocp, solve_half_cycle, PredictOptions};
-use gaitpred::results::{full_cycle, read_trajectory, write_outputs};
+use gaitpred::results::{derive, full_cycle, read_trajectory, write_outputs};
 use gaitpred::Error;
 
 /// The paper's model: 50 states, 16 excitations.
@@ -133,6 +133,49 @@ fn reduced_earth_prediction_passes_physics_checks() {
     // half a stride.
     let c = full_cycle(&model, &half).unwrap();
     let n = c.states.len() - 1;
+    // Derived quantities against independent routes:
+    let d = derive(&model, &c);
+    // the centre of mass moves on by one stride per cycle (periodicity, speed condition);
+    let com_speed = (d.com_m[n][0] - d.com_m[0][0]) / c.duration_s;
+    assert!(
+        (com_speed - 1.1).abs() < 1e-6,
+        "centre of mass speed {com_speed}"
+    );
+    // muscle power F (-dL/dt) against backward differences of the reported elongations;
+    for k in 1..=n {
+        let h = c.times[k] - c.times[k - 1];
+        for i in 0..N_MUSCLES {
+            let dl = (d.elongation_mm[k][i] - d.elongation_mm[k - 1][i]) / 1000.0 / h;
+            let fd = -d.muscle_force_n[k][i] * dl;
+            let p = d.muscle_power_w[k][i];
+            assert!(
+                (fd - p).abs() <= 1e-3 * (1.0 + p.abs()),
+                "node {k} muscle {i}: {p} W vs {fd} W"
+            );
+        }
+    }
+    // the centre of pressure of a loaded foot lies between its contact points.
+    let nq = model.layout().n_dof;
+    for k in 0..=n {
+        let x = &c.states[k];
+        let ff = model.foot_forces(&x[..nq], &x[nq..2 * nq]);
+        for s in 0..2 {
+            let cop = d.cop_x_m[k][s];
+            if cop.is_nan() {
+                continue;
+            }
+            let xs: Vec<f64> = ff[s].points.iter().map(|(p, _)| p[0]).collect();
+            let (lo, hi) = xs
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                    (a.min(v), b.max(v))
+                });
+            assert!(
+                cop >= lo - 1e-9 && cop <= hi + 1e-9,
+                "node {k} foot {s}: {cop} not in [{lo}, {hi}]"
+            );
+        }
+    }
     let dx = 1.1 * c.duration_s / 2.0;
     for k in 0..=n / 2 {
         for i in 0..N_STATES {
