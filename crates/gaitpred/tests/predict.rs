@@ -159,12 +159,12 @@ fn reduced_earth_prediction_passes_physics_checks() {
     for k in 0..=n {
         let x = &c.states[k];
         let ff = model.foot_forces(&x[..nq], &x[nq..2 * nq]);
-        for s in 0..2 {
+        for (s, foot) in ff.iter().enumerate() {
             let cop = d.cop_x_m[k][s];
             if cop.is_nan() {
                 continue;
             }
-            let xs: Vec<f64> = ff[s].points.iter().map(|(p, _)| p[0]).collect();
+            let xs: Vec<f64> = foot.points.iter().map(|(p, _)| p[0]).collect();
             let (lo, hi) = xs
                 .iter()
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
