@@ -6,7 +6,7 @@ use gait::{paper_model, Gravity};
 use gaitpred::config;
 use gaitpred::output::OutputDir;
 use gaitpred::predict::{
-    solve_half_cycle, GaitConstraint, PredictOptions, Progress, Status, Symmetry,
+    solve_half_cycle, solve_multistart, GaitConstraint, PredictOptions, Progress, Status, Symmetry,
 };
 use gaitpred::results::{load_guess, read_trajectory, result_files, write_outputs, Provenance};
 use gaitpred::simulate::{
@@ -186,6 +186,11 @@ enum Command {
         /// cycle with plain periodicity: twice the unknowns, asymmetric gaits possible).
         #[arg(long, value_enum, default_value_t = SymmetryArg::Half)]
         symmetry: SymmetryArg,
+        /// Solve from the built-in guess and from STARTS - 1 seeded perturbations of it (seeds
+        /// 1, 2, ...) and keep the best successful result (local optima depend on the start;
+        /// docs/validation.md). Each start has the full --time-limit. Not with --guess.
+        #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
+        starts: usize,
         /// An experiment file (TOML) with any of these options (keys: the long names with `_`
         /// for `-`); options on the command line take precedence. Every result directory gets
         /// `config.toml` with the effective options, so `--config DIR/config.toml` repeats a
@@ -367,6 +372,7 @@ fn run(cli: Cli) -> CliResult {
             gait,
             cycle_duration,
             symmetry,
+            starts,
             config: _,
         } => {
             let g = gravity.m_s2();
@@ -408,6 +414,12 @@ fn run(cli: Cli) -> CliResult {
                         .into(),
                 );
             }
+            if starts == 0 || (starts > 1 && (guess.is_some() || perturb_seed.is_some())) {
+                return Err(format!(
+                    "invalid option starts = {starts}: must be at least 1, and 1 with --guess \
+                     or --perturb-seed"
+                ));
+            }
             let model = paper_model(g).map_err(|e| e.to_string())?;
             let initial = match &guess {
                 None => None,
@@ -431,13 +443,30 @@ fn run(cli: Cli) -> CliResult {
                 quiet,
                 stop: Some(&signals::STOP),
             };
-            let half = solve_half_cycle(&model, &opts, initial, &mut progress)
-                .map_err(|e| e.to_string())?;
+            let (half, start_records) = if starts > 1 {
+                solve_multistart(&model, &opts, starts, &mut progress).map_err(|e| e.to_string())?
+            } else {
+                let half = solve_half_cycle(&model, &opts, initial, &mut progress)
+                    .map_err(|e| e.to_string())?;
+                (half, Vec::new())
+            };
+            if !quiet && starts > 1 {
+                for r in &start_records {
+                    eprintln!(
+                        "start {}: {}, Eq. 35 = {:.6e}, {} iterations",
+                        r.seed.map_or("built-in".into(), |s| format!("seed {s}")),
+                        r.status,
+                        r.objective,
+                        r.iterations
+                    );
+                }
+            }
             let provenance = Provenance {
                 program: "gaitpred".into(),
                 version: env!("CARGO_PKG_VERSION").into(),
                 command_line: std::env::args().collect(),
                 guess: guess_name,
+                starts: start_records,
             };
             let written = write_outputs(&model, &half, dir.path(), Some(provenance))
                 .map_err(|e| kept(&dir, e))?;
@@ -467,6 +496,7 @@ fn run(cli: Cli) -> CliResult {
                 gait: Some(gait.name().into()),
                 cycle_duration,
                 symmetry: Some(symmetry.name().into()),
+                starts: Some(starts),
             };
             config::write_predict_config(dir.path(), &effective).map_err(|e| kept(&dir, e))?;
             let title = format!(
@@ -778,6 +808,7 @@ fn config_args(c: &config::PredictConfig) -> Vec<(&'static str, String)> {
     num("gait", c.gait.clone());
     num("cycle_duration", c.cycle_duration.map(|x| x.to_string()));
     num("symmetry", c.symmetry.clone());
+    num("starts", c.starts.map(|x| x.to_string()));
     for (id, on) in [("no_figures", c.no_figures), ("quiet", c.quiet)] {
         if on == Some(true) {
             v.push((id, format!("--{}", id.replace('_', "-"))));

@@ -58,6 +58,8 @@ pub struct PredictConfig {
     pub cycle_duration: Option<f64>,
     /// Symmetry: `half`, `none`.
     pub symmetry: Option<String>,
+    /// Starts of a multi-start prediction (the built-in guess and seeded perturbations).
+    pub starts: Option<usize>,
 }
 
 /// A gravity given by name or value.
@@ -103,6 +105,7 @@ pub fn predict_keys() -> Vec<String> {
         gait: Some(String::new()),
         cycle_duration: Some(0.0),
         symmetry: Some(String::new()),
+        starts: Some(1),
     };
     let v = toml::Table::try_from(&full).expect("a config serialises");
     v.keys().cloned().collect()

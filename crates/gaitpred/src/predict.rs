@@ -1055,3 +1055,73 @@ impl std::fmt::Display for Status {
         f.write_str(self.as_str())
     }
 }
+
+/// One start of a multi-start prediction and how it ended.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct StartRecord {
+    /// The seed of the perturbed built-in guess (`None`: the built-in guess itself).
+    pub seed: Option<u64>,
+    /// How its last stage ended.
+    pub status: Status,
+    /// Eq. 35 of its result.
+    pub objective: f64,
+    /// Iterations over its stages.
+    pub iterations: usize,
+}
+
+/// Multi-start: solves from the built-in guess and from `starts - 1` seeded perturbations of it
+/// (seeds 1, 2, ...; [`PredictOptions::guess_seed`]), and returns the successful result with the
+/// lowest objective (if none succeeds, the one with the lowest objective), with a record of
+/// every start. The problem is non-convex and its local optima depend on the start
+/// (`docs/validation.md`, robustness); more starts find better optima at proportional cost.
+/// `stop()` true ends the remaining starts.
+pub fn solve_multistart<
+    S: Skeleton + Clone + 'static,
+    M: Muscle + Clone + 'static,
+    P: MusclePath + Clone + 'static,
+    C: ContactModel + Clone + 'static,
+>(
+    model: &GaitModel<S, M, P, C>,
+    opts: &PredictOptions,
+    starts: usize,
+    observer: &mut dyn Observer,
+) -> Result<(HalfCycle, Vec<StartRecord>), Error> {
+    if starts == 0 {
+        return Err(Error::invalid("starts", 0, "must be at least 1"));
+    }
+    let mut best: Option<HalfCycle> = None;
+    let mut records = Vec::new();
+    for s in 0..starts {
+        let seed = (s > 0).then_some(s as u64);
+        let o = PredictOptions {
+            guess_seed: seed,
+            ..opts.clone()
+        };
+        let half = solve_half_cycle(model, &o, None, observer)?;
+        let status = Status::from(&half.solution.status);
+        records.push(StartRecord {
+            seed,
+            status,
+            objective: half.solution.objective,
+            iterations: half.stages.iter().map(|st| st.iterations).sum(),
+        });
+        let better = match &best {
+            None => true,
+            Some(b) => {
+                let (bs, hs) = (b.solution.status.is_success(), status.is_success());
+                (hs && !bs) || (hs == bs && half.solution.objective < b.solution.objective)
+            }
+        };
+        let interrupted = matches!(
+            half.solution.status,
+            SolveStatus::Interrupted | SolveStatus::TimeLimit
+        );
+        if better {
+            best = Some(half);
+        }
+        if interrupted {
+            break;
+        }
+    }
+    Ok((best.expect("at least one start"), records))
+}

@@ -635,6 +635,10 @@ pub struct Provenance {
     pub command_line: Vec<String>,
     /// The starting guess: `built-in`, or the path of the result it started from.
     pub guess: String,
+    /// With several starts (`--starts`): every start and how it ended; the result is the best
+    /// successful one.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub starts: Vec<crate::predict::StartRecord>,
 }
 
 /// The nodes where the solution `sol` of a prediction with options `o` sits on a bound that is

@@ -323,6 +323,7 @@ fn solve_cell(
         version: env!("CARGO_PKG_VERSION").into(),
         command_line: std::env::args().collect(),
         guess: previous.map_or("built-in".into(), |p| p.display().to_string()),
+        starts: Vec::new(),
     };
     let written = write_outputs(&model, &half, out.path(), Some(provenance))?;
     out.commit()?;

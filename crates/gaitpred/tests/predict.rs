@@ -327,3 +327,36 @@ fn a_solution_on_a_bound_outside_the_paper_is_flagged() {
         2.0 * half.solution.duration
     );
 }
+
+#[test]
+fn multistart_keeps_the_best_successful_start() {
+    use gaitpred::predict::solve_multistart;
+    let g = lowlimb_dyn::EARTH_GRAVITY;
+    let model = paper_model(g).unwrap();
+    let opts = PredictOptions {
+        nodes: 16,
+        coarse_nodes: 0,
+        gravity_m_s2: g,
+        ..PredictOptions::default()
+    };
+    let (best, starts) = solve_multistart(&model, &opts, 3, &mut collocation::NoObserver).unwrap();
+    assert_eq!(
+        starts.iter().map(|s| s.seed).collect::<Vec<_>>(),
+        vec![None, Some(1), Some(2)]
+    );
+    assert!(
+        best.solution.status.is_success(),
+        "{:?}",
+        best.solution.status
+    );
+    let lowest = starts
+        .iter()
+        .filter(|s| s.status.is_success())
+        .map(|s| s.objective)
+        .fold(f64::INFINITY, f64::min);
+    assert_eq!(best.solution.objective, lowest);
+    // Each start is the plain prediction from its own guess: the first is bit-identical.
+    let single = solve_half_cycle(&model, &opts, None, &mut collocation::NoObserver).unwrap();
+    assert_eq!(single.solution.objective, starts[0].objective);
+    assert!(solve_multistart(&model, &opts, 0, &mut collocation::NoObserver).is_err());
+}
