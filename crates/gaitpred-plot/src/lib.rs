@@ -672,6 +672,49 @@ pub fn save_all<S: StickFigure, M: Muscle, P: MusclePath, C: ContactModel>(
     )?;
     written.push("grf".into());
 
+    // Muscle moments about the joints and their powers, both legs (normalised by body mass,
+    // N m/kg and W/kg, as gait labs report them).
+    let mass = model.skeleton.total_mass_kg();
+    let mut panels = Vec::new();
+    for (what, unit) in [("moment", "N m/kg"), ("power", "W/kg")] {
+        for (j, joint) in Joint::ALL.iter().enumerate() {
+            let series = (0..c.layout.legs.len().min(2))
+                .map(|leg| {
+                    let y: Vec<f64> = (0..c.states.len())
+                        .map(|k| {
+                            let v = if what == "moment" {
+                                d.muscle_moment_nm[k][leg][j]
+                            } else {
+                                d.joint_power_w[k][leg][j]
+                            };
+                            v / mass
+                        })
+                        .collect();
+                    Series::line(
+                        if leg == 0 { "right" } else { "left" },
+                        if leg == 0 { RIGHT } else { LEFT },
+                        pct.clone(),
+                        y,
+                    )
+                })
+                .collect();
+            panels.push(Panel {
+                title: format!("{} muscle {what}", joint.name().replace('_', " ")),
+                ylabel: unit.into(),
+                series,
+                band: None,
+            });
+        }
+    }
+    save_panels(
+        dir,
+        "joint_moments",
+        "Muscle moments about the joints and their powers (flexion / dorsiflexion +)",
+        &panels,
+        3,
+    )?;
+    written.push("joint_moments".into());
+
     stick_figures(model, dir, c)?;
     written.push("stick_figures".into());
     Ok(written)

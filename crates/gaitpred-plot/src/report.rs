@@ -13,11 +13,12 @@ use musculo_core::{Muscle, MusclePath};
 use crate::{PlotError, StickFigure};
 
 /// The figures inlined, in this order, when present in the directory.
-const FIGURES: [&str; 5] = [
+const FIGURES: [&str; 6] = [
     "excitations",
     "elongations",
     "joint_angles",
     "grf",
+    "joint_moments",
     "stick_figures",
 ];
 

@@ -32,6 +32,7 @@ fn every_figure_is_written_as_png_and_svg() {
         "elongations",
         "joint_angles",
         "grf",
+        "joint_moments",
         "stick_figures",
     ] {
         let png = std::fs::read(dir.join(format!("{stem}.png"))).unwrap();
@@ -51,7 +52,7 @@ fn every_figure_is_written_as_png_and_svg() {
         "warnings": ["a <warning> & more"], "physics": {"mean_vertical_grf_bw": 1.0}});
     gaitpred_plot::save_report(&model, &dir, "test <run>", &cycle, &summary).unwrap();
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
-    assert_eq!(html.matches("<figure class=\"fig\"").count(), 5);
+    assert_eq!(html.matches("<figure class=\"fig\"").count(), 6);
     assert!(html.contains("<canvas id=\"player\"") && html.contains("id=\"slider\""));
     assert!(html.contains("test &lt;run&gt;") && html.contains("a &lt;warning&gt; &amp; more"));
     // Nothing is loaded from elsewhere (the inlined SVGs only declare their XML namespace).

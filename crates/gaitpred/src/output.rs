@@ -21,12 +21,14 @@ const RESULT_FILES: [&str; 4] = [
 ];
 
 /// The figures gaitpred writes into a result directory (as `.svg` and `.png`).
-const FIGURE_STEMS: [&str; 5] = [
+const FIGURE_STEMS: [&str; 7] = [
     "excitations",
     "elongations",
     "joint_angles",
     "grf",
+    "joint_moments",
     "stick_figures",
+    "gait_map",
 ];
 
 /// A suffix unique to this process, thread and call, for temporary names: the process id alone
