@@ -75,6 +75,13 @@ fn is_result_file(name: &str) -> bool {
     if RESULT_FILES.contains(&name) || name.starts_with('.') && name.contains(".partial") {
         return true;
     }
+    // Temporary files of earlier versions: `grf.tmp.png`, `grf.svg.tmp`, `summary.json.tmp`.
+    let stem = name.split('.').next().unwrap_or("");
+    if (name.ends_with(".tmp") || name.contains(".tmp."))
+        && (FIGURE_STEMS.contains(&stem) || matches!(stem, "trajectory" | "summary"))
+    {
+        return true;
+    }
     match name.rsplit_once('.') {
         Some((stem, ext)) => matches!(ext, "svg" | "png") && FIGURE_STEMS.contains(&stem),
         None => false,
@@ -231,6 +238,7 @@ mod tests {
             "a.csv",
             ".bashrc",
             "png",
+            "notes.tmp",
         ] {
             assert!(!is_result_file(bad), "{bad}");
         }
