@@ -265,6 +265,15 @@ enum Command {
     /// an ordinary result directory); a rerun skips cells with a result. Writes DIR/sweep.csv
     /// and DIR/gait_map.svg/.png. `gaitpred sweep merge DIR` rebuilds the table and figure from
     /// the cells (after sharded runs). See docs/sweep.md.
+    /// Write a result directory's files for OpenSim (motion.mot, states.sto, controls.sto,
+    /// grf.mot, external_loads.xml; written by predict and simulate too). See docs/outputs.md.
+    Export {
+        /// A prediction's or simulation's output directory.
+        dir: PathBuf,
+        /// Target format.
+        #[arg(long, value_enum, default_value_t = ExportFormat::Opensim)]
+        to: ExportFormat,
+    },
     #[command(args_conflicts_with_subcommands = true)]
     Sweep {
         #[command(subcommand)]
@@ -272,6 +281,13 @@ enum Command {
         #[command(flatten)]
         run: SweepArgs,
     },
+}
+
+/// `export --to` values.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum ExportFormat {
+    /// OpenSim storage files.
+    Opensim,
 }
 
 #[derive(Subcommand)]
@@ -499,6 +515,8 @@ fn run(cli: Cli) -> CliResult {
                 starts: Some(starts),
             };
             config::write_predict_config(dir.path(), &effective).map_err(|e| kept(&dir, e))?;
+            gaitpred::opensim::write_opensim(&model, &written.cycle, &written.derived, dir.path())
+                .map_err(|e| kept(&dir, e))?;
             let title = format!(
                 "gaitpred predict: {} m/s, g = {} m/s^2, {} nodes",
                 opts.speed_m_s, opts.gravity_m_s2, opts.nodes
@@ -615,6 +633,8 @@ fn run(cli: Cli) -> CliResult {
                 simulate_observed(&model, &tr, &opts, &mut observe).map_err(|e| e.to_string())?;
             sim.summary.input = Some(csv.display().to_string());
             write_simulation(&model, &sim, dir.path()).map_err(|e| kept(&dir, e))?;
+            gaitpred::opensim::write_opensim(&model, &sim.run, &sim.derived, dir.path())
+                .map_err(|e| kept(&dir, e))?;
             let cycles = figure_cycles(&model, &sim, &tr);
             if !no_figures {
                 if let Some([(first, d), (pred, dp)]) = &cycles {
@@ -655,6 +675,33 @@ fn run(cli: Cli) -> CliResult {
                 sim.summary.outcome == Outcome::Interrupted,
                 sim.summary.outcome == Outcome::IntegrationFailure,
             ))
+        }
+        Command::Export { dir, to: _ } => {
+            let (csv, recorded) = result_files(&dir);
+            let g = recorded.ok_or_else(|| {
+                format!(
+                    "{}: no summary.json records the result's gravity",
+                    dir.display()
+                )
+            })?;
+            let model = paper_model(g).map_err(|e| e.to_string())?;
+            let tr = read_trajectory(&model, &csv).map_err(|e| e.to_string())?;
+            let cycle = gaitpred::results::FullCycle {
+                duration_s: tr.times[tr.times.len() - 1] - tr.times[0],
+                times: tr.times.clone(),
+                states: tr.states.clone(),
+                controls: tr.controls.clone(),
+                speed_m_s: 0.0,
+                rotated_by: 0,
+                periodic: false,
+                layout: model.layout().clone(),
+            };
+            let derived = gaitpred::results::derive(&model, &cycle);
+            gaitpred::opensim::write_opensim(&model, &cycle, &derived, &dir)
+                .map_err(|e| e.to_string())?;
+            out_text(&format!("OpenSim files written into {}\n", dir.display()))
+                .map_err(|e| format!("cannot write to standard output: {e}"))?;
+            Ok(ExitCode::SUCCESS)
         }
         Command::Sweep { action, run } => match action {
             Some(SweepAction::Merge { dir }) => {

@@ -112,12 +112,17 @@ fn a_result_directory_holds_one_run_and_records_how_it_was_made() {
     let o = quick_prediction(&dir, "2", &["--no-figures"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert_eq!(
-        names(&dir),
+        names(&dir).iter().map(String::as_str).collect::<Vec<_>>(),
         vec![
-            "config.toml".to_string(),
-            "report.html".to_string(),
-            "summary.json".to_string(),
-            "trajectory.csv".to_string()
+            "config.toml",
+            "controls.sto",
+            "external_loads.xml",
+            "grf.mot",
+            "motion.mot",
+            "report.html",
+            "states.sto",
+            "summary.json",
+            "trajectory.csv"
         ]
     );
     // No staging directory is left beside it.

@@ -14,6 +14,7 @@
 
 pub mod config;
 mod error;
+pub mod opensim;
 pub mod output;
 pub mod predict;
 pub mod results;

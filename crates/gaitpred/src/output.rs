@@ -13,11 +13,16 @@ use std::path::{Path, PathBuf};
 use crate::Error;
 
 /// The file names gaitpred writes into a result directory (predictions and simulations).
-const RESULT_FILES: [&str; 4] = [
+const RESULT_FILES: [&str; 9] = [
     "trajectory.csv",
     "summary.json",
     "report.html",
     "config.toml",
+    "motion.mot",
+    "states.sto",
+    "controls.sto",
+    "grf.mot",
+    "external_loads.xml",
 ];
 
 /// The figures gaitpred writes into a result directory (as `.svg` and `.png`).
