@@ -66,6 +66,13 @@ enum HessianArg {
 }
 
 impl GaitArg {
+    fn constraint(self) -> GaitConstraint {
+        match self {
+            GaitArg::Any => GaitConstraint::Any,
+            GaitArg::Walk => GaitConstraint::Walk,
+            GaitArg::Run => GaitConstraint::Run,
+        }
+    }
     fn name(self) -> &'static str {
         match self {
             GaitArg::Any => "any",
@@ -76,6 +83,12 @@ impl GaitArg {
 }
 
 impl SymmetryArg {
+    fn symmetry(self) -> Symmetry {
+        match self {
+            SymmetryArg::Half => Symmetry::Half,
+            SymmetryArg::None => Symmetry::None,
+        }
+    }
     fn name(self) -> &'static str {
         match self {
             SymmetryArg::Half => "half",
@@ -410,16 +423,9 @@ fn run(cli: Cli) -> CliResult {
                     0
                 }),
                 guess_seed: perturb_seed,
-                gait: match gait {
-                    GaitArg::Any => GaitConstraint::Any,
-                    GaitArg::Walk => GaitConstraint::Walk,
-                    GaitArg::Run => GaitConstraint::Run,
-                },
+                gait: gait.constraint(),
                 cycle_duration_s: cycle_duration,
-                symmetry: match symmetry {
-                    SymmetryArg::Half => Symmetry::Half,
-                    SymmetryArg::None => Symmetry::None,
-                },
+                symmetry: symmetry.symmetry(),
                 ..PredictOptions::default()
             };
             opts.validate().map_err(|e| e.to_string())?;
@@ -525,17 +531,7 @@ fn run(cli: Cli) -> CliResult {
             gaitpred_plot::save_report(&model, dir.path(), &title, &written.cycle, &value)
                 .map_err(|e| kept(&dir, format!("report: {e}")))?;
             let target = dir.commit().map_err(|e| e.to_string())?;
-            out_text(&format!(
-                "{}outputs: {}\n",
-                summary.to_text(),
-                target.display()
-            ))
-            .map_err(|e| {
-                format!(
-                    "cannot write the summary to standard output ({e}); the results are in {}",
-                    target.display()
-                )
-            })?;
+            print_summary(&summary.to_text(), &target)?;
             Ok(exit_code(
                 summary.status == Status::Interrupted,
                 !summary.status.is_success(),
@@ -660,17 +656,7 @@ fn run(cli: Cli) -> CliResult {
                     .map_err(|e| kept(&dir, format!("report: {e}")))?;
             }
             let target = dir.commit().map_err(|e| e.to_string())?;
-            out_text(&format!(
-                "{}outputs: {}\n",
-                sim.summary.to_text(),
-                target.display()
-            ))
-            .map_err(|e| {
-                format!(
-                    "cannot write the summary to standard output ({e}); the results are in {}",
-                    target.display()
-                )
-            })?;
+            print_summary(&sim.summary.to_text(), &target)?;
             Ok(exit_code(
                 sim.summary.outcome == Outcome::Interrupted,
                 sim.summary.outcome == Outcome::IntegrationFailure,
@@ -728,23 +714,8 @@ fn run_sweep(a: SweepArgs) -> CliResult {
     let plan = sweep::Plan {
         speeds: a.speeds,
         gravities: a.gravities.iter().map(|g| g.m_s2()).collect(),
-        gaits: a
-            .gaits
-            .iter()
-            .map(|g| match g {
-                GaitArg::Any => GaitConstraint::Any,
-                GaitArg::Walk => GaitConstraint::Walk,
-                GaitArg::Run => GaitConstraint::Run,
-            })
-            .collect(),
-        symmetries: a
-            .symmetries
-            .iter()
-            .map(|s| match s {
-                SymmetryArg::Half => Symmetry::Half,
-                SymmetryArg::None => Symmetry::None,
-            })
-            .collect(),
+        gaits: a.gaits.iter().map(|g| g.constraint()).collect(),
+        symmetries: a.symmetries.iter().map(|s| s.symmetry()).collect(),
         base: PredictOptions {
             nodes: a.nodes,
             max_iterations: a.max_iter,
@@ -820,6 +791,17 @@ fn kept(dir: &OutputDir, e: impl std::fmt::Display) -> String {
         dir.path().display(),
         dir.target().display()
     )
+}
+
+/// Prints a run's summary and where its results are; if stdout cannot take it, the error says
+/// where the (complete) results are.
+fn print_summary(text: &str, target: &std::path::Path) -> Result<(), String> {
+    out_text(&format!("{text}outputs: {}\n", target.display())).map_err(|e| {
+        format!(
+            "cannot write the summary to standard output ({e}); the results are in {}",
+            target.display()
+        )
+    })
 }
 
 /// Prints to stdout; a closed pipe or a full disk is an error, not a panic.

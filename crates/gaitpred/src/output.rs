@@ -75,6 +75,14 @@ pub fn partial_path(path: &Path) -> PathBuf {
     }
 }
 
+/// The directory holding `target` (`.` for a bare name).
+fn parent_of(target: &Path) -> PathBuf {
+    match target.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
 /// Whether `name` is a file a gaitpred result directory may hold.
 fn is_result_file(name: &str) -> bool {
     if RESULT_FILES.contains(&name) || name.starts_with('.') && name.contains(".partial") {
@@ -140,10 +148,7 @@ impl OutputDir {
             .file_name()
             .map(|s| s.to_string_lossy().into_owned())
             .ok_or_else(|| Error::invalid("out", target.display(), "must name a directory"))?;
-        let parent = match target.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
+        let parent = parent_of(target);
         std::fs::create_dir_all(&parent).map_err(Error::io("create directory", &parent))?;
         let staging = parent.join(format!(".{name}.partial-{}", unique_suffix()));
         // `create_dir` fails if the name exists: nothing of another run is ever removed.
@@ -172,22 +177,12 @@ impl OutputDir {
     /// Replaces the target by the staging directory. On failure the complete result stays in
     /// the staging directory, and the error names it.
     pub fn commit(mut self) -> Result<PathBuf, Error> {
-        let old = self.target.parent().map_or_else(
-            || PathBuf::from("."),
-            |p| {
-                if p.as_os_str().is_empty() {
-                    PathBuf::from(".")
-                } else {
-                    p.to_path_buf()
-                }
-            },
-        );
         let name = self
             .target
             .file_name()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default();
-        let old = old.join(format!(".{name}.old-{}", unique_suffix()));
+        let old = parent_of(&self.target).join(format!(".{name}.old-{}", unique_suffix()));
         let kept = |e: std::io::Error| Error::Io {
             action: "move the complete result into place; it is kept in",
             path: self.staging.clone(),

@@ -888,21 +888,12 @@ pub fn solve_half_cycle<
 ) -> Result<HalfCycle, Error> {
     opts.validate()?;
     let t0 = std::time::Instant::now();
-    let left = |t0: std::time::Instant| opts.time_limit_s - t0.elapsed().as_secs_f64();
+    let left = || opts.time_limit_s - t0.elapsed().as_secs_f64();
     let mut stages = Vec::new();
-    let mut start = Start::Cold;
-    if let Some(g) = &guess {
-        // A guess that satisfies this problem's constraints is refined, any other one continued.
-        let probe = build_ocp(model, opts, Some(g.clone()))?;
-        let nlp = probe.transcribe()?;
-        let x0 = collocation::Nlp::initial_point(&nlp);
-        let worst = nlp.violations(&x0, 1).first().map_or(0.0, |v| v.violation);
-        start = if worst <= 100.0 * opts.constraint_tolerance {
-            Start::Refine
-        } else {
-            Start::Continuation
-        };
-    }
+    let mut start = match &guess {
+        Some(g) => start_from(model, opts, g)?,
+        None => Start::Cold,
+    };
     let mut guess = guess;
     if guess.is_none() && opts.coarse_nodes >= 4 && opts.coarse_nodes < opts.nodes {
         let coarse = PredictOptions {
@@ -910,20 +901,16 @@ pub fn solve_half_cycle<
             min_excitation: opts.coarse_min_excitation.max(opts.min_excitation),
             ..opts.clone()
         };
-        let ocp = build_ocp(model, &coarse, None)?;
-        let mut sol = ocp.solve(&solver(&coarse, Start::Cold, left(t0))?, observer)?;
-        sol.objective /= opts.objective_scale;
-        stages.push(Stage {
-            nodes: coarse.nodes,
-            status: Status::from(&sol.status),
-            iterations: sol.nlp.iterations,
-            time_s: sol.nlp.timings.total_s,
-            objective: sol.objective,
-        });
-        if matches!(
-            sol.status,
-            SolveStatus::TimeLimit | SolveStatus::Interrupted
-        ) {
+        let sol = solve_stage(
+            model,
+            &coarse,
+            None,
+            Start::Cold,
+            left(),
+            observer,
+            &mut stages,
+        )?;
+        if stopped_by_user(&sol) {
             // Stopped by the user's limit: the coarse stage's best iterate is the result.
             return Ok(HalfCycle {
                 options: coarse,
@@ -943,20 +930,16 @@ pub fn solve_half_cycle<
                 nodes: mid,
                 ..opts.clone()
             };
-            let ocp = build_ocp(model, &intermediate, guess.clone())?;
-            let mut sol = ocp.solve(&solver(&intermediate, Start::Cold, left(t0))?, observer)?;
-            sol.objective /= opts.objective_scale;
-            stages.push(Stage {
-                nodes: mid,
-                status: Status::from(&sol.status),
-                iterations: sol.nlp.iterations,
-                time_s: sol.nlp.timings.total_s,
-                objective: sol.objective,
-            });
-            if matches!(
-                sol.status,
-                SolveStatus::TimeLimit | SolveStatus::Interrupted
-            ) {
+            let sol = solve_stage(
+                model,
+                &intermediate,
+                guess.clone(),
+                Start::Cold,
+                left(),
+                observer,
+                &mut stages,
+            )?;
+            if stopped_by_user(&sol) {
                 return Ok(HalfCycle {
                     options: intermediate,
                     solution: sol,
@@ -965,34 +948,78 @@ pub fn solve_half_cycle<
             }
             if sol.status.is_success() {
                 let g = sol.to_guess();
-                let probe = build_ocp(model, opts, Some(g.clone()))?;
-                let nlp = probe.transcribe()?;
-                let x0 = collocation::Nlp::initial_point(&nlp);
-                let worst = nlp.violations(&x0, 1).first().map_or(0.0, |v| v.violation);
-                start = if worst <= 100.0 * opts.constraint_tolerance {
-                    Start::Refine
-                } else {
-                    Start::Continuation
-                };
+                start = start_from(model, opts, &g)?;
                 guess = Some(g);
             }
         }
     }
-    let ocp = build_ocp(model, opts, guess)?;
-    let mut solution = ocp.solve(&solver(opts, start, left(t0))?, observer)?;
-    solution.objective /= opts.objective_scale;
-    stages.push(Stage {
-        nodes: opts.nodes,
-        status: Status::from(&solution.status),
-        iterations: solution.nlp.iterations,
-        time_s: solution.nlp.timings.total_s,
-        objective: solution.objective,
-    });
+    let solution = solve_stage(model, opts, guess, start, left(), observer, &mut stages)?;
     Ok(HalfCycle {
         options: opts.clone(),
         solution,
         stages,
     })
+}
+
+/// How to start the solve of `opts` from `guess`: a guess that satisfies this problem's
+/// constraints (within 100 times the constraint tolerance) is refined, any other one continued.
+fn start_from<
+    S: Skeleton + Clone + 'static,
+    M: Muscle + Clone + 'static,
+    P: MusclePath + Clone + 'static,
+    C: ContactModel + Clone + 'static,
+>(
+    model: &GaitModel<S, M, P, C>,
+    opts: &PredictOptions,
+    guess: &Guess,
+) -> Result<Start, Error> {
+    let probe = build_ocp(model, opts, Some(guess.clone()))?;
+    let nlp = probe.transcribe()?;
+    let x0 = collocation::Nlp::initial_point(&nlp);
+    let worst = nlp.violations(&x0, 1).first().map_or(0.0, |v| v.violation);
+    Ok(if worst <= 100.0 * opts.constraint_tolerance {
+        Start::Refine
+    } else {
+        Start::Continuation
+    })
+}
+
+/// Solves one stage (the problem of `opts` from `guess`), reports its objective as Eq. 35
+/// (without the solver's scale) and records it in `stages`.
+fn solve_stage<
+    S: Skeleton + Clone + 'static,
+    M: Muscle + Clone + 'static,
+    P: MusclePath + Clone + 'static,
+    C: ContactModel + Clone + 'static,
+>(
+    model: &GaitModel<S, M, P, C>,
+    opts: &PredictOptions,
+    guess: Option<Guess>,
+    start: Start,
+    time_left_s: f64,
+    observer: &mut dyn Observer,
+    stages: &mut Vec<Stage>,
+) -> Result<OcpSolution, Error> {
+    let ocp = build_ocp(model, opts, guess)?;
+    let mut sol = ocp.solve(&solver(opts, start, time_left_s)?, observer)?;
+    sol.objective /= opts.objective_scale;
+    stages.push(Stage {
+        nodes: opts.nodes,
+        status: Status::from(&sol.status),
+        iterations: sol.nlp.iterations,
+        time_s: sol.nlp.timings.total_s,
+        objective: sol.objective,
+    });
+    Ok(sol)
+}
+
+/// Whether a solve ended on the user's time limit or an interrupt (its best iterate is then the
+/// result, and no later stage runs).
+fn stopped_by_user(sol: &OcpSolution) -> bool {
+    matches!(
+        sol.status,
+        SolveStatus::TimeLimit | SolveStatus::Interrupted
+    )
 }
 
 /// How a prediction's solve ended: the solver's [`SolveStatus`] under stable names (the
@@ -1074,7 +1101,8 @@ pub struct StartRecord {
 /// lowest objective (if none succeeds, the one with the lowest objective), with a record of
 /// every start. The problem is non-convex and its local optima depend on the start
 /// (`docs/validation.md`, robustness); more starts find better optima at proportional cost.
-/// `stop()` true ends the remaining starts.
+/// A start stopped by the time limit or an interrupt (from `observer`) ends the remaining
+/// starts.
 pub fn solve_multistart<
     S: Skeleton + Clone + 'static,
     M: Muscle + Clone + 'static,
@@ -1112,10 +1140,7 @@ pub fn solve_multistart<
                 (hs && !bs) || (hs == bs && half.solution.objective < b.solution.objective)
             }
         };
-        let interrupted = matches!(
-            half.solution.status,
-            SolveStatus::Interrupted | SolveStatus::TimeLimit
-        );
+        let interrupted = stopped_by_user(&half.solution);
         if better {
             best = Some(half);
         }

@@ -431,15 +431,10 @@ fn skip_order(r: &[usize], l: &[usize], flying: &[bool]) -> bool {
     // row (a load that dips below the threshold for a node mid-stance is not a hop). The step
     // onto the other foot may follow with little or no flight.
     let m = ((0.02 * n as f64).round() as usize).max(1);
-    let hops = (0..events.len()).filter(|&i| {
-        let prev = events[(i + events.len() - 1) % events.len()];
-        prev.1 == events[i].1
-    });
-    let flight_before_hops = hops
-        .map(|i| events[i].0)
-        .collect::<Vec<_>>()
-        .iter()
-        .all(|&k| (1..=m).all(|d| flying[(k + n - d) % n]));
+    let e = events.len();
+    let flight_before_hops = (0..e)
+        .filter(|&i| events[(i + e - 1) % e].1 == events[i].1)
+        .all(|i| (1..=m).all(|d| flying[(events[i].0 + n - d) % n]));
     paired && flight_before_hops
 }
 

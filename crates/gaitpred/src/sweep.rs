@@ -191,11 +191,12 @@ pub enum CellRun {
     Error(String),
 }
 
-/// The status recorded in a cell's `summary.json`, if it has one.
-fn recorded_status(dir: &Path) -> Option<String> {
+/// The status and node count recorded in a cell's `summary.json`, if it has one.
+fn recorded(dir: &Path) -> Option<(String, Option<usize>)> {
     let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
     let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-    v["status"].as_str().map(str::to_string)
+    let status = v["status"].as_str()?.to_string();
+    Some((status, v["nodes"].as_u64().map(|n| n as usize)))
 }
 
 fn is_success(status: &str) -> bool {
@@ -205,13 +206,6 @@ fn is_success(status: &str) -> bool {
 /// Whether a recorded status counts as done for a rerun: an interrupted cell is solved again.
 fn is_done(status: &str) -> bool {
     status != "interrupted"
-}
-
-/// The node count recorded in a cell's `summary.json`.
-fn recorded_nodes(dir: &Path) -> Option<usize> {
-    let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
-    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-    v["nodes"].as_u64().map(|n| n as usize)
 }
 
 /// Runs the chains of `shard` of `plan` into `dir/cells`, `jobs` chains at a time; skips cells
@@ -260,20 +254,20 @@ fn run_chain(
             return;
         }
         let cdir = cells.join(cell.name());
-        let done = recorded_status(&cdir).filter(|s| is_done(s));
-        if done.is_some() && recorded_nodes(&cdir) != Some(plan.base.nodes) {
+        let done = recorded(&cdir).filter(|(s, _)| is_done(s));
+        if let Some((_, nodes)) = done.as_ref().filter(|(_, n)| *n != Some(plan.base.nodes)) {
             report(
                 cell,
                 &CellRun::Error(format!(
                     "{} holds a result on {:?} nodes, the plan has {}; use another --out",
                     cdir.display(),
-                    recorded_nodes(&cdir),
+                    nodes,
                     plan.base.nodes
                 )),
             );
             continue;
         }
-        if let Some(s) = &done {
+        if let Some((s, _)) = &done {
             if is_success(s) || !redo_failed {
                 if is_success(s) {
                     previous = Some(cdir.clone());
