@@ -2,7 +2,7 @@
 //! (`Dynamics::residual_jacobian`) against a dense dual-number Jacobian, and the structured
 //! Lagrangian Hessian (`Dynamics::lagrangian_hessian`), at a node of the built-in guess.
 //!
-//! Run: `cargo run --release -p gaitpred-cli --example bench_model`
+//! Run: `cargo run --release -p gaitpred --example bench_model`
 use collocation::Dynamics;
 use gaitpred::model::paper_model;
 use gaitpred::predict::{builtin_guess, PredictOptions};

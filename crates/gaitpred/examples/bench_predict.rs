@@ -2,7 +2,7 @@
 //! names another: `earth`, `moon`, `mars` or m/s^2): iterations, total time and the split
 //! between model evaluation, derivatives and linear algebra, per solve stage.
 //!
-//! Run: `cargo run --release -p gaitpred-cli --example bench_predict [gravity] [nodes]`
+//! Run: `cargo run --release -p gaitpred --example bench_predict [gravity] [nodes]`
 use collocation::{Nlp, NoObserver};
 use gaitpred::model::paper_model;
 use gaitpred::predict::{build_ocp, solve_half_cycle, PredictOptions};

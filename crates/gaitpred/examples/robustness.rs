@@ -3,7 +3,7 @@
 //! offsets +-0.08 rad, trunk +-0.05 rad, activations 0.05-0.15), 100 nodes, 1.1 m/s, default
 //! options. Prints one markdown row per start.
 //!
-//! Run: `cargo run --release -p gaitpred-cli --example robustness [earth|moon]`
+//! Run: `cargo run --release -p gaitpred --example robustness [earth|moon]`
 use gaitpred::model::paper_model;
 use gaitpred::predict::{solve_half_cycle, PredictOptions};
 use gaitpred::results::{derive, full_cycle, summarize};
