@@ -868,19 +868,25 @@ fn run(cli: Cli) -> CliResult {
             let id = gaitpred::analyze::inverse_dynamics(&model, &m);
             let so = gaitpred::analyze::static_optimisation(&model, &m, &id, &settings)
                 .map_err(|e| e.to_string())?;
-            let mut summary = gaitpred::analyze::summarise(&model, &id, &so);
+            let mut summary = gaitpred::analyze::summarise(&model, &m, &id, &so);
             summary.motion = motion.display().to_string();
             summary.grf = grf.as_ref().map(|p| p.display().to_string());
             summary.wall_time_s = wall.elapsed().as_secs_f64();
-            let csv = gaitpred::analyze::analysis_csv(&model, &id, &so);
+            let csv = gaitpred::analyze::analysis_csv(&model, &m, &id, &so);
             let p = dir.path().join("analysis.csv");
             gaitpred::results::write_atomic(&p, csv.as_bytes()).map_err(|e| kept(&dir, e))?;
             let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
             let p = dir.path().join("summary.json");
             gaitpred::results::write_atomic(&p, json.as_bytes()).map_err(|e| kept(&dir, e))?;
             if !no_figures {
-                gaitpred_plot::save_analysis(&model, dir.path(), &id, &so)
-                    .map_err(|e| kept(&dir, e))?;
+                gaitpred_plot::save_analysis(
+                    &model,
+                    dir.path(),
+                    &id,
+                    &so,
+                    &summary.heel_strikes_r_s,
+                )
+                .map_err(|e| kept(&dir, e))?;
             }
             let target = dir.commit().map_err(|e| e.to_string())?;
             let worst_root = summary

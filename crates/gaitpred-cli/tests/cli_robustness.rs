@@ -393,12 +393,17 @@ fn analyze_writes_one_row_per_frame_and_names_bad_input() {
     let head = text.lines().next().unwrap();
     for c in [
         "time_s",
-        "id_hip_x_n",
-        "id_knee_flexion_r_nm",
-        "net_moment_ankle_dorsiflexion_l_nm",
-        "so_activation_vasti_r_frac",
-        "so_force_soleus_l_n",
-        "so_reserve_hip_flexion_r_nm",
+        "cycle_percent",
+        "hip_y_m",
+        "knee_flexion_r_speed_rad_s",
+        "knee_flexion_l_deg",
+        "grf_vertical_r_bw",
+        "residual_hip_x_n",
+        "muscle_moment_knee_flexion_r_nm",
+        "joint_moment_ankle_dorsiflexion_l_nm",
+        "activation_vasti_r_frac",
+        "force_soleus_l_n",
+        "reserve_moment_hip_flexion_r_nm",
     ] {
         assert!(head.split(',').any(|h| h == c), "no column {c}");
     }
@@ -406,6 +411,20 @@ fn analyze_writes_one_row_per_frame_and_names_bad_input() {
     assert_eq!(sj["frames"].as_u64().unwrap() as usize, motion_rows);
     assert!(sj["root_residual_rms"]["hip_y"].is_number());
     assert!(sj["grf"].as_str().unwrap().ends_with("grf.mot"));
+    // the angle columns are the motion's own (motion.mot is in degrees)
+    let col =
+        |head: &str, sep: char, name: &str| head.split(sep).position(|h| h.trim() == name).unwrap();
+    let mut mot = motion.lines().skip_while(|l| *l != "endheader").skip(1);
+    let mot_head = mot.next().unwrap();
+    let (kc, ac) = (
+        col(mot_head, '\t', "knee_flexion_r"),
+        col(head, ',', "knee_flexion_r_deg"),
+    );
+    for (m_row, a_row) in mot.zip(text.lines().skip(1)) {
+        let m: f64 = m_row.split('\t').nth(kc).unwrap().trim().parse().unwrap();
+        let a: f64 = a_row.split(',').nth(ac).unwrap().parse().unwrap();
+        assert!((m - a).abs() < 1e-6 * (1.0 + m.abs()), "{m} vs {a}");
+    }
     for (args, word) in [
         (vec!["analyze", "/nonexistent/dir"], "/nonexistent/dir"),
         (

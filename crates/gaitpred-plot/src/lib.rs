@@ -150,7 +150,13 @@ pub struct Panel {
     pub series: Vec<Series>,
     /// `(x, lower, upper)` band.
     pub band: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>,
+    /// Shaded stretches of the abscissa `(from, to)`, e.g. the EMG-on periods of the muscle,
+    /// labelled [`SPANS_LABEL`].
+    pub spans: Vec<(f64, f64)>,
 }
+
+/// Legend label of [`Panel::spans`].
+pub const SPANS_LABEL: &str = "EMG on (Perry 1992)";
 
 type DrawResult = Result<(), Box<dyn std::error::Error>>;
 
@@ -261,6 +267,19 @@ where
             .label_style(("sans-serif", 11))
             .light_line_style(WHITE.mix(0.0))
             .draw()?;
+        let (y0, y1) = (lo - pad, top);
+        for (i, &(a, b)) in p.spans.iter().enumerate() {
+            let tint = RGBColor(255, 200, 120).mix(0.35);
+            let drawn = chart.draw_series(std::iter::once(Rectangle::new(
+                [(a, y0), (b, y1)],
+                tint.filled(),
+            )))?;
+            if i == 0 {
+                drawn.label(SPANS_LABEL).legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 4), (x + 16, y + 4)], tint.filled())
+                });
+            }
+        }
         if let Some((x, l, u)) = &p.band {
             let mut poly: Vec<(f64, f64)> = x.iter().copied().zip(u.iter().copied()).collect();
             poly.extend(x.iter().copied().zip(l.iter().copied()).rev());
@@ -442,6 +461,7 @@ pub fn save_gait_map(dir: &Path, rows: &[gaitpred::sweep::Row]) -> Result<(), Pl
             ylabel: "Eq. 35 per distance (s/m)".into(),
             series,
             band: None,
+            spans: Vec::new(),
         });
     }
     if panels.is_empty() {
@@ -498,6 +518,7 @@ pub fn save_all<S: StickFigure, M: Muscle, P: MusclePath, C: ContactModel>(
     let g = model.skeleton.gravity_m_s2();
     let mut written = Vec::new();
     let ov_pct = overlay.map(|(_, oc, _)| percent(oc));
+    let emg_periods = gaitpred::results::emg_on_periods();
 
     // Excitations and activations of the right leg (paper Fig. 3).
     let panels: Vec<Panel> = (0..c.layout.muscles_per_leg)
@@ -529,6 +550,12 @@ pub fn save_all<S: StickFigure, M: Muscle, P: MusclePath, C: ContactModel>(
                 ylabel: "excitation, activation (-)".into(),
                 series,
                 band: None,
+                // Perry's periods are of walking on Earth.
+                spans: if earth {
+                    emg_periods.get(&names[i]).cloned().unwrap_or_default()
+                } else {
+                    Vec::new()
+                },
             }
         })
         .collect();
@@ -563,6 +590,7 @@ pub fn save_all<S: StickFigure, M: Muscle, P: MusclePath, C: ContactModel>(
                 ylabel: "elongation (mm)".into(),
                 series,
                 band: None,
+                spans: Vec::new(),
             }
         })
         .collect();
@@ -601,6 +629,7 @@ pub fn save_all<S: StickFigure, M: Muscle, P: MusclePath, C: ContactModel>(
                 } else {
                     None
                 },
+                spans: Vec::new(),
             }
         })
         .collect();
@@ -661,6 +690,7 @@ pub fn save_all<S: StickFigure, M: Muscle, P: MusclePath, C: ContactModel>(
                 } else {
                     None
                 },
+                spans: Vec::new(),
             }
         })
         .collect();
@@ -721,6 +751,7 @@ pub fn save_all<S: StickFigure, M: Muscle, P: MusclePath, C: ContactModel>(
                 ylabel: unit.into(),
                 series,
                 band: None,
+                spans: Vec::new(),
             });
         }
     }
@@ -826,7 +857,26 @@ pub fn save_analysis<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     dir: &Path,
     id: &gaitpred::analyze::InverseDynamics,
     so: &gaitpred::analyze::StaticOptimisation,
+    strikes_r: &[f64],
 ) -> Result<(), PlotError> {
+    // Perry's EMG-on periods, placed in each complete right cycle between heel strikes.
+    let periods = gaitpred::results::emg_on_periods();
+    let spans_of = |name: &str| -> Vec<(f64, f64)> {
+        let Some(p) = periods.get(name) else {
+            return Vec::new();
+        };
+        strikes_r
+            .windows(2)
+            .flat_map(|w| {
+                p.iter().map(move |&(a, b)| {
+                    (
+                        w[0] + a / 100.0 * (w[1] - w[0]),
+                        w[0] + b / 100.0 * (w[1] - w[0]),
+                    )
+                })
+            })
+            .collect()
+    };
     let l = model.layout();
     let t = id.times.clone();
     let mass = model.skeleton.total_mass_kg();
@@ -860,6 +910,7 @@ pub fn save_analysis<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
             ylabel: "N m/kg".into(),
             series,
             band: None,
+            spans: Vec::new(),
         });
     }
     let names = muscle_short_names(model);
@@ -883,6 +934,7 @@ pub fn save_analysis<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
             ylabel: "activation".into(),
             series,
             band: None,
+            spans: spans_of(name),
         });
     }
     let range = (
@@ -892,7 +944,7 @@ pub fn save_analysis<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     save_panels_over(
         dir,
         "analysis",
-        "Inverse dynamics and static optimisation (flexion / dorsiflexion +; dashed: reserves)",
+        "Inverse dynamics and static optimisation (flexion / dorsiflexion +; dashed: reserves; shaded: EMG on, right cycles)",
         &panels,
         3,
         XAxis {

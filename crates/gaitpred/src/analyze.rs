@@ -467,6 +467,11 @@ pub struct AnalysisSummary {
     pub reserve_max_nm: f64,
     /// Frames whose QP did not report `Solved`.
     pub unsolved_frames: Vec<usize>,
+    /// Heel strikes of the right leg found in the ground loads (s; see [`heel_strikes`]).
+    pub heel_strikes_r_s: Vec<f64>,
+    /// Timing of the right leg's activations against the EMG-on periods of normal walking
+    /// (Perry 1992), averaged over the complete right cycles (empty without one).
+    pub emg_timing: std::collections::BTreeMap<String, crate::results::EmgTiming>,
     /// The static optimisation's settings.
     pub settings: StaticOptimisationSettings,
     /// Wall-clock time (s).
@@ -491,6 +496,7 @@ fn joint_names<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
 /// The summary of an analysis (the caller sets `motion`, `grf` and `wall_time_s`).
 pub fn summarise<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     model: &GaitModel<S, M, P, C>,
+    m: &Measured,
     id: &InverseDynamics,
     so: &StaticOptimisation,
 ) -> AnalysisSummary {
@@ -513,6 +519,8 @@ pub fn summarise<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
             rms(&|k| id.muscle_generalised_force[k][c], frames),
         );
     }
+    let bw = model.skeleton.total_mass_kg() * model.skeleton.gravity_m_s2();
+    let strikes = heel_strikes(m, 0, bw);
     let mut reserve = std::collections::BTreeMap::new();
     for (j, name) in joint_names(model).into_iter().enumerate() {
         reserve.insert(name, rms(&|k| so.reserves[k][j], frames));
@@ -530,64 +538,192 @@ pub fn summarise<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
             .flatten()
             .fold(0.0f64, |m, r| m.max(r.abs())),
         unsolved_frames: so.unsolved_frames.clone(),
+        emg_timing: emg_timing(model, &id.times, so, &strikes),
+        heel_strikes_r_s: strikes,
         settings: so.settings,
         wall_time_s: 0.0,
     }
 }
 
-/// The `analysis.csv` text: `time_s`; per coordinate the generalised force the muscles must
-/// supply, `id_<coordinate>_nm` (`_n` for root translations; at the root: the residual); per
-/// joint the net moment `net_moment_<joint>_nm` (muscle plus passive); per muscle the static
-/// optimisation's `so_activation_<muscle>_frac` and `so_force_<muscle>_n`; per joint the
-/// reserve `so_reserve_<joint>_nm`.
+/// Times (s) at which leg `leg`'s vertical ground force rises through
+/// [`crate::results::CONTACT_THRESHOLD_BW`] body weights (`body_weight_n`), linearly
+/// interpolated between frames: the heel strikes of that leg.
+pub fn heel_strikes(m: &Measured, leg: usize, body_weight_n: f64) -> Vec<f64> {
+    let thr = crate::results::CONTACT_THRESHOLD_BW * body_weight_n;
+    let fy = |k: usize| m.loads[k].get(leg).map_or(0.0, |l| l.force[1]);
+    let mut out = Vec::new();
+    for k in 1..m.times.len() {
+        let (a, b) = (fy(k - 1), fy(k));
+        if a < thr && b >= thr {
+            let s = (thr - a) / (b - a);
+            out.push(m.times[k - 1] + s * (m.times[k] - m.times[k - 1]));
+        }
+    }
+    out
+}
+
+/// Percent of the gait cycle of each time, from consecutive heel strikes (0 % at a strike);
+/// `None` outside complete cycles.
+pub fn cycle_percent(times: &[f64], strikes: &[f64]) -> Vec<Option<f64>> {
+    times
+        .iter()
+        .map(|&t| {
+            strikes
+                .windows(2)
+                .find(|w| t >= w[0] && t <= w[1])
+                .map(|w| 100.0 * (t - w[0]) / (w[1] - w[0]))
+        })
+        .collect()
+}
+
+/// Timing of the right leg's static-optimisation activations against the EMG-on periods of
+/// normal walking ([`crate::results::emg_on_periods`]), averaged over the complete right gait
+/// cycles between `strikes` (none: empty).
+pub fn emg_timing<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
+    times: &[f64],
+    so: &StaticOptimisation,
+    strikes: &[f64],
+) -> std::collections::BTreeMap<String, crate::results::EmgTiming> {
+    let periods = crate::results::emg_on_periods();
+    let mut out = std::collections::BTreeMap::new();
+    let names = crate::results::muscle_short_names(model);
+    for (i, name) in names.iter().enumerate() {
+        let Some(p) = periods.get(name) else {
+            continue;
+        };
+        let mut acc: Option<crate::results::EmgTiming> = None;
+        let mut cycles = 0.0;
+        for w in strikes.windows(2) {
+            let (pct, a): (Vec<f64>, Vec<f64>) = times
+                .iter()
+                .zip(&so.activations)
+                .filter(|(t, _)| **t >= w[0] && **t <= w[1])
+                .map(|(t, a)| (100.0 * (t - w[0]) / (w[1] - w[0]), a[i]))
+                .unzip();
+            if pct.len() < 3 {
+                continue;
+            }
+            let e = crate::results::emg_timing_of(&pct, &a, p);
+            cycles += 1.0;
+            acc = Some(match acc {
+                None => e,
+                Some(s) => crate::results::EmgTiming {
+                    activation_share_in_periods: s.activation_share_in_periods
+                        + e.activation_share_in_periods,
+                    periods_share_of_cycle: s.periods_share_of_cycle + e.periods_share_of_cycle,
+                },
+            });
+        }
+        if let Some(s) = acc {
+            out.insert(
+                name.clone(),
+                crate::results::EmgTiming {
+                    activation_share_in_periods: s.activation_share_in_periods / cycles,
+                    periods_share_of_cycle: s.periods_share_of_cycle / cycles,
+                },
+            );
+        }
+    }
+    out
+}
+
+/// The `analysis.csv` text, in the column names of `trajectory.csv` (docs/outputs.md) for
+/// what both have: `time_s`; `cycle_percent` (right leg, from its heel strikes; empty outside
+/// complete cycles); the coordinates and speeds (`<coordinate>_rad`/`_m`,
+/// `<coordinate>_speed_rad_s`/`_m_s`); per side the joint angles `<joint>_<s>_deg`, ground
+/// forces `grf_vertical_<s>_bw`, `grf_fore_aft_<s>_bw`, `grf_vertical_<s>_n`,
+/// `grf_fore_aft_<s>_n`, the static optimisation's `activation_<muscle>_<s>_frac` and
+/// `force_<muscle>_<s>_n`, and per joint `muscle_moment_<joint>_<s>_nm` (what the muscles must
+/// supply), `passive_moment_<joint>_<s>_nm`, `joint_moment_<joint>_<s>_nm` (net, OpenSim's
+/// inverse dynamics), `reserve_moment_<joint>_<s>_nm`; then the root residuals
+/// `residual_<coordinate>_n` / `_nm`.
 pub fn analysis_csv<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     model: &GaitModel<S, M, P, C>,
+    m: &Measured,
     id: &InverseDynamics,
     so: &StaticOptimisation,
 ) -> String {
+    use crate::results::Joint;
     let l = model.layout();
     let coords = model.skeleton_coordinate_names();
-    let joints: Vec<usize> = l
-        .legs
+    let mpl = l.muscles_per_leg;
+    let names = crate::results::muscle_short_names(model);
+    let bw = model.skeleton.total_mass_kg() * model.skeleton.gravity_m_s2();
+    let pct = cycle_percent(&id.times, &heel_strikes(m, 0, bw));
+    let (q_cols, qd_cols) = crate::results::coordinate_columns(model);
+    let mut head: Vec<String> = vec!["time_s".into(), "cycle_percent".into()];
+    head.extend(q_cols);
+    head.extend(qd_cols);
+    let sides: Vec<&str> = l.legs.iter().map(|leg| leg.side.as_str()).collect();
+    for s in &sides {
+        head.extend(Joint::ALL.map(|j| format!("{}_{s}_deg", j.name())));
+    }
+    for s in &sides {
+        head.push(format!("grf_vertical_{s}_bw"));
+        head.push(format!("grf_fore_aft_{s}_bw"));
+        head.push(format!("grf_vertical_{s}_n"));
+        head.push(format!("grf_fore_aft_{s}_n"));
+    }
+    for s in &sides {
+        for n in &names {
+            head.push(format!("activation_{n}_{s}_frac"));
+            head.push(format!("force_{n}_{s}_n"));
+        }
+    }
+    for s in &sides {
+        for what in [
+            "muscle_moment",
+            "passive_moment",
+            "joint_moment",
+            "reserve_moment",
+        ] {
+            head.extend(Joint::ALL.map(|j| format!("{what}_{}_{s}_nm", j.name())));
+        }
+    }
+    let roots: Vec<usize> = l
+        .root_translations
         .iter()
-        .flat_map(|leg| [leg.hip, leg.knee, leg.ankle])
+        .copied()
+        .chain(l.trunk())
         .collect();
-    let muscles = model.muscle_names();
-    let mut head = vec!["time_s".to_string()];
-    for (j, c) in coords.iter().enumerate() {
-        let unit = if l.root_translations.contains(&j) {
+    for &c in &roots {
+        let unit = if l.root_translations.contains(&c) {
             "n"
         } else {
             "nm"
         };
-        head.push(format!("id_{c}_{unit}"));
+        head.push(format!("residual_{}_{unit}", coords[c]));
     }
-    head.extend(
-        joints
-            .iter()
-            .map(|&j| format!("net_moment_{}_nm", coords[j])),
-    );
-    for m in &muscles {
-        head.push(format!("so_activation_{m}_frac"));
-        head.push(format!("so_force_{m}_n"));
-    }
-    head.extend(
-        joints
-            .iter()
-            .map(|&j| format!("so_reserve_{}_nm", coords[j])),
-    );
     let mut out = head.join(",");
     out.push('\n');
-    for k in 0..id.times.len() {
-        let mut row = vec![id.times[k]];
-        row.extend(&id.muscle_generalised_force[k]);
-        row.extend(joints.iter().map(|&j| id.net_generalised_force[k][j]));
-        for i in 0..muscles.len() {
-            row.push(so.activations[k][i]);
-            row.push(so.forces[k][i]);
+    let f = |v: f64| format!("{v:.9e}");
+    for (k, pct) in pct.iter().enumerate() {
+        let mut cells = vec![f(id.times[k]), pct.map(f).unwrap_or_default()];
+        cells.extend(m.q[k].iter().map(|&v| f(v)));
+        cells.extend(id.qd[k].iter().map(|&v| f(v)));
+        for leg in &l.legs {
+            cells.extend(Joint::ALL.map(|j| f(m.q[k][j.coordinate(leg)].to_degrees())));
         }
-        row.extend(&so.reserves[k]);
-        let cells: Vec<String> = row.iter().map(|v| format!("{v:.9e}")).collect();
+        for load in &m.loads[k] {
+            let [fx, fy] = load.force;
+            cells.extend([f(fy / bw), f(fx / bw), f(fy), f(fx)]);
+        }
+        for side in 0..sides.len() {
+            for i in side * mpl..(side + 1) * mpl {
+                cells.push(f(so.activations[k][i]));
+                cells.push(f(so.forces[k][i]));
+            }
+        }
+        for (side, leg) in l.legs.iter().enumerate() {
+            let muscle = Joint::ALL.map(|j| id.muscle_generalised_force[k][j.coordinate(leg)]);
+            let net = Joint::ALL.map(|j| id.net_generalised_force[k][j.coordinate(leg)]);
+            cells.extend(muscle.map(f));
+            cells.extend((0..3).map(|j| f(net[j] - muscle[j])));
+            cells.extend(net.map(f));
+            cells.extend((0..3).map(|j| f(so.reserves[k][3 * side + j])));
+        }
+        cells.extend(roots.iter().map(|&c| f(id.muscle_generalised_force[k][c])));
         out += &cells.join(",");
         out.push('\n');
     }

@@ -575,6 +575,9 @@ pub struct Summary {
     pub physics: PhysicsChecks,
     /// Agreement with Winter's measured walking (Earth gravity only), right side, by curve.
     pub winter_agreement: Option<BTreeMap<String, Agreement>>,
+    /// Timing of each right-leg activation against the EMG-on periods of normal walking (Perry
+    /// 1992; Earth gravity only), by muscle.
+    pub emg_timing: Option<BTreeMap<String, EmgTiming>>,
     /// Solutions on a bound that is not part of the paper's problem (the cycle duration's
     /// range, the generous coordinate and speed boxes, the fibre-length range): such a
     /// solution is shaped by that bound, not only by the physics.
@@ -854,11 +857,9 @@ pub fn summarize<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
         }
         Err(_) => f64::NAN,
     };
-    let winter = if (model.skeleton.gravity_m_s2() - lowlimb_dyn::EARTH_GRAVITY).abs() < 0.05 {
-        Some(winter_agreement(c, d))
-    } else {
-        None
-    };
+    let earth = (model.skeleton.gravity_m_s2() - lowlimb_dyn::EARTH_GRAVITY).abs() < 0.05;
+    let winter = earth.then(|| winter_agreement(c, d));
+    let emg = earth.then(|| emg_timing(model, c));
     let (viol, row) = sol
         .worst_violations
         .first()
@@ -903,6 +904,7 @@ pub fn summarize<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
             grf_within_2_percent: (mean_bw - 1.0).abs() <= 0.02,
         },
         winter_agreement: winter,
+        emg_timing: emg,
         warnings: hidden_bound_warnings(model, o, sol),
         settings: Settings::of(o),
         provenance: None,
@@ -966,6 +968,110 @@ pub fn winter_agreement(c: &FullCycle, d: &Derived) -> BTreeMap<String, Agreemen
         };
         let pred: Vec<f64> = r.percent.iter().map(|&p| interp(&pct, &y, p)).collect();
         out.insert(name.to_string(), agreement(&pred, meas, unit));
+    }
+    out
+}
+
+/// Periods of EMG activity in normal walking (Perry 1992), per muscle of the built-in model:
+/// `(on, off)` in percent of the gait cycle, 0 % at the same leg's heel strike. Bundled as
+/// `assets/perry_emg_onoff.csv`, whose header says which of Perry's muscles each lumped muscle
+/// stands for.
+pub fn emg_on_periods() -> BTreeMap<String, Vec<(f64, f64)>> {
+    parse_emg_periods(include_str!("../assets/perry_emg_onoff.csv")).expect("bundled EMG periods")
+}
+
+/// Parses `muscle,on_percent,off_percent` rows (comment lines start with `#`).
+pub fn parse_emg_periods(text: &str) -> Result<BTreeMap<String, Vec<(f64, f64)>>, Error> {
+    let bad = |row: Option<usize>, col: Option<&str>, reason: String| {
+        Error::data("EMG periods", row, col, reason)
+    };
+    let mut out: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
+    let mut lines = text
+        .lines()
+        .filter(|l| !l.trim_start().starts_with('#') && !l.trim().is_empty());
+    let header = lines
+        .next()
+        .ok_or_else(|| bad(None, None, "no header".into()))?;
+    if header.replace(' ', "") != "muscle,on_percent,off_percent" {
+        return Err(bad(
+            Some(1),
+            None,
+            format!("header {header:?}: expected muscle,on_percent,off_percent"),
+        ));
+    }
+    for (r, l) in lines.enumerate() {
+        let f: Vec<&str> = l.split(',').map(str::trim).collect();
+        if f.len() != 3 {
+            return Err(bad(
+                Some(r + 1),
+                None,
+                format!("{} fields, expected 3", f.len()),
+            ));
+        }
+        let num = |i: usize, name: &str| {
+            f[i].parse::<f64>()
+                .map_err(|e| bad(Some(r + 1), Some(name), format!("{:?}: {e}", f[i])))
+        };
+        let (on, off) = (num(1, "on_percent")?, num(2, "off_percent")?);
+        if !(0.0..=100.0).contains(&on) || !(0.0..=100.0).contains(&off) || on >= off {
+            return Err(bad(
+                Some(r + 1),
+                None,
+                format!("period {on}-{off} %: needs 0 <= on < off <= 100"),
+            ));
+        }
+        out.entry(f[0].to_string()).or_default().push((on, off));
+    }
+    Ok(out)
+}
+
+/// How an activation's timing agrees with the EMG-on periods of its muscle.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct EmgTiming {
+    /// Share of the activation's integral over the cycle that falls inside the EMG-on periods
+    /// (1: active only when EMG says so; 0: only when it does not).
+    pub activation_share_in_periods: f64,
+    /// Share of the cycle the periods cover: the value of an activation constant over the
+    /// cycle, so the level that says "no timing information".
+    pub periods_share_of_cycle: f64,
+}
+
+/// [`EmgTiming`] of an activation `a` sampled at cycle percents `pct` (increasing, spanning
+/// 0-100 %): both integrals by the midpoint rule on 1,000 cells of 0.1 %, the activation
+/// linearly interpolated (exact for piecewise-linear activations and periods on the grid).
+pub fn emg_timing_of(pct: &[f64], a: &[f64], periods: &[(f64, f64)]) -> EmgTiming {
+    let inside = |p: f64| periods.iter().any(|&(on, off)| p >= on && p <= off);
+    let n = 1000;
+    let (mut total, mut within, mut covered) = (0.0, 0.0, 0.0);
+    for k in 0..n {
+        let p = 100.0 * (k as f64 + 0.5) / n as f64;
+        let v = interp(pct, a, p).max(0.0);
+        total += v;
+        if inside(p) {
+            within += v;
+            covered += 1.0;
+        }
+    }
+    EmgTiming {
+        activation_share_in_periods: if total > 0.0 { within / total } else { 0.0 },
+        periods_share_of_cycle: covered / n as f64,
+    }
+}
+
+/// [`EmgTiming`] of every right-leg muscle that has EMG-on periods ([`emg_on_periods`]).
+pub fn emg_timing<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
+    c: &FullCycle,
+) -> BTreeMap<String, EmgTiming> {
+    let periods = emg_on_periods();
+    let pct: Vec<f64> = c.times.iter().map(|t| 100.0 * t / c.duration_s).collect();
+    let act = c.layout.act();
+    let mut out = BTreeMap::new();
+    for (i, name) in muscle_short_names(model).iter().enumerate() {
+        if let Some(p) = periods.get(name) {
+            let a: Vec<f64> = c.states.iter().map(|x| x[act + i]).collect();
+            out.insert(name.clone(), emg_timing_of(&pct, &a, p));
+        }
     }
     out
 }
@@ -1467,6 +1573,21 @@ impl Summary {
                 })
                 .collect();
             s += &format!("vs Winter: {}\n", parts.join("; "));
+        }
+        if let Some(e) = &self.emg_timing {
+            let parts: Vec<String> = e
+                .iter()
+                .map(|(k, t)| {
+                    format!(
+                        "{k} {:.2} ({:.2})",
+                        t.activation_share_in_periods, t.periods_share_of_cycle
+                    )
+                })
+                .collect();
+            s += &format!(
+                "activation inside EMG-on periods (Perry; constant activation): {}\n",
+                parts.join(", ")
+            );
         }
         for w in &self.warnings {
             s += &format!("warning: {w}\n");

@@ -255,3 +255,50 @@ fn bad_input_is_named() {
     assert!(e.to_string().contains("reserve-weight"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Heel strikes are the upward crossings of 2 % body weight, interpolated between frames; the
+/// cycle percent runs 0-100 % between consecutive strikes and is absent outside them.
+#[test]
+fn heel_strikes_and_cycle_percent_follow_the_vertical_force() {
+    use gaitpred::analyze::{cycle_percent, heel_strikes, FootLoad, Measured};
+    let bw = 700.0;
+    // vertical force of the right foot: 100 N ramps rising from 0 at t = 0.1 and t = 1.1, off
+    // in between (a square-ish wave), sampled every 0.05 s
+    let times: Vec<f64> = (0..=40).map(|k| 0.05 * k as f64).collect();
+    let fy = |t: f64| {
+        let p = t.rem_euclid(1.0);
+        if (0.1..0.6).contains(&p) {
+            1000.0 * (p - 0.1)
+        } else {
+            0.0
+        }
+    };
+    let m = Measured {
+        times: times.clone(),
+        q: vec![vec![0.0; 9]; times.len()],
+        loads: times
+            .iter()
+            .map(|&t| {
+                vec![
+                    FootLoad {
+                        force: [0.0, fy(t)],
+                        ..FootLoad::default()
+                    },
+                    FootLoad::default(),
+                ]
+            })
+            .collect(),
+    };
+    // 2 % of 700 N = 14 N, reached 0.014 s after each ramp starts; the samples at 0.10 (0 N)
+    // and 0.15 (50 N) bracket it, and linear interpolation of the linear ramp is exact
+    let s = heel_strikes(&m, 0, bw);
+    assert_eq!(s.len(), 2, "{s:?}");
+    for (got, want) in s.iter().zip([0.114, 1.114]) {
+        assert!((got - want).abs() < 1e-9, "{got} vs {want}");
+    }
+    assert!(heel_strikes(&m, 1, bw).is_empty());
+    let pct = cycle_percent(&times, &s);
+    assert_eq!(pct[0], None);
+    assert!((pct[12].unwrap() - 100.0 * (0.6 - 0.114)).abs() < 1e-9);
+    assert_eq!(pct[30], None);
+}
