@@ -251,6 +251,11 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
         })
     }
 
+    /// The body weight (N): total mass times gravity.
+    pub fn body_weight_n(&self) -> f64 {
+        self.skeleton.total_mass_kg() * self.skeleton.gravity_m_s2()
+    }
+
     /// Where the parts of the state are.
     pub fn layout(&self) -> &Layout {
         &self.layout

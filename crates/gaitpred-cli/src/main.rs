@@ -210,7 +210,8 @@ enum Command {
         /// ensemble, measured at 1.325 m/s; left = right half a cycle later) or a CSV file with
         /// `gait_cycle_percent` (or `cycle_percent`, or `time_s` over one cycle) and
         /// `hip_flexion_<s>_deg`, `knee_flexion_<s>_deg`, `ankle_dorsiflexion_<s>_deg` for s = r, l
-        /// (a result's trajectory.csv has them). The result is a muscle-driven gait close to the
+        /// (a result's trajectory.csv and analysis.csv have them; ground forces in _bw or _n), or
+        /// an OpenSim .mot/.sto with those coordinates. The result is a muscle-driven gait close to the
         /// data (a tracking solution), e.g. to start a prediction from with --guess. See
         /// docs/analysis.md.
         #[arg(long)]
@@ -235,6 +236,52 @@ enum Command {
         /// run. See docs/outputs.md.
         #[arg(long)]
         config: Option<PathBuf>,
+        /// Do not draw figures.
+        #[arg(long)]
+        no_figures: bool,
+        /// No progress lines.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Track measured walking with the muscle model: the prediction problem (Eq. 35, the same
+    /// dynamics, periodicity and speed) plus the weighted squared errors of the joint angles
+    /// and, where the data have them, the ground reaction forces. The result is a dynamically
+    /// consistent muscle-driven gait close to the data, in the outputs of `predict` (its
+    /// config.toml repeats it with `predict --config`); it serves as `predict --guess`. Same as
+    /// `predict --track DATA --gravity earth` with the weights below. See docs/analysis.md.
+    Track {
+        /// `winter` (the bundled normal-cadence ensemble, 1.325 m/s), a CSV file (columns as
+        /// for `predict --track`; ground forces in `_bw` or `_n`), or an OpenSim `.mot`/`.sto`
+        /// with `hip_flexion_<s>`, `knee_flexion_<s>`, `ankle_dorsiflexion_<s>` over one cycle.
+        data: String,
+        /// Walking speed of the data (m/s); the angles do not say it. Default for `winter`:
+        /// 1.325; required for a file.
+        #[arg(long, allow_hyphen_values = true)]
+        speed: Option<f64>,
+        /// Gravity: `earth` (9.81), `moon` (1.62), `mars` (3.71) or a number in m/s^2.
+        #[arg(long, default_value = "earth", allow_hyphen_values = true)]
+        gravity: Gravity,
+        /// Collocation intervals over the full gait cycle (even).
+        #[arg(long, default_value_t = 100, allow_hyphen_values = true)]
+        nodes: usize,
+        /// Weight of the joint-angle term (per rad^2; Eq. 35 is about 0.01).
+        #[arg(long, default_value_t = gaitpred::predict::DEFAULT_TRACK_WEIGHT, allow_hyphen_values = true)]
+        weight: f64,
+        /// Weight of the ground-force term (per BW^2; 0: angles only).
+        #[arg(long, default_value_t = gaitpred::predict::DEFAULT_TRACK_GRF_WEIGHT, allow_hyphen_values = true)]
+        grf_weight: f64,
+        /// Without the left side's columns: use the right side half a cycle later.
+        #[arg(long)]
+        mirror: bool,
+        /// Initial guess: a previous result's directory (or trajectory.csv).
+        #[arg(long)]
+        guess: Option<PathBuf>,
+        /// Wall-clock limit (s).
+        #[arg(long, allow_hyphen_values = true)]
+        time_limit: Option<f64>,
+        /// Output directory (rules as for predict).
+        #[arg(long, default_value = "out/track")]
+        out: PathBuf,
         /// Do not draw figures.
         #[arg(long)]
         no_figures: bool,
@@ -516,11 +563,16 @@ fn run(cli: Cli) -> CliResult {
                         ..gaitpred::predict::Tracking::winter(track_weight)
                     }),
                     Some(file) => Some(
-                        gaitpred::predict::Tracking::from_csv(
+                        gaitpred::predict::Tracking::from_file(
                             std::path::Path::new(file),
                             track_weight,
                             track_mirror,
+                            paper_model(g).map_err(|e| e.to_string())?.body_weight_n(),
                         )
+                        .map(|t| gaitpred::predict::Tracking {
+                            grf_weight: track_grf_weight,
+                            ..t
+                        })
                         .map_err(|e| format!("--track: {e}"))?,
                     ),
                 },
@@ -641,6 +693,69 @@ fn run(cli: Cli) -> CliResult {
                 summary.status == Status::Interrupted,
                 !summary.status.is_success(),
             ))
+        }
+        Command::Track {
+            data,
+            speed,
+            gravity,
+            nodes,
+            weight,
+            grf_weight,
+            mirror,
+            guess,
+            time_limit,
+            out,
+            no_figures,
+            quiet,
+        } => {
+            let speed = match (speed, data.as_str()) {
+                (Some(v), _) => v,
+                (None, "winter") => gaitpred::predict::WINTER_SPEED_M_S,
+                (None, _) => {
+                    return Err(format!(
+                        "--speed: give the walking speed of {data} (m/s); the joint angles do \
+                         not say it"
+                    ))
+                }
+            };
+            let mut argv: Vec<String> = [
+                "gaitpred",
+                "predict",
+                "--track",
+                &data,
+                "--speed",
+                &speed.to_string(),
+                "--gravity",
+                &gravity.m_s2().to_string(),
+                "--nodes",
+                &nodes.to_string(),
+                "--track-weight",
+                &weight.to_string(),
+                "--track-grf-weight",
+                &grf_weight.to_string(),
+                "--out",
+                &out.to_string_lossy(),
+            ]
+            .iter()
+            .map(|a| a.to_string())
+            .collect();
+            if mirror {
+                argv.push("--track-mirror".into());
+            }
+            if let Some(g) = guess {
+                argv.extend(["--guess".into(), g.to_string_lossy().into_owned()]);
+            }
+            if let Some(t) = time_limit {
+                argv.extend(["--time-limit".into(), t.to_string()]);
+            }
+            if no_figures {
+                argv.push("--no-figures".into());
+            }
+            if quiet {
+                argv.push("--quiet".into());
+            }
+            let cli = Cli::try_parse_from(argv).map_err(|e| e.to_string())?;
+            run(cli)
         }
         Command::Simulate {
             results,

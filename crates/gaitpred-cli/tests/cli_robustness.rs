@@ -445,3 +445,68 @@ fn analyze_writes_one_row_per_frame_and_names_bad_input() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `gaitpred track` is the prediction problem with the data tracked: Winter's data at its own
+/// speed by default; a file (here a result's own motion.mot) needs --speed, and tracking a
+/// result's own motion from that result as guess converges at once.
+#[test]
+fn track_solves_the_tracking_problem_and_asks_for_a_files_speed() {
+    let dir = scratch("track");
+    let a = dir.join("winter");
+    let o = gaitpred(&[
+        "track",
+        "winter",
+        "--nodes",
+        "24",
+        "--no-figures",
+        "--quiet",
+        "--out",
+        a.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let sj = json(&a.join("summary.json"));
+    assert_eq!(sj["speed_m_s"].as_f64(), Some(1.325));
+    assert_eq!(sj["gravity_m_s2"].as_f64(), Some(9.81));
+    assert_eq!(sj["settings"]["tracking"]["weight"].as_f64(), Some(15.0));
+    assert!(sj["settings"]["tracking"]["source"]
+        .as_str()
+        .unwrap()
+        .starts_with("Winter"));
+    let mot = a.join("motion.mot");
+    let b = dir.join("own");
+    let o = gaitpred(&["track", mot.to_str().unwrap(), "--out", b.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("--speed"), "{}", stderr(&o));
+    assert!(!b.exists());
+    let o = gaitpred(&[
+        "track",
+        mot.to_str().unwrap(),
+        "--speed",
+        "1.325",
+        "--nodes",
+        "24",
+        "--guess",
+        a.to_str().unwrap(),
+        "--grf-weight",
+        "0",
+        "--no-figures",
+        "--quiet",
+        "--out",
+        b.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let sb = json(&b.join("summary.json"));
+    assert!(sb["settings"]["tracking"]["source"]
+        .as_str()
+        .unwrap()
+        .ends_with("motion.mot"));
+    // a motion file has no ground forces: nothing of them is tracked
+    assert!(sb["settings"]["tracking"]["grf_weight"].is_null());
+    let its = sb["iterations"].as_u64().unwrap();
+    eprintln!("tracking its own motion from its own result: {its} iterations");
+    assert!(
+        its <= 60,
+        "warm-started tracking of its own motion: {its} iterations"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

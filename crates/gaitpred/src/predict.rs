@@ -106,6 +106,10 @@ pub struct PredictOptions {
 /// foot and cycle; docs/analysis.md).
 pub const DEFAULT_TRACK_WEIGHT: f64 = 15.0;
 
+/// Walking speed of the bundled Winter data (m/s; the file's header): what `gaitpred track
+/// winter` prescribes.
+pub const WINTER_SPEED_M_S: f64 = 1.325;
+
 /// Measured joint angles to track (issue 15): the cost `weight * mean over nodes and the six
 /// joint angles of (q - q_measured)^2` (rad^2) is added to Eq. 35, so the result is a
 /// dynamically consistent, muscle-driven motion close to the data. Node `k` of the solved
@@ -184,6 +188,106 @@ impl Tracking {
     /// Without the left side's angle columns, `mirror` takes the right side half a cycle later
     /// (else an error). Errors name the file, row and column.
     pub fn from_csv(path: &std::path::Path, weight: f64, mirror: bool) -> Result<Self, Error> {
+        Self::read_csv(path, weight, mirror, None)
+    }
+    /// Joint angles (and ground forces) from a measured-gait file, by its extension:
+    /// * `.mot` / `.sto` (OpenSim storage, e.g. `motion.mot` of any result): the columns
+    ///   `hip_flexion_<s>`, `knee_flexion_<s>`, `ankle_dorsiflexion_<s>` (degrees with
+    ///   `inDegrees=yes`, else radians; this project's signs), over one cycle from the first
+    ///   row (right heel strike) to the last; `mirror` as for CSV. No ground forces.
+    /// * anything else: CSV as [`Tracking::from_csv`], where the ground forces may also be given
+    ///   in newtons (`grf_vertical_<s>_n`, `grf_fore_aft_<s>_n`, all four), divided by
+    ///   `body_weight_n` (the model's weight at its gravity).
+    pub fn from_file(
+        path: &std::path::Path,
+        weight: f64,
+        mirror: bool,
+        body_weight_n: f64,
+    ) -> Result<Self, Error> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        if !matches!(ext.as_deref(), Some("mot") | Some("sto")) {
+            return Self::read_csv(path, weight, mirror, Some(body_weight_n));
+        }
+        let m = crate::opensim::read_storage(path)?;
+        let bad = |col: Option<&str>, reason: String| Error::data(path, None, col, reason);
+        if m.times.len() < 2 {
+            return Err(bad(None, "fewer than 2 rows".into()));
+        }
+        let (t0, t1) = (m.times[0], m.times[m.times.len() - 1]);
+        for k in 1..m.times.len() {
+            if m.times[k].partial_cmp(&m.times[k - 1]) != Some(std::cmp::Ordering::Greater) {
+                return Err(Error::data(
+                    path,
+                    Some(k + 1),
+                    Some("time"),
+                    format!("{} does not increase", m.times[k]),
+                ));
+            }
+        }
+        let percent: Vec<f64> = m
+            .times
+            .iter()
+            .map(|t| 100.0 * (t - t0) / (t1 - t0))
+            .collect();
+        let mut cols: Vec<Option<Vec<f64>>> = Vec::new();
+        for side in ["r", "l"] {
+            for j in ["hip_flexion", "knee_flexion", "ankle_dorsiflexion"] {
+                let name = format!("{j}_{side}");
+                let c = m.column(&name);
+                if c.is_none() && (side == "r" || !mirror) {
+                    let hint = if side == "l" {
+                        " (or --mirror: the right side half a cycle later)"
+                    } else {
+                        ""
+                    };
+                    return Err(bad(Some(&name), format!("missing column{hint}")));
+                }
+                cols.push(c.map(|v| {
+                    if m.in_degrees {
+                        v.iter().map(|d| d.to_radians()).collect()
+                    } else {
+                        v
+                    }
+                }));
+            }
+        }
+        let at = |y: &[f64], p: f64| crate::results::interp(&percent, y, p.rem_euclid(100.0));
+        let angles_rad = (0..percent.len())
+            .map(|k| {
+                std::array::from_fn(|j| match &cols[j] {
+                    Some(c) => c[k],
+                    None => at(cols[j - 3].as_ref().expect("right side"), percent[k] + 50.0),
+                })
+            })
+            .collect();
+        let t = Self {
+            weight,
+            grf_bw: None,
+            grf_weight: DEFAULT_TRACK_GRF_WEIGHT,
+            percent,
+            angles_rad,
+            source: format!(
+                "{}{}",
+                path.display(),
+                if cols[3].is_none() {
+                    ", left = right + 50 %"
+                } else {
+                    ""
+                }
+            ),
+        };
+        t.validate()?;
+        Ok(t)
+    }
+    fn read_csv(
+        path: &std::path::Path,
+        weight: f64,
+        mirror: bool,
+        body_weight_n: Option<f64>,
+    ) -> Result<Self, Error> {
         let csv = crate::results::NamedCsv::read(path, true)?;
         let bad =
             |row: Option<usize>, col: Option<&str>, reason: String| csv.error(row, col, reason);
@@ -200,6 +304,12 @@ impl Tracking {
                     "missing column (or cycle_percent, or time_s)".into(),
                 )
             })?;
+        // a cycle percent blank in every row (no complete cycle found): the time over one cycle
+        let all_blank = |c: usize| (0..csv.len()).all(|r| csv.row(r).is_ok_and(|l| l.is_blank(c)));
+        let cycle = match (cycle, find("time_s")) {
+            ((c, true), Some(t)) if csv.len() > 0 && all_blank(c) => (t, false),
+            (c, _) => c,
+        };
         let joints = ["hip_flexion", "knee_flexion", "ankle_dorsiflexion"];
         let mut cols: Vec<Option<usize>> = Vec::new();
         for side in ["r", "l"] {
@@ -219,7 +329,7 @@ impl Tracking {
         }
         // optional ground forces per side in body weights: `grf_vertical_<s>_bw`,
         // `grf_fore_aft_<s>_bw` (all four, or none)
-        let grf_names: Vec<String> = ["r", "l"]
+        let mut grf_names: Vec<String> = ["r", "l"]
             .iter()
             .flat_map(|s| {
                 [
@@ -228,7 +338,29 @@ impl Tracking {
                 ]
             })
             .collect();
-        let grf_cols: Vec<Option<usize>> = grf_names.iter().map(|n| find(n)).collect();
+        let mut grf_cols: Vec<Option<usize>> = grf_names.iter().map(|n| find(n)).collect();
+        // in newtons when no body-weight column is there: `grf_vertical_<s>_n`, ...
+        let mut grf_scale = 1.0;
+        if grf_cols.iter().all(|c| c.is_none()) {
+            let newton: Vec<String> = grf_names.iter().map(|n| n.replace("_bw", "_n")).collect();
+            let cols_n: Vec<Option<usize>> = newton.iter().map(|n| find(n)).collect();
+            if cols_n.iter().any(|c| c.is_some()) {
+                let Some(bw) = body_weight_n else {
+                    return Err(bad(
+                        None,
+                        Some(&newton[0]),
+                        "ground forces in N need the body weight: give them in body weights \
+                         (grf_vertical_<s>_bw, ...)"
+                            .into(),
+                    ));
+                };
+                grf_cols = cols_n;
+                grf_scale = 1.0 / bw;
+                for (n, c) in grf_names.iter_mut().zip(&newton) {
+                    *n = c.clone();
+                }
+            }
+        }
         let with_grf = grf_cols.iter().all(|c| c.is_some());
         if !with_grf && grf_cols.iter().any(|c| c.is_some()) {
             let missing = grf_names
@@ -244,14 +376,30 @@ impl Tracking {
         }
         let mut grf_rows: Vec<[f64; 4]> = Vec::new();
         let (mut cyc, mut rows) = (Vec::new(), Vec::new());
+        // With a cycle percent that is blank outside complete cycles (`analysis.csv` of
+        // `gaitpred analyze`), the first complete cycle is tracked: its rows run from a blank or
+        // the file's start to the first reset of the percent after about 100 %.
+        let (mut started, mut row_of) = (false, Vec::new());
         for r in 0..csv.len() {
             let line = csv.row(r)?;
             let get = |c: usize| line.value(c);
-            cyc.push(get(cycle.0)?);
+            if cycle.1 && line.is_blank(cycle.0) {
+                if started {
+                    break;
+                }
+                continue;
+            }
+            let p = get(cycle.0)?;
+            if cycle.1 && started && p < 1.0 && cyc.last().is_some_and(|&q: &f64| q >= 99.0) {
+                break;
+            }
+            started = true;
+            row_of.push(line.number());
+            cyc.push(p);
             if with_grf {
                 let mut g = [0.0; 4];
                 for (slot, c) in g.iter_mut().zip(&grf_cols) {
-                    *slot = get(c.expect("all four"))?;
+                    *slot = get(c.expect("all four"))? * grf_scale;
                 }
                 grf_rows.push(g);
             }
@@ -267,7 +415,7 @@ impl Tracking {
         for k in 1..cyc.len() {
             if cyc[k].partial_cmp(&cyc[k - 1]) != Some(std::cmp::Ordering::Greater) {
                 return Err(bad(
-                    Some(k + 1),
+                    Some(row_of[k]),
                     Some(&header[cycle.0]),
                     format!("{} does not increase", cyc[k]),
                 ));

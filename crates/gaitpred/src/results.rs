@@ -1298,6 +1298,10 @@ impl CsvRow<'_> {
     pub(crate) fn number(&self) -> usize {
         self.row
     }
+    /// Whether the cell in column `c` is empty (blank).
+    pub(crate) fn is_blank(&self, c: usize) -> bool {
+        self.cells[c].trim().is_empty()
+    }
     /// The finite number in column `c`.
     pub(crate) fn value(&self, c: usize) -> Result<f64, Error> {
         let cell = self.cells[c].trim();

@@ -214,3 +214,54 @@ fn measured_joint_angle_files_are_read_or_named_errors() {
     let e = Tracking::from_csv(&write("both.csv", &text), -1.0, false).unwrap_err();
     assert!(e.to_string().contains("track-weight"), "{e}");
 }
+
+/// OpenSim storage files (degrees or radians), ground forces in newtons, and the first
+/// complete cycle of a file whose cycle percent is blank outside complete cycles (as
+/// `analysis.csv` writes it).
+#[test]
+fn storage_files_newtons_and_partial_cycles_are_read() {
+    let coords = "hip_flexion_r\tknee_flexion_r\tankle_dorsiflexion_r";
+    let mut mot = format!(
+        "motion\nversion=1\nnRows=11\nnColumns=4\ninDegrees=yes\nendheader\ntime\t{coords}\n"
+    );
+    for k in 0..=10 {
+        let p = 10.0 * k as f64;
+        mot += &format!("{}\t{p}\t{}\t{}\n", 0.1 * k as f64, 2.0 * p, -p);
+    }
+    let p = write("right.mot", &mot);
+    match Tracking::from_file(&p, 2.0, false, 700.0).unwrap_err() {
+        Error::Data { column, .. } => assert_eq!(column.as_deref(), Some("hip_flexion_l")),
+        e => panic!("{e}"),
+    }
+    let t = Tracking::from_file(&p, 2.0, true, 700.0).unwrap();
+    assert!((t.percent[4] - 40.0).abs() < 1e-9);
+    assert!((t.angles_rad[4][1] - 80f64.to_radians()).abs() < 1e-12);
+    // left knee at 20 % = right knee at 70 % = 140 deg
+    assert!((t.angles_rad[2][4] - 140f64.to_radians()).abs() < 1e-12);
+    let rad = mot.replace("inDegrees=yes", "inDegrees=no");
+    let tr = Tracking::from_file(&write("rad.mot", &rad), 2.0, true, 700.0).unwrap();
+    assert!((tr.angles_rad[4][1] - 80.0).abs() < 1e-12);
+
+    // CSV with forces in N, a blank percent before and after one complete cycle, then a
+    // second cycle that must not be read
+    let head = "cycle_percent,hip_flexion_r_deg,knee_flexion_r_deg,ankle_dorsiflexion_r_deg,\
+        grf_vertical_r_n,grf_fore_aft_r_n,grf_vertical_l_n,grf_fore_aft_l_n";
+    let mut csv = format!("{head}\n,1,1,1,0,0,0,0\n");
+    for cycle in 0..2 {
+        for k in 0..=10 {
+            let p = 10.0 * k as f64;
+            let a = if cycle == 0 { p } else { 999.0 };
+            csv += &format!("{p},{a},{a},{a},{},70,0,0\n", 7.0 * p);
+        }
+    }
+    csv += ",1,1,1,0,0,0,0\n";
+    let p = write("newton.csv", &csv);
+    let e = Tracking::from_csv(&p, 2.0, true).unwrap_err();
+    assert!(e.to_string().contains("body weight"), "{e}");
+    let t = Tracking::from_file(&p, 2.0, true, 700.0).unwrap();
+    assert_eq!(t.percent.len(), 11, "{:?}", t.percent);
+    assert!(t.angles_rad.iter().all(|a| a[0] < 2.0), "second cycle read");
+    let g = t.grf_bw.as_ref().unwrap();
+    // 7 * 50 N at 50 % over 700 N = 0.5 BW; fore-aft 70 N = 0.1 BW
+    assert!((g[5][0] - 0.5).abs() < 1e-12 && (g[5][1] - 0.1).abs() < 1e-12);
+}
