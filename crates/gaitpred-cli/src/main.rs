@@ -374,10 +374,22 @@ enum Command {
     /// loads (grf.mot layout; by default grf.mot beside the motion), then static optimisation
     /// of the activations frame by frame (Eq. 35's weights, rigid tendons, activations in
     /// [0, 1], reserve moments at a high cost), each frame a QP solved by clarabel. Writes
-    /// analysis.csv and summary.json (root residuals, reserve use). See docs/analysis.md.
+    /// analysis.csv and summary.json (root residuals, reserve use). Measured joint angles
+    /// alone (`winter`, a CSV as for `track`, or a .mot without the trunk's coordinates) lack
+    /// the trunk motion and centre of pressure that inverse dynamics needs: they are first
+    /// reconstructed by `gaitpred track` (a muscle-driven gait that tracks them, written to
+    /// OUT.track) and that is analysed. See docs/analysis.md.
     Analyze {
-        /// A result directory (its motion.mot and grf.mot are used) or a motion file.
+        /// A result directory (its motion.mot and grf.mot are used), a motion file, or joint
+        /// angles to reconstruct first (`winter`, a CSV file, a .mot of angles).
         data: PathBuf,
+        /// With joint angles to reconstruct: their walking speed (m/s; default for `winter`:
+        /// 1.325).
+        #[arg(long, allow_hyphen_values = true)]
+        speed: Option<f64>,
+        /// With joint angles to reconstruct: left side = right side half a cycle later.
+        #[arg(long)]
+        mirror: bool,
         /// Ground loads in the layout of grf.mot (default: grf.mot beside the motion).
         #[arg(long)]
         grf: Option<PathBuf>,
@@ -489,6 +501,38 @@ struct SweepArgs {
     /// No line per cell.
     #[arg(long)]
     quiet: bool,
+}
+
+/// Whether `analyze DATA` gets joint angles only, to be reconstructed by tracking first:
+/// `winter`, a CSV file, or an OpenSim motion without the root coordinates.
+fn needs_reconstruction(data: &std::path::Path) -> bool {
+    if data.as_os_str() == "winter" && !data.exists() {
+        return true;
+    }
+    let ext = data
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match ext.as_deref() {
+        Some("csv") => true,
+        Some("mot") | Some("sto") => {
+            // the layout does not depend on gravity
+            let Ok(model) = paper_model(9.81) else {
+                return false;
+            };
+            let l = model.layout();
+            let names = model.skeleton_coordinate_names();
+            let roots: Vec<&String> = l
+                .root_translations
+                .iter()
+                .chain(l.trunk().as_ref())
+                .map(|&j| &names[j])
+                .collect();
+            gaitpred::opensim::read_storage(data)
+                .is_ok_and(|m| roots.iter().any(|c| m.column(c).is_none()))
+        }
+        _ => false,
+    }
 }
 
 /// An error of the command: its message, and the results that were saved despite it.
@@ -943,6 +987,8 @@ fn run(cli: Cli) -> CliResult {
         }
         Command::Analyze {
             data,
+            speed,
+            mirror,
             grf,
             out,
             gravity,
@@ -950,6 +996,62 @@ fn run(cli: Cli) -> CliResult {
             no_figures,
         } => {
             let wall = std::time::Instant::now();
+            gaitpred::analyze::StaticOptimisationSettings { reserve_weight }
+                .validate()
+                .map_err(|e| e.to_string())?;
+            let (data, reconstructed) = if needs_reconstruction(&data) {
+                if grf.is_some() {
+                    return Err(format!(
+                        "--grf: {} is reconstructed by tracking, which makes its own ground \
+                         forces (the data's are tracked where it has them)",
+                        data.display()
+                    ));
+                }
+                let mut track_out = out.clone().into_os_string();
+                track_out.push(".track");
+                let track_out = PathBuf::from(track_out);
+                let mut argv: Vec<std::ffi::OsString> = vec![
+                    "gaitpred".into(),
+                    "track".into(),
+                    data.clone().into_os_string(),
+                    "--gravity".into(),
+                    gravity.map_or(9.81, |g| g.m_s2()).to_string().into(),
+                    "--out".into(),
+                    track_out.clone().into_os_string(),
+                    "--no-figures".into(),
+                ];
+                if let Some(v) = speed {
+                    argv.extend(["--speed".into(), v.to_string().into()]);
+                }
+                if mirror {
+                    argv.push("--mirror".into());
+                }
+                eprintln!(
+                    "{}: joint angles only; reconstructing the whole-body motion by tracking \
+                     them (gaitpred track) into {}",
+                    data.display(),
+                    track_out.display()
+                );
+                let code = run(Cli::try_parse_from(argv).map_err(|e| e.to_string())?)?;
+                if code != ExitCode::SUCCESS {
+                    return Err(format!(
+                        "the reconstruction of {} by tracking did not succeed (its best iterate \
+                         is in {}); nothing analysed",
+                        data.display(),
+                        track_out.display()
+                    ));
+                }
+                (track_out, Some(data.display().to_string()))
+            } else {
+                if speed.is_some() || mirror {
+                    return Err(format!(
+                        "--speed/--mirror: only for joint angles to reconstruct; {} is a motion \
+                         with every coordinate",
+                        data.display()
+                    ));
+                }
+                (data, None)
+            };
             let motion = if data.is_dir() {
                 data.join("motion.mot")
             } else {
@@ -986,6 +1088,7 @@ fn run(cli: Cli) -> CliResult {
             let mut summary = gaitpred::analyze::summarise(&model, &m, &id, &so);
             summary.motion = motion.display().to_string();
             summary.grf = grf.as_ref().map(|p| p.display().to_string());
+            summary.reconstructed_from = reconstructed;
             summary.wall_time_s = wall.elapsed().as_secs_f64();
             let csv = gaitpred::analyze::analysis_csv(&model, &m, &id, &so);
             let p = dir.path().join("analysis.csv");

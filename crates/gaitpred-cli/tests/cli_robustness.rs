@@ -510,3 +510,56 @@ fn track_solves_the_tracking_problem_and_asks_for_a_files_speed() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `analyze` of joint angles alone (Winter's): the whole-body motion is reconstructed by
+/// tracking into OUT.track and that is analysed; the result's one periodic cycle is complete
+/// (a strike at its first frame), so every muscle's timing against the EMG periods is
+/// reported. Options for a reconstruction are refused for a full motion, and vice versa.
+#[test]
+fn analyze_of_joint_angles_reconstructs_the_motion_first() {
+    let dir = scratch("analyze-angles");
+    let out = dir.join("an");
+    let o = gaitpred(&[
+        "analyze",
+        "winter",
+        "--no-figures",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let track = dir.join("an.track");
+    assert!(track.join("summary.json").is_file() && track.join("motion.mot").is_file());
+    let sj = json(&out.join("summary.json"));
+    assert_eq!(sj["reconstructed_from"].as_str(), Some("winter"));
+    assert!(sj["motion"].as_str().unwrap().ends_with("motion.mot"));
+    let strikes = sj["heel_strikes_r_s"].as_array().unwrap();
+    assert_eq!(strikes.len(), 2, "{strikes:?}");
+    assert_eq!(strikes[0].as_f64(), Some(0.0));
+    let emg = sj["emg_timing"].as_object().unwrap();
+    assert_eq!(emg.len(), 8);
+    for (m, t) in emg {
+        let share = t["activation_share_in_periods"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&share), "{m}: {share}");
+    }
+    let o = gaitpred(&[
+        "analyze",
+        track.to_str().unwrap(),
+        "--speed",
+        "1.3",
+        "--out",
+        dir.join("x").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("--speed"), "{}", stderr(&o));
+    let o = gaitpred(&[
+        "analyze",
+        "winter",
+        "--grf",
+        track.join("grf.mot").to_str().unwrap(),
+        "--out",
+        dir.join("y").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("--grf"), "{}", stderr(&o));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -454,6 +454,9 @@ pub struct AnalysisSummary {
     pub motion: String,
     /// The ground loads (`null`: none).
     pub grf: Option<String>,
+    /// The joint angles the motion was reconstructed from by tracking (`gaitpred analyze` of
+    /// angles only; `null`: the motion was given).
+    pub reconstructed_from: Option<String>,
     /// Gravity of the model (m/s^2).
     pub gravity_m_s2: f64,
     /// Frames.
@@ -519,8 +522,7 @@ pub fn summarise<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
             rms(&|k| id.muscle_generalised_force[k][c], frames),
         );
     }
-    let bw = model.skeleton.total_mass_kg() * model.skeleton.gravity_m_s2();
-    let strikes = heel_strikes(m, 0, bw);
+    let strikes = right_heel_strikes(model, m);
     let mut reserve = std::collections::BTreeMap::new();
     for (j, name) in joint_names(model).into_iter().enumerate() {
         reserve.insert(name, rms(&|k| so.reserves[k][j], frames));
@@ -528,6 +530,7 @@ pub fn summarise<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     AnalysisSummary {
         motion: String::new(),
         grf: None,
+        reconstructed_from: None,
         gravity_m_s2: model.skeleton.gravity_m_s2(),
         frames,
         root_residual_rms: root,
@@ -560,6 +563,37 @@ pub fn heel_strikes(m: &Measured, leg: usize, body_weight_n: f64) -> Vec<f64> {
         }
     }
     out
+}
+
+/// The right leg's heel strikes of `m` ([`heel_strikes`]); for a periodic motion (first and
+/// last frame equal in every coordinate but the forward one and in the ground loads, as every
+/// prediction's and tracking solution's `motion.mot` is: 0 % to 100 % of one cycle), a strike
+/// found in the last interval also counts, one period earlier, at the first frame, so the one
+/// cycle is complete.
+pub fn right_heel_strikes<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
+    m: &Measured,
+) -> Vec<f64> {
+    let bw = model.body_weight_n();
+    let mut s = heel_strikes(m, 0, bw);
+    let n = m.times.len();
+    let forward = model.layout().forward();
+    let same_q = (0..m.q[0].len())
+        .filter(|&j| Some(j) != forward)
+        .all(|j| (m.q[0][j] - m.q[n - 1][j]).abs() < 1e-6);
+    let same_loads = m.loads[0]
+        .iter()
+        .zip(&m.loads[n - 1])
+        .all(|(a, b)| (0..2).all(|i| (a.force[i] - b.force[i]).abs() < 1e-6 * bw));
+    if same_q && same_loads && n >= 3 {
+        let (t0, period) = (m.times[0], m.times[n - 1] - m.times[0]);
+        if let Some(&last) = s.last() {
+            if last > m.times[n - 2] && s.first().is_none_or(|&f| f - period < t0 + 1e-12) {
+                s.insert(0, (last - period).max(t0));
+            }
+        }
+    }
+    s
 }
 
 /// Percent of the gait cycle of each time, from consecutive heel strikes (0 % at a strike);
@@ -650,7 +684,7 @@ pub fn analysis_csv<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     let mpl = l.muscles_per_leg;
     let names = crate::results::muscle_short_names(model);
     let bw = model.skeleton.total_mass_kg() * model.skeleton.gravity_m_s2();
-    let pct = cycle_percent(&id.times, &heel_strikes(m, 0, bw));
+    let pct = cycle_percent(&id.times, &right_heel_strikes(model, m));
     let (q_cols, qd_cols) = crate::results::coordinate_columns(model);
     let mut head: Vec<String> = vec!["time_s".into(), "cycle_percent".into()];
     head.extend(q_cols);
