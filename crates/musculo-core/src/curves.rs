@@ -146,6 +146,17 @@ impl CurveParams {
             + self.parallel_elastic(lce)
     }
 
+    /// The parts of [`CurveParams::fiber_force`]: contractile (with damping), parallel
+    /// elastic, and isometric `a_eff f(L)`.
+    pub fn fiber_force_parts<D: Scalar>(&self, lce: D, lce_dot: D, a: D) -> crate::FiberForces<D> {
+        let iso = self.effective_activation(a) * self.force_length(lce);
+        crate::FiberForces {
+            active: iso * self.force_velocity(lce_dot) + lce_dot * self.damping,
+            passive: self.parallel_elastic(lce),
+            isometric: iso,
+        }
+    }
+
     /// Activation dynamics (paper Eq. 28, form of gait2d / He et al. 1991):
     /// `da/dt = (u - a) (u / T_act + (1 - u) / T_deact)`.
     pub fn activation_rate<D: Scalar>(&self, a: D, u: D) -> D {

@@ -100,4 +100,13 @@ impl Muscle for HillMuscle {
     fn activation_rate<D: Scalar>(&self, a: D, u: D) -> D {
         self.p.curves.activation_rate(a, u)
     }
+
+    fn fiber_force_parts<D: Scalar>(
+        &self,
+        lce: D,
+        lce_dot: D,
+        a: D,
+    ) -> Option<crate::FiberForces<D>> {
+        Some(self.p.curves.fiber_force_parts(lce, lce_dot, a))
+    }
 }

@@ -47,6 +47,7 @@ mod path;
 mod rigid;
 
 pub mod builtin;
+pub mod metabolics;
 
 pub use curves::{smooth_max, CurveParams};
 pub use error::MuscleError;
@@ -100,6 +101,81 @@ pub trait Muscle: Send + Sync {
         a_dot - self.activation_rate(a, u)
     }
 
+    /// The parts of the fibre force (units of `F_max`) for energy models: `None` (the default)
+    /// for a muscle that does not expose them. See [`FiberForces`].
+    fn fiber_force_parts<D: Scalar>(&self, lce: D, lce_dot: D, a: D) -> Option<FiberForces<D>> {
+        let _ = (lce, lce_dot, a);
+        None
+    }
+
+    /// The fibre velocity `lce_dot` (`L_ceopt/s`, shortening < 0) at which the contraction
+    /// residual vanishes for the state (`lce`, `a`) and muscle-tendon length `lmt`: the
+    /// velocity the implicit contraction dynamics imply. `None` if the residual does not
+    /// depend on the velocity (a rigid tendon) or has no root within +-1000 `L_ceopt/s`.
+    ///
+    /// The root is found in `f64` (Newton steps with the exact slope, safeguarded by
+    /// bisection); then two chord steps `v <- v - r(v)/r'(v*)` in `D` carry the derivatives:
+    /// from the exact real root, the first step makes the first derivatives exact (implicit
+    /// function theorem) and the second the second derivatives, so hyper-dual numbers give the
+    /// exact Hessian of anything computed from the velocity.
+    fn fiber_velocity<D: Scalar>(&self, lce: D, lmt: D, a: D) -> Option<D> {
+        use num_dual::Dual64;
+        let (l, m, act) = (lce.re(), lmt.re(), a.re());
+        let r = |v: f64| self.contraction_residual(l, v, m, act);
+        let slope = |v: f64| {
+            self.contraction_residual(
+                Dual64::from(l),
+                Dual64::from(v).derivative(),
+                Dual64::from(m),
+                Dual64::from(act),
+            )
+            .eps
+        };
+        // the residual falls with the velocity (the fibre force rises with it): bracket
+        let (mut lo, mut hi) = (-1.0, 1.0);
+        let mut grow = 0;
+        while r(lo) < 0.0 || r(hi) > 0.0 {
+            lo *= 2.0;
+            hi *= 2.0;
+            grow += 1;
+            if grow > 10 || !(r(lo).is_finite() && r(hi).is_finite()) {
+                return None;
+            }
+        }
+        let mut v = 0.0f64.clamp(lo, hi);
+        for _ in 0..100 {
+            let (rv, sv) = (r(v), slope(v));
+            if rv == 0.0 {
+                break;
+            }
+            if rv > 0.0 {
+                lo = v;
+            } else {
+                hi = v;
+            }
+            let newton = if sv < 0.0 { v - rv / sv } else { f64::NAN };
+            let next = if newton > lo && newton < hi {
+                newton
+            } else {
+                0.5 * (lo + hi)
+            };
+            let done = (next - v).abs() <= 1e-13 * (1.0 + v.abs());
+            v = next;
+            if done {
+                break;
+            }
+        }
+        let c = slope(v);
+        if !(c < 0.0) || !v.is_finite() {
+            return None;
+        }
+        let mut vd = D::from(v);
+        for _ in 0..2 {
+            vd = vd - self.contraction_residual(lce, vd, lmt, a) / c;
+        }
+        Some(vd)
+    }
+
     /// Normalised fibre length at static equilibrium (`lce_dot = 0`) for a muscle-tendon length
     /// `lmt` and activation `a`: the root of the contraction residual, found by bracketing and
     /// bisection on `lce` in `(0, 3)`. Used for initial states and for reporting.
@@ -128,6 +204,17 @@ pub trait Muscle: Send + Sync {
         }
         Some(0.5 * (lo + hi))
     }
+}
+
+/// The parts of a fibre's force, in units of `F_max`, as energy models need them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FiberForces<D> {
+    /// Contractile element: `a_eff f(L) g(v)` plus its damping `b v`.
+    pub active: D,
+    /// Parallel elastic element.
+    pub passive: D,
+    /// The isometric force at this activation and length, `a_eff f(L)`.
+    pub isometric: D,
 }
 
 /// One muscle with its path: what a model needs to attach a muscle to a leg.

@@ -92,4 +92,13 @@ impl Muscle for RigidTendonHill {
     fn activation_rate<D: Scalar>(&self, a: D, u: D) -> D {
         self.curves.activation_rate(a, u)
     }
+
+    fn fiber_force_parts<D: Scalar>(
+        &self,
+        lce: D,
+        lce_dot: D,
+        a: D,
+    ) -> Option<crate::FiberForces<D>> {
+        Some(self.curves.fiber_force_parts(lce, lce_dot, a))
+    }
 }
