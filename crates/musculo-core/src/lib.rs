@@ -166,7 +166,7 @@ pub trait Muscle: Send + Sync {
             }
         }
         let c = slope(v);
-        if !(c < 0.0) || !v.is_finite() {
+        if c.is_nan() || c >= 0.0 || !v.is_finite() {
             return None;
         }
         let mut vd = D::from(v);
