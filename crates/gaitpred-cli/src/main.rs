@@ -230,6 +230,14 @@ enum Command {
         /// later (symmetric walking). Without it, missing columns are an error.
         #[arg(long, requires = "track")]
         track_mirror: bool,
+        /// The objective as goals instead of Eq. 35 alone: comma-separated
+        /// `name=weight[/duration|/distance]` with names `effort` (Eq. 35; `effort^3` for
+        /// another exponent), `metabolic` (Bhargava 2004, W/kg), `passive` (squared passive joint
+        /// moments, (N m/kg)^2), `activation_rate` (squared da/dt, 1/s^2); each is a mean over
+        /// the cycle, `/distance` divides it by the speed. E.g. `metabolic=1/distance`. See
+        /// docs/objectives.md.
+        #[arg(long)]
+        objective: Option<String>,
         /// An experiment file (TOML) with any of these options (keys: the long names with `_`
         /// for `-`); options on the command line take precedence. Every result directory gets
         /// `config.toml` with the effective options, so `--config DIR/config.toml` repeats a
@@ -576,6 +584,7 @@ fn run(cli: Cli) -> CliResult {
             track_weight,
             track_grf_weight,
             track_mirror,
+            objective,
             config: _,
         } => {
             let g = gravity.m_s2();
@@ -619,6 +628,12 @@ fn run(cli: Cli) -> CliResult {
                         })
                         .map_err(|e| format!("--track: {e}"))?,
                     ),
+                },
+                goals: match &objective {
+                    None => Vec::new(),
+                    Some(text) => {
+                        gaitpred::goals::GoalSpec::parse_list(text).map_err(|e| e.to_string())?
+                    }
                 },
                 ..PredictOptions::default()
             };
@@ -720,6 +735,7 @@ fn run(cli: Cli) -> CliResult {
                 track_weight: track.as_ref().map(|_| track_weight),
                 track_mirror: track.as_ref().map(|_| track_mirror),
                 track_grf_weight: track.as_ref().map(|_| track_grf_weight),
+                objective: objective.clone(),
             };
             config::write_predict_config(dir.path(), &effective).map_err(|e| kept(&dir, e))?;
             gaitpred::opensim::write_opensim(&model, &written.cycle, dir.path())
@@ -1305,6 +1321,7 @@ fn config_args(c: &config::PredictConfig) -> Vec<(&'static str, String)> {
     num("starts", c.starts.map(|x| x.to_string()));
     num("track", c.track.clone());
     num("track_weight", c.track_weight.map(|x| x.to_string()));
+    num("objective", c.objective.clone());
     num(
         "track_grf_weight",
         c.track_grf_weight.map(|x| x.to_string()),

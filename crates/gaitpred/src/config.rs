@@ -68,6 +68,8 @@ pub struct PredictConfig {
     pub track_mirror: Option<bool>,
     /// Weight of the ground-force part of the tracking term.
     pub track_grf_weight: Option<f64>,
+    /// The objective as goals (`effort=1,metabolic=0.01/distance`; docs/objectives.md).
+    pub objective: Option<String>,
 }
 
 /// A gravity given by name or value.
@@ -118,6 +120,7 @@ pub fn predict_keys() -> Vec<String> {
         track_weight: Some(0.0),
         track_mirror: Some(false),
         track_grf_weight: Some(0.0),
+        objective: Some(String::new()),
     };
     let v = toml::Table::try_from(&full).expect("a config serialises");
     v.keys().cloned().collect()

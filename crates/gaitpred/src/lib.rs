@@ -17,6 +17,7 @@
 pub mod analyze;
 pub mod config;
 mod error;
+pub mod goals;
 pub mod lqr;
 pub mod opensim;
 pub mod output;

@@ -98,6 +98,9 @@ pub struct PredictOptions {
     /// Joint angles to track besides Eq. 35 ([`Tracking`]; `gaitpred predict --track`).
     /// Default `None`: a prediction, no data.
     pub tracking: Option<Tracking>,
+    /// The objective as goals ([`crate::goals`]; `gaitpred predict --objective`). Empty (the
+    /// default): the paper's Eq. 35 with [`PredictOptions::exponent`].
+    pub goals: Vec<crate::goals::GoalSpec>,
 }
 
 /// The default weight of [`Tracking`] (`gaitpred predict --track-weight`): on Winter's data at
@@ -725,6 +728,7 @@ impl Default for PredictOptions {
             cycle_duration_s: None,
             symmetry: Symmetry::Half,
             tracking: None,
+            goals: Vec::new(),
         }
     }
 }
@@ -732,6 +736,23 @@ impl Default for PredictOptions {
 impl PredictOptions {
     /// Checks every option; the error names the option and its value.
     pub fn validate(&self) -> Result<(), Error> {
+        for g in &self.goals {
+            g.validate()?;
+        }
+        if !self.goals.is_empty() && self.exponent != 2.0 {
+            return Err(Error::invalid(
+                "exponent",
+                self.exponent,
+                "with --objective the effort goal carries its exponent (e.g. effort^3=1)",
+            ));
+        }
+        if !self.goals.is_empty() && self.goals.iter().all(|g| g.weight == 0.0) {
+            return Err(Error::invalid(
+                "objective",
+                "all weights 0",
+                "at least one goal needs a positive weight",
+            ));
+        }
         let s = self.speed_m_s;
         if !(s.is_finite() && s > 0.0 && s <= 5.0) {
             return Err(Error::invalid(
@@ -1227,6 +1248,8 @@ pub struct HalfCycle {
     pub solution: OcpSolution,
     /// The solve stages (coarse start, then the requested node count).
     pub stages: Vec<Stage>,
+    /// The objective's goals ([`PredictOptions::goals`]) evaluated on the solution.
+    pub goal_values: Vec<crate::goals::GoalValue>,
 }
 
 /// The optimal-control problem of a prediction: the gait model, transcribed by backward Euler.
@@ -1274,13 +1297,27 @@ pub fn build_ocp<
                 upper: hi * opts.solved_fraction(),
             },
         })
-        .add_running_cost(opts.objective_scale, Effort::new(model, opts.exponent))
         .with_time_averaged_running_cost(true)
         .add_linear_endpoint_constraint(match opts.symmetry {
             Symmetry::Half => symmetry_constraint(layout, forward, opts.speed_m_s),
             Symmetry::None => periodicity_constraint(layout, forward, opts.speed_m_s),
         })
         .with_guess(guess);
+    // the objective: Eq. 35, or the goals (each mean over time, per distance divided by v)
+    let ocp = if opts.goals.is_empty() {
+        ocp.add_running_cost(opts.objective_scale, Effort::new(model, opts.exponent))
+    } else {
+        let mut ocp = ocp;
+        for spec in &opts.goals {
+            let g = crate::goals::instantiate(spec, model)?;
+            let per = match spec.per {
+                crate::goals::Per::Duration => 1.0,
+                crate::goals::Per::Distance => 1.0 / opts.speed_m_s,
+            };
+            ocp = g.add_to(ocp, opts.objective_scale * spec.weight * per);
+        }
+        ocp
+    };
     let ocp = match &opts.tracking {
         None => ocp,
         Some(t) => {
@@ -1433,11 +1470,7 @@ pub fn solve_half_cycle<
         )?;
         if stopped_by_user(&sol) {
             // Stopped by the user's limit: the coarse stage's best iterate is the result.
-            return Ok(HalfCycle {
-                options: coarse,
-                solution: sol,
-                stages,
-            });
+            return finish(model, coarse, sol, stages);
         }
         if sol.status.is_success() {
             guess = Some(sol.to_guess());
@@ -1461,11 +1494,7 @@ pub fn solve_half_cycle<
                 &mut stages,
             )?;
             if stopped_by_user(&sol) {
-                return Ok(HalfCycle {
-                    options: intermediate,
-                    solution: sol,
-                    stages,
-                });
+                return finish(model, intermediate, sol, stages);
             }
             if sol.status.is_success() {
                 let g = sol.to_guess();
@@ -1475,10 +1504,33 @@ pub fn solve_half_cycle<
         }
     }
     let solution = solve_stage(model, opts, guess, start, left(), observer, &mut stages)?;
+    finish(model, opts.clone(), solution, stages)
+}
+
+/// The [`HalfCycle`] of a solve, with its goals evaluated.
+fn finish<
+    S: Skeleton + Clone + 'static,
+    M: Muscle + Clone + 'static,
+    P: MusclePath + Clone + 'static,
+    C: ContactModel + Clone + 'static,
+>(
+    model: &GaitModel<S, M, P, C>,
+    options: PredictOptions,
+    solution: OcpSolution,
+    stages: Vec<Stage>,
+) -> Result<HalfCycle, Error> {
+    let goal_values = crate::goals::goal_values(
+        model,
+        &options.goals,
+        options.speed_m_s,
+        &solution.states,
+        &solution.controls,
+    )?;
     Ok(HalfCycle {
-        options: opts.clone(),
+        options,
         solution,
         stages,
+        goal_values,
     })
 }
 
@@ -1524,7 +1576,7 @@ fn solve_stage<
     let ocp = build_ocp(model, opts, guess)?;
     let mut sol = ocp.solve(&solver(opts, start, time_left_s)?, observer)?;
     sol.objective /= opts.objective_scale;
-    if opts.tracking.is_some() {
+    if opts.tracking.is_some() || !opts.goals.is_empty() {
         // report Eq. 35 alone: the time-averaged right-rectangle quadrature of the effort
         let e = Effort::new(model, opts.exponent);
         let act = model.layout().act();

@@ -578,6 +578,9 @@ pub struct Summary {
     /// Timing of each right-leg activation against the EMG-on periods of normal walking (Perry
     /// 1992; Earth gravity only), by muscle.
     pub emg_timing: Option<BTreeMap<String, EmgTiming>>,
+    /// The objective's goals with their values on the solution (empty: the paper's Eq. 35
+    /// alone, which is `objective`).
+    pub goals: Vec<crate::goals::GoalValue>,
     /// Solutions on a bound that is not part of the paper's problem (the cycle duration's
     /// range, the generous coordinate and speed boxes, the fibre-length range): such a
     /// solution is shaped by that bound, not only by the physics.
@@ -591,6 +594,8 @@ pub struct Summary {
 /// The solver settings recorded in `summary.json`.
 #[derive(Clone, Debug, Serialize)]
 pub struct Settings {
+    /// The objective's goals as `--objective` takes them.
+    pub objective: String,
     /// Scaled optimality tolerance.
     pub tolerance: f64,
     /// Constraint tolerance (N, N m, rad/s, 1/s).
@@ -655,6 +660,15 @@ impl Settings {
             gait_constraint: o.gait,
             cycle_duration_s: o.cycle_duration_s,
             symmetry: o.symmetry,
+            objective: if o.goals.is_empty() {
+                format!("effort^{}=1 (Eq. 35)", o.exponent)
+            } else {
+                o.goals
+                    .iter()
+                    .map(|g| g.to_text())
+                    .collect::<Vec<_>>()
+                    .join(",")
+            },
             tracking: o.tracking.as_ref().map(|t| TrackingSetting {
                 source: t.source.clone(),
                 weight: t.weight,
@@ -905,6 +919,7 @@ pub fn summarize<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
         },
         winter_agreement: winter,
         emg_timing: emg,
+        goals: half.goal_values.clone(),
         warnings: hidden_bound_warnings(model, o, sol),
         settings: Settings::of(o),
         provenance: None,
@@ -1577,6 +1592,22 @@ impl Summary {
                 })
                 .collect();
             s += &format!("vs Winter: {}\n", parts.join("; "));
+        }
+        if !self.goals.is_empty() {
+            let parts: Vec<String> = self
+                .goals
+                .iter()
+                .map(|g| {
+                    format!(
+                        "{} {:.4e} (x {} = {:.4e})",
+                        g.spec.to_text().split('=').next().unwrap_or(""),
+                        g.value,
+                        g.spec.weight,
+                        g.weighted
+                    )
+                })
+                .collect();
+            s += &format!("goals: {}\n", parts.join("; "));
         }
         if let Some(e) = &self.emg_timing {
             let parts: Vec<String> = e

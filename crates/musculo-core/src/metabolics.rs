@@ -22,11 +22,21 @@
 //!
 //! **Smoothing** (so that Newton-type solvers see a continuous gradient): every `max(x, y)`
 //! above is [`crate::smooth_max`] (the kinks of `L(l)` with a band of 0.01, the velocity
-//! switches with 1e-3 m/s, the floors with 0.01 W/kg times the muscle mass), and the switch of
-//! `alpha` at `v = 0` is the blend `s = (1 + tanh(v / 1e-3 m/s)) / 2`. At the kink `l = 1` the
-//! smoothing lowers `L` by 0.005 (0.5 %); elsewhere by less.
+//! switches with [`VELOCITY_BAND_M_S`], the floors with [`POWER_BAND_W_KG`] times the muscle
+//! mass), and the switch of `alpha` at `v = 0` is the blend `s = (1 + tanh(v / 0.01 m/s)) / 2`.
+//! At the kink `l = 1` the smoothing lowers `L` by 0.005 (0.5 %); elsewhere by less. The bands
+//! are wide enough for Newton's method (with 1e-3 m/s and 0.01 W/kg a 100-node prediction did
+//! not converge in 3,000 iterations) and narrow against walking's fibre velocities (0.1-0.5 m/s)
+//! and muscle heat rates (10-100 W/kg).
 
 use crate::{smooth_max, Scalar};
+
+/// Width of the smoothed velocity switches (m/s): fibre velocities within about this of zero
+/// blend shortening and lengthening.
+pub const VELOCITY_BAND_M_S: f64 = 0.01;
+
+/// Width of the smoothed floors of the total and heat rates (W per kg of muscle).
+pub const POWER_BAND_W_KG: f64 = 0.2;
 
 /// Specific tension (Pa) for muscle masses: 0.25 MPa (Umberger, Gerritsen & Martin 2003; as in
 /// OpenSim's metabolic probes).
@@ -144,7 +154,7 @@ impl Bhargava2004 {
             * (u_st * (self.maintenance_w_kg[0] * fst) + u_ft * (self.maintenance_w_kg[1] * fft))
             * m;
         let v = i.fiber_velocity_m_s;
-        let v_eps = 1e-3;
+        let v_eps = VELOCITY_BAND_M_S;
         let force = i.active_force_n + i.passive_force_n;
         // tanh saturates (to 1e-17) beyond 20; dual tanh of large arguments would be NaN
         let x = v / v_eps;
@@ -157,7 +167,7 @@ impl Bhargava2004 {
         let alpha = alpha_short + (force * 0.157 - alpha_short) * lengthening;
         let mut shortening = -(alpha * v);
         let work = i.active_force_n * smooth_max(-v, D::from(0.0), v_eps);
-        let p_eps = 0.01 * m;
+        let p_eps = POWER_BAND_W_KG * m;
         // the total may not be negative: raise the shortening heat
         let total = activation + maintenance + shortening + work;
         shortening += smooth_max(total, D::from(0.0), p_eps) - total;

@@ -3,7 +3,10 @@
 //! differences, non-negative heat and total rates; the implicit fibre velocity against the
 //! contraction residual, with first and second derivatives against finite differences.
 
-use musculo_core::metabolics::{muscle_mass_kg, slow_twitch_fraction, Bhargava2004, EnergyInput};
+use musculo_core::metabolics::{
+    muscle_mass_kg, slow_twitch_fraction, Bhargava2004, EnergyInput, POWER_BAND_W_KG,
+    VELOCITY_BAND_M_S,
+};
 use musculo_core::{builtin, Muscle, MusclePath};
 use num_dual::{Dual64, HyperDual64};
 use proptest::prelude::*;
@@ -30,12 +33,13 @@ fn published_constants_give_the_hand_computed_rates() {
     assert!((r.activation - a).abs() < 1e-12, "{r:?}");
     // the smoothed kinks of L(l) are 0.2 away: below 1e-4 relative
     assert!((r.maintenance - mm).abs() < 1e-4 * mm, "{r:?}");
-    // at v = 0 the smoothed positive part of -v is 5e-4 m/s: 0.4 W of 800 N
+    // at v = 0 the smoothed positive part of -v is half the band: 800 N times 0.005 m/s
+    let w0 = 800.0 * VELOCITY_BAND_M_S / 2.0;
     assert!(
-        (r.total - (a + mm)).abs() < 0.41 + 1e-4 * mm,
+        (r.total - (a + mm + w0)).abs() < 1e-3 + 1e-4 * mm,
         "{} vs {}",
         r.total,
-        a + mm
+        a + mm + w0
     );
     // shortening at 0.3 m/s, half excitation: S = (0.16 F_iso + 0.18 F) 0.3, W = F_CE 0.3
     let (fa, fp, fiso) = (300.0, 20.0, 500.0);
@@ -45,32 +49,41 @@ fn published_constants_give_the_hand_computed_rates() {
     let mm = m * 0.8 * (74.0 * fst * s45.sin() + 111.0 * (1.0 - fst) * (1.0 - s45.cos()));
     let s = (0.16 * fiso + 0.18 * (fa + fp)) * 0.3;
     let w = fa * 0.3;
+    // the floors are far away: their smoothing adds band^2 / (4 total), 1.2e-6 relative
     assert!(
-        (r.shortening - s).abs() < 1e-6 * s,
+        (r.shortening - s).abs() < 2e-6 * s,
         "{} vs {s}",
         r.shortening
     );
-    assert!((r.work - w).abs() < 1e-5 * w, "{} vs {w}", r.work);
-    assert!((r.total - (a + mm + s + w)).abs() < 1e-5 * (s + w) + 1e-4 * mm);
+    // smoothing: band^2 / (4 |v|) = 8.3e-5 m/s on 0.3 m/s
+    assert!((r.work - w).abs() < 3e-4 * w, "{} vs {w}", r.work);
+    assert!((r.total - (a + mm + s + w)).abs() < 3e-4 * (s + w) + 1e-4 * mm);
     // lengthening at 0.1 m/s: S = -0.157 F 0.1, no work; the heat stays above 1 W/kg
     let r = model.rates(&input(1.0, 0.8, 0.1, 900.0, 100.0, 600.0));
     let a = m * (40.0 * fst + 133.0 * (1.0 - fst));
     let mm = m * 0.8 * (74.0 * fst + 111.0 * (1.0 - fst));
     let s = -0.157 * 1000.0 * 0.1;
-    // smoothing: F eps^2 / (4 v) = 900 N 1e-6 / 0.4 = 2.25e-3 W
-    assert!(r.work.abs() < 2.3e-3, "{r:?}");
+    // smoothing: F band^2 / (4 v) = 900 N 1e-4 / 0.4 = 0.225 W
+    assert!(r.work.abs() < 0.23, "{r:?}");
     assert!(
-        (r.total - (a + mm + s)).abs() < 1e-4 * mm + 2.3e-3,
+        (r.total - (a + mm + s)).abs() < 1e-4 * mm + 0.23,
         "{} vs {}",
         r.total,
         a + mm + s
     );
-    // at rest: only the least heat rate, 1 W/kg
+    // at rest: only the least heat rate, 1 W/kg, plus half the floor's band at its kink
     let r = model.rates(&input(0.0, 1.0, 0.0, 0.0, 0.0, 0.0));
-    assert!((r.total - m).abs() < 0.01 * m, "{r:?}");
+    assert!(
+        r.total >= m && r.total <= m * (1.0 + POWER_BAND_W_KG / 2.0),
+        "{r:?}"
+    );
     // strong lengthening: raw total negative, floored to the least heat rate
     let r = model.rates(&input(0.1, 1.0, 0.5, 2000.0, 0.0, 2000.0));
-    assert!((r.total - m).abs() < 0.01 * m, "{r:?}");
+    // (plus the smoothed work of 2000 N at 0.5 m/s lengthening, F band^2 / (4 v) = 0.1 W)
+    assert!(
+        r.total >= m && r.total < m * (1.0 + POWER_BAND_W_KG) + 2000.0 * 1e-4 / 2.0,
+        "{r:?}"
+    );
 }
 
 #[test]

@@ -1,0 +1,158 @@
+//! Objectives as goals: the parser's named errors; the metabolic goal's exact first and second
+//! derivatives (through the implicit fibre velocity) against finite differences on gait
+//! states; `effort=1` as a goal is the paper's problem (the same optimum as the built-in Eq. 35
+//! path); a CI-sized prediction with the metabolic goal converges.
+
+use gaitpred::goals::{GoalKind, GoalSpec, MetabolicGoal, Per};
+use gaitpred::model::paper_model;
+use gaitpred::predict::{builtin_guess, solve_half_cycle, PredictOptions};
+use num_dual::{Dual64, HyperDual64};
+
+#[test]
+fn objective_lists_parse_or_name_the_bad_term() {
+    let g = GoalSpec::parse_list("effort=1, metabolic=0.01/distance,passive=2/duration").unwrap();
+    assert_eq!(g.len(), 3);
+    assert_eq!(g[0].kind, GoalKind::Effort { exponent: 2.0 });
+    assert_eq!(
+        (g[1].kind, g[1].weight, g[1].per),
+        (GoalKind::Metabolic, 0.01, Per::Distance)
+    );
+    assert_eq!(g[2].per, Per::Duration);
+    let e3 = GoalSpec::parse_list("effort^3=0.5").unwrap();
+    assert_eq!(e3[0].kind, GoalKind::Effort { exponent: 3.0 });
+    assert_eq!(GoalSpec::parse_list(&e3[0].to_text()).unwrap(), e3);
+    for (text, word) in [
+        ("metabolism=1", "unknown goal"),
+        ("metabolic", "name=weight"),
+        ("metabolic=x", "not a number"),
+        ("metabolic=-1", "non-negative"),
+        ("metabolic=1/stride", "divisor"),
+        ("effort^0.5=1", "exponent"),
+        ("passive^2=1", "only effort"),
+        ("effort=1,,passive=1", "empty term"),
+        ("effort=1,effort^3=1", "twice"),
+    ] {
+        let e = GoalSpec::parse_list(text).unwrap_err().to_string();
+        assert!(e.contains(word), "{text}: {e}");
+        assert!(e.contains("objective"), "{text}: {e}");
+    }
+}
+
+#[test]
+fn metabolic_goal_derivatives_match_finite_differences_on_gait_states() {
+    let model = paper_model(9.81).unwrap();
+    let goal = MetabolicGoal::new(&model).unwrap();
+    let opts = PredictOptions {
+        nodes: 24,
+        gravity_m_s2: 9.81,
+        ..PredictOptions::default()
+    };
+    let guess = builtin_guess(&model, &opts).unwrap();
+    let l = model.layout().clone();
+    for k in [2, 7] {
+        let x = guess.states[k].clone();
+        let u: Vec<f64> = (0..l.n_muscles()).map(|i| 0.1 + 0.05 * i as f64).collect();
+        for i in [0, 4, 6, 12] {
+            let deps: Vec<usize> = l
+                .angles_of(i)
+                .into_iter()
+                .chain([l.lce() + i, l.act() + i])
+                .collect();
+            let f = |x: &[f64], u: &[f64]| goal.muscle_rates(i, x, u).unwrap().total;
+            for &j in &deps {
+                let xd: Vec<Dual64> = x
+                    .iter()
+                    .enumerate()
+                    .map(|(c, &v)| {
+                        if c == j {
+                            Dual64::from(v).derivative()
+                        } else {
+                            Dual64::from(v)
+                        }
+                    })
+                    .collect();
+                let ud: Vec<Dual64> = u.iter().map(|&v| Dual64::from(v)).collect();
+                let exact = goal.muscle_rates(i, &xd, &ud).unwrap().total.eps;
+                let h = 1e-6;
+                let (mut xp, mut xm) = (x.clone(), x.clone());
+                xp[j] += h;
+                xm[j] -= h;
+                let fd = (f(&xp, &u) - f(&xm, &u)) / (2.0 * h);
+                assert!(
+                    (exact - fd).abs() < 1e-4 * (1.0 + exact.abs()),
+                    "node {k} muscle {i} input {j}: {exact} vs {fd}"
+                );
+                // second derivative along the same input
+                let xh: Vec<HyperDual64> = x
+                    .iter()
+                    .enumerate()
+                    .map(|(c, &v)| {
+                        if c == j {
+                            HyperDual64::from(v).derivative1().derivative2()
+                        } else {
+                            HyperDual64::from(v)
+                        }
+                    })
+                    .collect();
+                let uh: Vec<HyperDual64> = u.iter().map(|&v| HyperDual64::from(v)).collect();
+                let second = goal.muscle_rates(i, &xh, &uh).unwrap().total.eps1eps2;
+                let h2 = 1e-5;
+                let (mut xp, mut xm) = (x.clone(), x.clone());
+                xp[j] += h2;
+                xm[j] -= h2;
+                let fd2 = (f(&xp, &u) - 2.0 * f(&x, &u) + f(&xm, &u)) / (h2 * h2);
+                assert!(
+                    (second - fd2).abs() < 2e-3 * (1.0 + second.abs()),
+                    "node {k} muscle {i} input {j}: second {second} vs {fd2}"
+                );
+            }
+        }
+    }
+}
+
+/// The goal path with `effort=1` builds the paper's problem: the same optimum as the
+/// built-in Eq. 35 path (both from the built-in guess, 16 nodes).
+#[test]
+fn effort_as_a_goal_is_the_papers_problem() {
+    let model = paper_model(9.81).unwrap();
+    let base = PredictOptions {
+        nodes: 16,
+        coarse_nodes: 0,
+        gravity_m_s2: 9.81,
+        ..PredictOptions::default()
+    };
+    let a = solve_half_cycle(&model, &base, None, &mut collocation::NoObserver).unwrap();
+    let goals = PredictOptions {
+        goals: GoalSpec::parse_list("effort=1").unwrap(),
+        ..base.clone()
+    };
+    let b = solve_half_cycle(&model, &goals, None, &mut collocation::NoObserver).unwrap();
+    assert!(a.solution.status.is_success() && b.solution.status.is_success());
+    let (ja, jb) = (a.solution.objective, b.solution.objective);
+    assert!((ja - jb).abs() < 1e-9 * ja, "{ja} vs {jb}");
+    assert_eq!(b.goal_values.len(), 1);
+    assert!((b.goal_values[0].value - jb).abs() < 1e-9 * jb);
+}
+
+/// A 24-node prediction minimising the muscles' metabolic cost of transport converges; its
+/// goal value is a cost of transport in the range of measured walking's muscle share (net
+/// metabolic cost of walking at 1.1 m/s is about 2-2.5 J/(kg m), e.g. Ralston 1958).
+#[test]
+fn a_metabolic_prediction_converges() {
+    let model = paper_model(9.81).unwrap();
+    let opts = PredictOptions {
+        nodes: 24,
+        coarse_nodes: 0,
+        gravity_m_s2: 9.81,
+        goals: GoalSpec::parse_list("metabolic=0.01/distance").unwrap(),
+        ..PredictOptions::default()
+    };
+    let h = solve_half_cycle(&model, &opts, None, &mut collocation::NoObserver).unwrap();
+    assert!(h.solution.status.is_success(), "{:?}", h.solution.status);
+    let cot = h.goal_values[0].value;
+    eprintln!(
+        "metabolic prediction: {} iterations, cost of transport {cot:.3} J/(kg m)",
+        h.solution.nlp.iterations
+    );
+    assert!((0.5..4.0).contains(&cot), "cost of transport {cot}");
+}
