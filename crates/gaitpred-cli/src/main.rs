@@ -58,6 +58,24 @@ enum SymmetryArg {
     None,
 }
 
+/// `--preset` values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum PresetArg {
+    /// The paper's problem: Eq. 35 (with --exponent) on the paper's model.
+    Paper,
+    /// The muscles' metabolic cost of transport, solved from the paper's optimum.
+    Realistic,
+}
+
+impl PresetArg {
+    fn name(self) -> &'static str {
+        match self {
+            PresetArg::Paper => "paper",
+            PresetArg::Realistic => "realistic",
+        }
+    }
+}
+
 /// `--hessian` values.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
 enum HessianArg {
@@ -238,6 +256,12 @@ enum Command {
         /// docs/objectives.md.
         #[arg(long)]
         objective: Option<String>,
+        /// A named setup: `paper` (the default: Eq. 35 with the paper's model) or `realistic`
+        /// (the muscles' metabolic cost of transport, Bhargava 2004, solved from the paper's
+        /// optimum; the combination the study in docs/objectives.md found closest to measured
+        /// walking). Not with --objective.
+        #[arg(long, value_enum, default_value_t = PresetArg::Paper)]
+        preset: PresetArg,
         /// An experiment file (TOML) with any of these options (keys: the long names with `_`
         /// for `-`); options on the command line take precedence. Every result directory gets
         /// `config.toml` with the effective options, so `--config DIR/config.toml` repeats a
@@ -585,8 +609,16 @@ fn run(cli: Cli) -> CliResult {
             track_grf_weight,
             track_mirror,
             objective,
+            preset,
             config: _,
         } => {
+            if preset == PresetArg::Realistic && objective.is_some() {
+                return Err(
+                    "--preset realistic: it sets the objective; it cannot be combined with \
+                     --objective"
+                        .into(),
+                );
+            }
             let g = gravity.m_s2();
             let opts = PredictOptions {
                 speed_m_s: speed,
@@ -629,12 +661,14 @@ fn run(cli: Cli) -> CliResult {
                         .map_err(|e| format!("--track: {e}"))?,
                     ),
                 },
-                goals: match &objective {
-                    None => Vec::new(),
-                    Some(text) => {
+                goals: match (&objective, preset) {
+                    (_, PresetArg::Realistic) => gaitpred::predict::realistic_goals(),
+                    (None, _) => Vec::new(),
+                    (Some(text), _) => {
                         gaitpred::goals::GoalSpec::parse_list(text).map_err(|e| e.to_string())?
                     }
                 },
+                paper_first: preset == PresetArg::Realistic,
                 ..PredictOptions::default()
             };
             opts.validate().map_err(|e| e.to_string())?;
@@ -736,6 +770,7 @@ fn run(cli: Cli) -> CliResult {
                 track_mirror: track.as_ref().map(|_| track_mirror),
                 track_grf_weight: track.as_ref().map(|_| track_grf_weight),
                 objective: objective.clone(),
+                preset: Some(preset.name().into()),
             };
             config::write_predict_config(dir.path(), &effective).map_err(|e| kept(&dir, e))?;
             gaitpred::opensim::write_opensim(&model, &written.cycle, dir.path())
@@ -1322,6 +1357,7 @@ fn config_args(c: &config::PredictConfig) -> Vec<(&'static str, String)> {
     num("track", c.track.clone());
     num("track_weight", c.track_weight.map(|x| x.to_string()));
     num("objective", c.objective.clone());
+    num("preset", c.preset.clone());
     num(
         "track_grf_weight",
         c.track_grf_weight.map(|x| x.to_string()),

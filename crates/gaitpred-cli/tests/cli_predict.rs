@@ -24,6 +24,22 @@ fn bad_options_are_named_errors_with_status_1() {
         (vec!["predict", "--exponent", "NaN"], "exponent"),
         (vec!["predict", "--guess", "/nonexistent/dir"], "guess"),
         (vec!["simulate", "/nonexistent/dir"], "cannot read"),
+        (vec!["predict", "--objective", "metabolism=1"], "metabolism"),
+        (
+            vec!["predict", "--objective", "effort=1", "--exponent", "3"],
+            "exponent",
+        ),
+        (
+            vec![
+                "predict",
+                "--preset",
+                "realistic",
+                "--objective",
+                "effort=1",
+            ],
+            "--objective",
+        ),
+        (vec!["predict", "--preset", "fancy"], "preset"),
     ] {
         let o = gaitpred(&args);
         assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));

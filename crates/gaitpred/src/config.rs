@@ -70,6 +70,8 @@ pub struct PredictConfig {
     pub track_grf_weight: Option<f64>,
     /// The objective as goals (`effort=1,metabolic=0.01/distance`; docs/objectives.md).
     pub objective: Option<String>,
+    /// The named setup: `paper` or `realistic`.
+    pub preset: Option<String>,
 }
 
 /// A gravity given by name or value.
@@ -121,6 +123,7 @@ pub fn predict_keys() -> Vec<String> {
         track_mirror: Some(false),
         track_grf_weight: Some(0.0),
         objective: Some(String::new()),
+        preset: Some(String::new()),
     };
     let v = toml::Table::try_from(&full).expect("a config serialises");
     v.keys().cloned().collect()

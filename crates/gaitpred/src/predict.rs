@@ -101,6 +101,26 @@ pub struct PredictOptions {
     /// The objective as goals ([`crate::goals`]; `gaitpred predict --objective`). Empty (the
     /// default): the paper's Eq. 35 with [`PredictOptions::exponent`].
     pub goals: Vec<crate::goals::GoalSpec>,
+    /// With goals and no guess: solve the paper's problem (Eq. 35) first and start the goals'
+    /// problem from its solution (objective continuation; the `realistic` preset). Default
+    /// false.
+    pub paper_first: bool,
+}
+
+/// Weight of the metabolic goal in the `realistic` preset (per J/(kg m)): it only scales the
+/// objective to Eq. 35's magnitude at walking speeds (cost of transport about 1.7 J/(kg m)
+/// times 0.005 is about 0.009), which the solver's settings are tuned for.
+pub const REALISTIC_METABOLIC_WEIGHT: f64 = 0.005;
+
+/// The objective of the `realistic` preset (`gaitpred predict --preset realistic`): the muscles'
+/// metabolic cost of transport (Bhargava 2004, per distance), solved from the paper's optimum
+/// ([`PredictOptions::paper_first`]); docs/objectives.md gives the study behind the choice.
+pub fn realistic_goals() -> Vec<crate::goals::GoalSpec> {
+    vec![crate::goals::GoalSpec {
+        kind: crate::goals::GoalKind::Metabolic,
+        weight: REALISTIC_METABOLIC_WEIGHT,
+        per: crate::goals::Per::Distance,
+    }]
 }
 
 /// The default weight of [`Tracking`] (`gaitpred predict --track-weight`): on Winter's data at
@@ -729,6 +749,7 @@ impl Default for PredictOptions {
             symmetry: Symmetry::Half,
             tracking: None,
             goals: Vec::new(),
+            paper_first: false,
         }
     }
 }
@@ -1446,6 +1467,34 @@ pub fn solve_half_cycle<
 ) -> Result<HalfCycle, Error> {
     opts.validate()?;
     let t0 = std::time::Instant::now();
+    if opts.paper_first && !opts.goals.is_empty() && guess.is_none() {
+        // objective continuation: the paper's problem first, the goals' from its optimum
+        let paper = PredictOptions {
+            goals: Vec::new(),
+            paper_first: false,
+            ..opts.clone()
+        };
+        let first = solve_half_cycle(model, &paper, None, observer)?;
+        if stopped_by_user(&first.solution) {
+            return finish(model, opts.clone(), first.solution, first.stages);
+        }
+        let rest = PredictOptions {
+            time_limit_s: opts.time_limit_s - t0.elapsed().as_secs_f64(),
+            paper_first: false,
+            ..opts.clone()
+        };
+        let from = first
+            .solution
+            .status
+            .is_success()
+            .then(|| first.solution.to_guess());
+        let mut second = solve_half_cycle(model, &rest, from, observer)?;
+        let mut stages = first.stages;
+        stages.append(&mut second.stages);
+        second.stages = stages;
+        second.options = opts.clone();
+        return Ok(second);
+    }
     let left = || opts.time_limit_s - t0.elapsed().as_secs_f64();
     let mut stages = Vec::new();
     let mut start = match &guess {

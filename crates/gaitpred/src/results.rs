@@ -668,6 +668,11 @@ impl Settings {
                     .map(|g| g.to_text())
                     .collect::<Vec<_>>()
                     .join(",")
+                    + if o.paper_first {
+                        " (from the Eq. 35 optimum)"
+                    } else {
+                        ""
+                    }
             },
             tracking: o.tracking.as_ref().map(|t| TrackingSetting {
                 source: t.source.clone(),

@@ -156,3 +156,35 @@ fn a_metabolic_prediction_converges() {
     );
     assert!((0.5..4.0).contains(&cot), "cost of transport {cot}");
 }
+
+/// The `realistic` preset (24 nodes, Earth, 1.1 m/s): the paper's problem is solved first and
+/// the metabolic problem from its optimum; the result converges and its metabolic cost of
+/// transport is below that of the paper's optimum (evaluated there by a weight-0 goal), which
+/// is what minimising it from that start must give.
+#[test]
+fn the_realistic_preset_lowers_the_metabolic_cost_of_the_papers_optimum() {
+    let model = paper_model(9.81).unwrap();
+    let base = PredictOptions {
+        nodes: 24,
+        gravity_m_s2: 9.81,
+        ..PredictOptions::default()
+    };
+    let paper = PredictOptions {
+        goals: GoalSpec::parse_list("effort=1,metabolic=0/distance").unwrap(),
+        ..base.clone()
+    };
+    let p = solve_half_cycle(&model, &paper, None, &mut collocation::NoObserver).unwrap();
+    assert!(p.solution.status.is_success());
+    let paper_cot = p.goal_values[1].value;
+    let preset = PredictOptions {
+        goals: gaitpred::predict::realistic_goals(),
+        paper_first: true,
+        ..base
+    };
+    let r = solve_half_cycle(&model, &preset, None, &mut collocation::NoObserver).unwrap();
+    assert!(r.solution.status.is_success(), "{:?}", r.solution.status);
+    assert!(r.stages.len() >= 2, "{:?}", r.stages);
+    let cot = r.goal_values[0].value;
+    eprintln!("cost of transport: paper's optimum {paper_cot:.4}, preset {cot:.4} J/(kg m)");
+    assert!(cot < paper_cot, "{cot} vs {paper_cot}");
+}
