@@ -2,7 +2,9 @@
 //! names another: `earth`, `moon`, `mars` or m/s^2): iterations, total time and the split
 //! between model evaluation, derivatives and linear algebra, per solve stage.
 //!
-//! Run: `cargo run --release -p gaitpred --example bench_predict [gravity] [nodes]`
+//! Run: `cargo run --release -p gaitpred --example bench_predict [gravity] [nodes] [realistic]`
+//! (`realistic`: the `--preset realistic` objective, the metabolic cost of transport solved from
+//! the paper's optimum; the split is then that of the metabolic solve).
 use collocation::{Nlp, NoObserver};
 use gaitpred::model::paper_model;
 use gaitpred::predict::{build_ocp, solve_half_cycle, PredictOptions};
@@ -19,10 +21,17 @@ fn main() {
         .nth(2)
         .map_or(100, |s| s.parse().expect("nodes"));
     let model = paper_model(g).expect("model");
+    let realistic = std::env::args().nth(3).as_deref() == Some("realistic");
     let opts = PredictOptions {
         gravity_m_s2: g,
         nodes,
         max_iterations: 3000,
+        goals: if realistic {
+            gaitpred::predict::realistic_goals()
+        } else {
+            Vec::new()
+        },
+        paper_first: realistic,
         ..PredictOptions::default()
     };
     let t = Instant::now();
