@@ -106,6 +106,96 @@ pub trait ContactModel: Send + Sync {
     /// Force (N) of the ground on the foot at point `index`, given that point's world position
     /// (m) and velocity (m/s).
     fn point_force<D: Scalar>(&self, index: usize, position: [D; 2], velocity: [D; 2]) -> [D; 2];
+    /// The points on the `slot`-th contact body of a leg (`Leg::contact_bodies[slot]`), in
+    /// that body's frame (m). Default: [`ContactModel::points`] on every contact body.
+    fn points_on(&self, slot: usize) -> &[[f64; 2]] {
+        let _ = slot;
+        self.points()
+    }
+    /// The force at point `index` of [`ContactModel::points_on`]`(slot)`. Default:
+    /// [`ContactModel::point_force`].
+    fn point_force_on<D: Scalar>(
+        &self,
+        slot: usize,
+        index: usize,
+        position: [D; 2],
+        velocity: [D; 2],
+    ) -> [D; 2] {
+        let _ = slot;
+        self.point_force(index, position, velocity)
+    }
+}
+
+/// A contact model whose points are shared out over several bodies of a leg (e.g. a sole over
+/// hindfoot and toes): each of the inner model's points goes to one slot (a contact body of
+/// the leg) with its coordinates in that body's frame; forces are the inner model's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SplitContact<C> {
+    inner: C,
+    /// Per slot: (index in the inner model, point in the slot body's frame).
+    slots: Vec<Vec<(usize, [f64; 2])>>,
+    local: Vec<Vec<[f64; 2]>>,
+    name: String,
+}
+
+impl<C: ContactModel> SplitContact<C> {
+    /// Shares out `inner`'s points: `assign(point)` gives the slot (`< n_slots`) and the point
+    /// in that slot's body frame. An error if a slot is out of range.
+    pub fn new(
+        inner: C,
+        n_slots: usize,
+        assign: impl Fn([f64; 2]) -> (usize, [f64; 2]),
+    ) -> Result<Self, ContactError> {
+        let mut slots = vec![Vec::new(); n_slots];
+        for (i, &p) in inner.points().iter().enumerate() {
+            let (slot, local) = assign(p);
+            if slot >= n_slots {
+                return Err(ContactError::NoPoints(slot));
+            }
+            slots[slot].push((i, local));
+        }
+        let local = slots
+            .iter()
+            .map(|v| v.iter().map(|(_, p)| *p).collect())
+            .collect();
+        let name = format!("{}-split{n_slots}", inner.name());
+        Ok(Self {
+            inner,
+            slots,
+            local,
+            name,
+        })
+    }
+    /// The model whose points were shared out.
+    pub fn inner(&self) -> &C {
+        &self.inner
+    }
+}
+
+impl<C: ContactModel> ContactModel for SplitContact<C> {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    /// All points, slot by slot, each in its own body's frame.
+    fn points(&self) -> &[[f64; 2]] {
+        self.inner.points()
+    }
+    fn point_force<D: Scalar>(&self, index: usize, position: [D; 2], velocity: [D; 2]) -> [D; 2] {
+        self.inner.point_force(index, position, velocity)
+    }
+    fn points_on(&self, slot: usize) -> &[[f64; 2]] {
+        self.local.get(slot).map_or(&[], |v| v.as_slice())
+    }
+    fn point_force_on<D: Scalar>(
+        &self,
+        slot: usize,
+        index: usize,
+        position: [D; 2],
+        velocity: [D; 2],
+    ) -> [D; 2] {
+        let i = self.slots[slot][index].0;
+        self.inner.point_force(i, position, velocity)
+    }
 }
 
 /// `max(0, z)`, exact for `z >= eps` and continued below by the exponential tail

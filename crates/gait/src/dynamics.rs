@@ -494,10 +494,11 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
         let real = self.skeleton.body_motion(q, v);
         let virt = self.skeleton.body_motion(q, &virt_rate);
         let mut l = D::from(0.0);
-        for (k, &local) in self.contact.points().iter().enumerate() {
+        let slot = self.layout().contact_slot(body);
+        for (k, &local) in self.contact.points_on(slot).iter().enumerate() {
             let p = real[body].point(local);
             let w = virt[body].point_velocity(local);
-            let f = self.contact.point_force(k, p.position, p.velocity);
+            let f = self.contact.point_force_on(slot, k, p.position, p.velocity);
             l -= f[0] * w[0] + f[1] * w[1];
         }
         l

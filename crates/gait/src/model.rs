@@ -85,6 +85,15 @@ impl Layout {
         let l = self.leg_of(muscle);
         [l.hip, l.knee, l.ankle]
     }
+    /// The slot of contact body `body` in its leg's [`Leg::contact_bodies`] (0 if it is not
+    /// a contact body): which of the contact model's point sets it carries
+    /// ([`contact::ContactModel::points_on`]).
+    pub fn contact_slot(&self, body: usize) -> usize {
+        self.legs
+            .iter()
+            .find_map(|l| l.contact_bodies.iter().position(|&b| b == body))
+            .unwrap_or(0)
+    }
     /// The horizontal (forward) root translation, if the skeleton declares it.
     pub fn forward(&self) -> Option<usize> {
         self.root_translations.first().copied()
@@ -153,6 +162,36 @@ pub fn paper_model(gravity_m_s2: f64) -> Result<GaitModel, ModelError> {
         sole.toe_x_m,
         sole.sole_y_m,
     ))?;
+    GaitModel::new(skeleton, paper_leg()?, contact)
+}
+
+/// The model with feet of two segments ([`lowlimb_dyn::FootWithToes`]): the paper's muscles
+/// (their paths read hip, knee and ankle only: no muscle crosses the MTP joint), the paper's
+/// 10-point sole shared out over hindfoot and toes at the MTP axis.
+pub type ToesModel = GaitModel<
+    lowlimb_dyn::FootWithToes,
+    HillMuscle,
+    LinearPath,
+    contact::SplitContact<SoleContact>,
+>;
+
+/// [`ToesModel`] at gravity `g` (m/s^2): the paper's model with the default toes.
+pub fn toes_model(gravity_m_s2: f64) -> Result<ToesModel, ModelError> {
+    let skeleton = lowlimb_dyn::FootWithToes::paper_default().with_gravity(gravity_m_s2)?;
+    let sole = &skeleton.base().body().sole;
+    let inner = SoleContact::new(SoleContactParams::paper(
+        sole.heel_x_m,
+        sole.toe_x_m,
+        sole.sole_y_m,
+    ))?;
+    let mtp = skeleton.mtp_point();
+    let contact = contact::SplitContact::new(inner, 2, |p| {
+        if p[0] <= mtp[0] {
+            (0, p)
+        } else {
+            (1, [p[0] - mtp[0], p[1] - mtp[1]])
+        }
+    })?;
     GaitModel::new(skeleton, paper_leg()?, contact)
 }
 
@@ -337,10 +376,10 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
             .map(|leg| {
                 let mut total = [D::from(0.0); 2];
                 let mut points = Vec::new();
-                for &b in &leg.contact_bodies {
-                    for (k, &local) in self.contact.points().iter().enumerate() {
+                for (slot, &b) in leg.contact_bodies.iter().enumerate() {
+                    for (k, &local) in self.contact.points_on(slot).iter().enumerate() {
                         let p = st[b].point(local);
-                        let f = self.contact.point_force(k, p.position, p.velocity);
+                        let f = self.contact.point_force_on(slot, k, p.position, p.velocity);
                         total[0] += f[0];
                         total[1] += f[1];
                         points.push((p.position, f));
@@ -364,9 +403,10 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
         out: &mut [D],
     ) {
         for &(b, _) in &self.layout.contact_body_coordinates {
-            for (k, &local) in self.contact.points().iter().enumerate() {
+            let slot = self.layout.contact_slot(b);
+            for (k, &local) in self.contact.points_on(slot).iter().enumerate() {
                 let p = st[b].point(local);
-                let f = self.contact.point_force(k, p.position, p.velocity);
+                let f = self.contact.point_force_on(slot, k, p.position, p.velocity);
                 for (o, (jx, jy)) in out.iter_mut().zip(p.jacobian[0].iter().zip(&p.jacobian[1])) {
                     *o += *jx * f[0] + *jy * f[1];
                 }

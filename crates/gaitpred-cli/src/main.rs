@@ -76,6 +76,24 @@ impl PresetArg {
     }
 }
 
+/// `--foot` values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum FootArg {
+    /// The paper's one-segment foot.
+    Paper,
+    /// Hindfoot and toes with a passive MTP joint.
+    Toes,
+}
+
+impl FootArg {
+    fn name(self) -> &'static str {
+        match self {
+            FootArg::Paper => "paper",
+            FootArg::Toes => "toes",
+        }
+    }
+}
+
 /// `--hessian` values.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
 enum HessianArg {
@@ -262,6 +280,11 @@ enum Command {
         /// walking). Not with --objective.
         #[arg(long, value_enum, default_value_t = PresetArg::Paper)]
         preset: PresetArg,
+        /// The foot: `paper` (one segment, the paper's) or `toes` (hindfoot and toes with a
+        /// passive metatarsophalangeal joint; docs/model.md section 6). Default: `paper`, or
+        /// `toes` with --preset realistic.
+        #[arg(long, value_enum)]
+        foot: Option<FootArg>,
         /// An experiment file (TOML) with any of these options (keys: the long names with `_`
         /// for `-`); options on the command line take precedence. Every result directory gets
         /// `config.toml` with the effective options, so `--config DIR/config.toml` repeats a
@@ -610,8 +633,13 @@ fn run(cli: Cli) -> CliResult {
             track_mirror,
             objective,
             preset,
+            foot,
             config: _,
         } => {
+            let foot = foot.unwrap_or(match preset {
+                PresetArg::Realistic => FootArg::Toes,
+                PresetArg::Paper => FootArg::Paper,
+            });
             if preset == PresetArg::Realistic && objective.is_some() {
                 return Err(
                     "--preset realistic: it sets the objective; it cannot be combined with \
@@ -688,106 +716,57 @@ fn run(cli: Cli) -> CliResult {
                      or --perturb-seed"
                 ));
             }
-            let model = paper_model(g).map_err(|e| e.to_string())?;
-            let initial = match &guess {
-                None => None,
-                Some(p) => Some(
-                    load_guess(&model, p, opts.symmetry).map_err(|e| format!("--guess: {e}"))?,
-                ),
+            let effective_cfg = {
+                let effective = config::PredictConfig {
+                    version: Some(env!("CARGO_PKG_VERSION").into()),
+                    speed: Some(speed),
+                    gravity: Some(config::GravityValue::Value(g)),
+                    nodes: Some(nodes),
+                    exponent: Some(exponent),
+                    out: Some(out.clone()),
+                    guess: guess.clone(),
+                    tol: Some(tol),
+                    constr_tol: Some(constr_tol),
+                    time_limit,
+                    max_iter: Some(max_iter),
+                    no_figures: Some(no_figures),
+                    quiet: Some(quiet),
+                    hessian: Some(hessian.name().into()),
+                    min_excitation: Some(min_excitation),
+                    coarse_nodes: Some(opts.coarse_nodes),
+                    perturb_seed,
+                    gait: Some(gait.name().into()),
+                    cycle_duration,
+                    symmetry: Some(symmetry.name().into()),
+                    starts: Some(starts),
+                    track: track.clone(),
+                    track_weight: track.as_ref().map(|_| track_weight),
+                    track_mirror: track.as_ref().map(|_| track_mirror),
+                    track_grf_weight: track.as_ref().map(|_| track_grf_weight),
+                    objective: objective.clone(),
+                    preset: Some(preset.name().into()),
+                    foot: Some(foot.name().into()),
+                };
+                effective
             };
-            // Before minutes of work: the output directory must be able to take the result.
-            let dir = OutputDir::prepare(&out).map_err(|e| format!("--out: {e}"))?;
-            let guess_name = guess
-                .as_ref()
-                .map_or("built-in".to_string(), |p| p.display().to_string());
-            if !quiet {
-                eprintln!(
-                    "predicting: {speed} m/s, g = {g} m/s^2, {nodes} nodes, exponent {exponent}, guess {guess_name}"
-                );
-            }
-            signals::install();
-            let mut progress = Progress {
-                every: 10,
+            let args = PredictRun {
+                opts: &opts,
+                guess: guess.as_deref(),
+                starts,
+                out: &out,
                 quiet,
-                stop: Some(&signals::STOP),
+                no_figures,
+                effective: &effective_cfg,
             };
-            let (half, start_records) = if starts > 1 {
-                solve_multistart(&model, &opts, starts, &mut progress).map_err(|e| e.to_string())?
-            } else {
-                let half = solve_half_cycle(&model, &opts, initial, &mut progress)
-                    .map_err(|e| e.to_string())?;
-                (half, Vec::new())
-            };
-            if !quiet && starts > 1 {
-                for r in &start_records {
-                    eprintln!(
-                        "start {}: {}, Eq. 35 = {:.6e}, {} iterations",
-                        r.seed.map_or("built-in".into(), |s| format!("seed {s}")),
-                        r.status,
-                        r.objective,
-                        r.iterations
-                    );
+            match foot {
+                FootArg::Paper => {
+                    run_prediction(&paper_model(g).map_err(|e| e.to_string())?, &args)
                 }
+                FootArg::Toes => run_prediction(
+                    &gait::model::toes_model(g).map_err(|e| e.to_string())?,
+                    &args,
+                ),
             }
-            let provenance = Provenance {
-                program: "gaitpred".into(),
-                version: env!("CARGO_PKG_VERSION").into(),
-                command_line: std::env::args().collect(),
-                guess: guess_name,
-                starts: start_records,
-            };
-            let written = write_outputs(&model, &half, dir.path(), Some(provenance))
-                .map_err(|e| kept(&dir, e))?;
-            if !no_figures {
-                gaitpred_plot::save_all(&model, dir.path(), &written.cycle, &written.derived, None)
-                    .map_err(|e| kept(&dir, format!("figures: {e}")))?;
-            }
-            let summary = written.summary;
-            let effective = config::PredictConfig {
-                version: Some(env!("CARGO_PKG_VERSION").into()),
-                speed: Some(speed),
-                gravity: Some(config::GravityValue::Value(g)),
-                nodes: Some(nodes),
-                exponent: Some(exponent),
-                out: Some(out.clone()),
-                guess: guess.clone(),
-                tol: Some(tol),
-                constr_tol: Some(constr_tol),
-                time_limit,
-                max_iter: Some(max_iter),
-                no_figures: Some(no_figures),
-                quiet: Some(quiet),
-                hessian: Some(hessian.name().into()),
-                min_excitation: Some(min_excitation),
-                coarse_nodes: Some(opts.coarse_nodes),
-                perturb_seed,
-                gait: Some(gait.name().into()),
-                cycle_duration,
-                symmetry: Some(symmetry.name().into()),
-                starts: Some(starts),
-                track: track.clone(),
-                track_weight: track.as_ref().map(|_| track_weight),
-                track_mirror: track.as_ref().map(|_| track_mirror),
-                track_grf_weight: track.as_ref().map(|_| track_grf_weight),
-                objective: objective.clone(),
-                preset: Some(preset.name().into()),
-            };
-            config::write_predict_config(dir.path(), &effective).map_err(|e| kept(&dir, e))?;
-            gaitpred::opensim::write_opensim(&model, &written.cycle, dir.path())
-                .map_err(|e| kept(&dir, e))?;
-            let title = format!(
-                "gaitpred predict: {} m/s, g = {} m/s^2, {} nodes",
-                opts.speed_m_s, opts.gravity_m_s2, opts.nodes
-            );
-            let value = serde_json::to_value(&summary).map_err(|e| e.to_string())?;
-            gaitpred_plot::save_report(&model, dir.path(), &title, &written.cycle, &value)
-                .map_err(|e| kept(&dir, format!("report: {e}")))?;
-            let target = dir.commit().map_err(|e| e.to_string())?;
-            print_summary(&summary.to_text(), &target)?;
-            Ok(exit_code(
-                summary.status == Status::Interrupted,
-                !summary.status.is_success(),
-            ))
         }
         Command::Track {
             data,
@@ -899,6 +878,7 @@ fn run(cli: Cli) -> CliResult {
                 }
             };
             let model = paper_model(g).map_err(|e| e.to_string())?;
+            gaitpred::results::check_skeleton(&model, &results).map_err(|e| e.to_string())?;
             let tr = read_trajectory(&model, &csv).map_err(|e| e.to_string())?;
             let defaults = SimulateOptions::default();
             let controller = match controller.as_deref() {
@@ -1128,6 +1108,7 @@ fn run(cli: Cli) -> CliResult {
                 }
             };
             let model = paper_model(g).map_err(|e| e.to_string())?;
+            gaitpred::results::check_skeleton(&model, &motion).map_err(|e| e.to_string())?;
             let settings = gaitpred::analyze::StaticOptimisationSettings { reserve_weight };
             settings.validate().map_err(|e| e.to_string())?;
             let m = gaitpred::analyze::read_measured(&model, &motion, grf.as_deref())
@@ -1189,6 +1170,7 @@ fn run(cli: Cli) -> CliResult {
                 )
             })?;
             let model = paper_model(g).map_err(|e| e.to_string())?;
+            gaitpred::results::check_skeleton(&model, &dir).map_err(|e| e.to_string())?;
             let tr = read_trajectory(&model, &csv).map_err(|e| e.to_string())?;
             let cycle = gaitpred::results::FullCycle {
                 duration_s: tr.times[tr.times.len() - 1] - tr.times[0],
@@ -1320,6 +1302,103 @@ fn print_summary(text: &str, target: &std::path::Path) -> Result<(), String> {
     })
 }
 
+/// What [`run_prediction`] needs of the command line.
+struct PredictRun<'a> {
+    opts: &'a PredictOptions,
+    guess: Option<&'a std::path::Path>,
+    starts: usize,
+    out: &'a std::path::Path,
+    quiet: bool,
+    no_figures: bool,
+    effective: &'a config::PredictConfig,
+}
+
+/// `gaitpred predict` on `model` (the paper's or the toes skeleton): solve, write the outputs.
+fn run_prediction<S, M, P, C>(model: &gait::GaitModel<S, M, P, C>, a: &PredictRun) -> CliResult
+where
+    S: gaitpred_plot::StickFigure + Clone + 'static,
+    M: musculo_core::Muscle + Clone + 'static,
+    P: musculo_core::MusclePath + Clone + 'static,
+    C: contact::ContactModel + Clone + 'static,
+{
+    let (opts, starts, quiet, no_figures) = (a.opts, a.starts, a.quiet, a.no_figures);
+    let (speed, g, nodes, exponent) =
+        (opts.speed_m_s, opts.gravity_m_s2, opts.nodes, opts.exponent);
+    let guess = a.guess;
+    let out = a.out;
+    let initial = match &guess {
+        None => None,
+        Some(p) => Some({
+            gaitpred::results::check_skeleton(model, p).map_err(|e| format!("--guess: {e}"))?;
+            load_guess(model, p, opts.symmetry).map_err(|e| format!("--guess: {e}"))?
+        }),
+    };
+    // Before minutes of work: the output directory must be able to take the result.
+    let dir = OutputDir::prepare(out).map_err(|e| format!("--out: {e}"))?;
+    let guess_name = guess
+        .as_ref()
+        .map_or("built-in".to_string(), |p| p.display().to_string());
+    if !quiet {
+        eprintln!(
+            "predicting: {speed} m/s, g = {g} m/s^2, {nodes} nodes, exponent {exponent}, guess {guess_name}"
+        );
+    }
+    signals::install();
+    let mut progress = Progress {
+        every: 10,
+        quiet,
+        stop: Some(&signals::STOP),
+    };
+    let (half, start_records) = if starts > 1 {
+        solve_multistart(model, opts, starts, &mut progress).map_err(|e| e.to_string())?
+    } else {
+        let half =
+            solve_half_cycle(model, opts, initial, &mut progress).map_err(|e| e.to_string())?;
+        (half, Vec::new())
+    };
+    if !quiet && starts > 1 {
+        for r in &start_records {
+            eprintln!(
+                "start {}: {}, Eq. 35 = {:.6e}, {} iterations",
+                r.seed.map_or("built-in".into(), |s| format!("seed {s}")),
+                r.status,
+                r.objective,
+                r.iterations
+            );
+        }
+    }
+    let provenance = Provenance {
+        program: "gaitpred".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        command_line: std::env::args().collect(),
+        guess: guess_name,
+        starts: start_records,
+    };
+    let written =
+        write_outputs(model, &half, dir.path(), Some(provenance)).map_err(|e| kept(&dir, e))?;
+    if !no_figures {
+        gaitpred_plot::save_all(model, dir.path(), &written.cycle, &written.derived, None)
+            .map_err(|e| kept(&dir, format!("figures: {e}")))?;
+    }
+    let summary = written.summary;
+    config::write_predict_config(dir.path(), a.effective).map_err(|e| kept(&dir, e))?;
+    gaitpred::opensim::write_opensim(model, &written.cycle, dir.path())
+        .map_err(|e| kept(&dir, e))?;
+    let title = format!(
+        "gaitpred predict: {} m/s, g = {} m/s^2, {} nodes",
+        opts.speed_m_s, opts.gravity_m_s2, opts.nodes
+    );
+    let value = serde_json::to_value(&summary).map_err(|e| e.to_string())?;
+    gaitpred_plot::save_report(model, dir.path(), &title, &written.cycle, &value)
+        .map_err(|e| kept(&dir, format!("report: {e}")))?;
+    let target = dir.commit().map_err(|e| e.to_string())?;
+    print_summary(&summary.to_text(), &target)?;
+    Ok(exit_code(
+        summary.status == Status::Interrupted,
+        !summary.status.is_success(),
+    ))
+}
+
 /// Prints to stdout; a closed pipe or a full disk is an error, not a panic.
 fn out_text(s: &str) -> std::io::Result<()> {
     use std::io::Write;
@@ -1358,6 +1437,7 @@ fn config_args(c: &config::PredictConfig) -> Vec<(&'static str, String)> {
     num("track_weight", c.track_weight.map(|x| x.to_string()));
     num("objective", c.objective.clone());
     num("preset", c.preset.clone());
+    num("foot", c.foot.clone());
     num(
         "track_grf_weight",
         c.track_grf_weight.map(|x| x.to_string()),

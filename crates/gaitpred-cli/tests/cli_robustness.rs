@@ -563,3 +563,76 @@ fn analyze_of_joint_angles_reconstructs_the_motion_first() {
     assert!(stderr(&o).contains("--grf"), "{}", stderr(&o));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `predict --foot toes`: the second skeleton through the whole command (outputs, figures,
+/// OpenSim files); its summary records the eleven coordinates, and commands that support only
+/// the paper's skeleton refuse the result by name instead of reading it wrongly.
+#[test]
+fn a_toes_prediction_is_written_and_other_commands_refuse_it_by_name() {
+    let dir = scratch("toes");
+    let out = dir.join("toes");
+    let o = gaitpred(&[
+        "predict",
+        "--gravity",
+        "earth",
+        "--foot",
+        "toes",
+        "--nodes",
+        "16",
+        "--quiet",
+        "--no-figures",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        matches!(o.status.code(), Some(0) | Some(2)),
+        "{}",
+        stderr(&o)
+    );
+    let sj = json(&out.join("summary.json"));
+    let coords: Vec<&str> = sj["coordinates"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c.as_str().unwrap())
+        .collect();
+    assert_eq!(coords.len(), 11);
+    assert!(coords.contains(&"mtp_dorsiflexion_r") && coords.contains(&"mtp_dorsiflexion_l"));
+    let head = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    assert!(head
+        .lines()
+        .next()
+        .unwrap()
+        .split(',')
+        .any(|c| c == "mtp_dorsiflexion_l_rad"));
+    let osim = std::fs::read_to_string(out.join("gaitpred.osim")).unwrap();
+    assert!(osim.contains("mtp_r") && osim.contains("toes_l"));
+    let o2 = dir.join("other");
+    for a in [
+        vec![
+            "simulate",
+            out.to_str().unwrap(),
+            "--out",
+            o2.to_str().unwrap(),
+        ],
+        vec!["export", out.to_str().unwrap()],
+        vec![
+            "predict",
+            "--gravity",
+            "earth",
+            "--guess",
+            out.to_str().unwrap(),
+            "--out",
+            o2.to_str().unwrap(),
+        ],
+    ] {
+        let o = gaitpred(&a);
+        assert_eq!(o.status.code(), Some(1), "{a:?}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains("mtp_dorsiflexion_r"),
+            "{a:?}: {}",
+            stderr(&o)
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -82,6 +82,38 @@ impl StickFigure for SevenSegment {
     }
 }
 
+impl StickFigure for lowlimb_dyn::FootWithToes {
+    /// As the paper's skeleton, with the foot drawn as hindfoot (ankle, heel, MTP) and toes
+    /// (MTP to toe tip).
+    fn stick_lines(&self, q: &[f64]) -> Vec<(Option<usize>, Vec<[f64; 2]>)> {
+        let st = self.body_states(q, &vec![0.0; q.len()]);
+        let body = self.base().body();
+        let p = |b: usize, local: [f64; 2]| st[b].point(local).position;
+        let hip = p(0, [0.0, 0.0]);
+        let mtp = self.mtp_point();
+        let mut lines = vec![(None, vec![hip, p(0, [0.0, body.trunk.length_m])])];
+        for (leg, first) in [(0usize, 1usize), (1, 5)] {
+            let (thigh, shank, hind, toes) = (first, first + 1, first + 2, first + 3);
+            let ankle = p(shank, [0.0, -body.shank.length_m]);
+            let ball = p(hind, mtp);
+            lines.push((
+                Some(leg),
+                vec![
+                    hip,
+                    p(thigh, [0.0, -body.thigh.length_m]),
+                    ankle,
+                    p(hind, [body.sole.heel_x_m, body.sole.sole_y_m]),
+                    ball,
+                    p(toes, [body.sole.toe_x_m - mtp[0], 0.0]),
+                    ball,
+                    ankle,
+                ],
+            ));
+        }
+        lines
+    }
+}
+
 impl<S: StickFigure> StickFigure for Permuted<S> {
     fn stick_lines(&self, q: &[f64]) -> Vec<(Option<usize>, Vec<[f64; 2]>)> {
         // the legs of the inner skeleton are the same legs, in the same order

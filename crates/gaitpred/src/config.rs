@@ -72,6 +72,8 @@ pub struct PredictConfig {
     pub objective: Option<String>,
     /// The named setup: `paper` or `realistic`.
     pub preset: Option<String>,
+    /// The foot: `paper` or `toes`.
+    pub foot: Option<String>,
 }
 
 /// A gravity given by name or value.
@@ -124,6 +126,7 @@ pub fn predict_keys() -> Vec<String> {
         track_grf_weight: Some(0.0),
         objective: Some(String::new()),
         preset: Some(String::new()),
+        foot: Some(String::new()),
     };
     let v = toml::Table::try_from(&full).expect("a config serialises");
     v.keys().cloned().collect()

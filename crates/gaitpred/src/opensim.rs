@@ -141,12 +141,14 @@ pub fn read_storage(path: &Path) -> Result<Storage, Error> {
     })
 }
 
-/// The joint of coordinate `c` of the paper's naming (`ground_trunk` for the root and trunk).
+/// The joint of coordinate `c` of the paper's naming (`ground_trunk` for the root and trunk;
+/// `mtp_<s>` for the toes skeleton's metatarsophalangeal joints).
 fn joint_of(coordinate: &str) -> String {
     for (prefix, joint) in [
         ("hip_flexion_", "hip_"),
         ("knee_flexion_", "knee_"),
         ("ankle_dorsiflexion_", "ankle_"),
+        ("mtp_dorsiflexion_", "mtp_"),
     ] {
         if let Some(side) = coordinate.strip_prefix(prefix) {
             return format!("{joint}{side}");
@@ -636,8 +638,8 @@ pub fn osim_model<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
           <location>0 0 0</location><orientation>0 0 -1.5707963267948966</orientation>\
           </ContactHalfSpace>\n";
     for leg in &l.legs {
-        for &b in &leg.contact_bodies {
-            for (k, p) in model.contact.points().iter().enumerate() {
+        for (slot, &b) in leg.contact_bodies.iter().enumerate() {
+            for (k, p) in model.contact.points_on(slot).iter().enumerate() {
                 x += &format!(
                     "<ContactSphere name=\"{}_point_{k}\"><socket_frame>/bodyset/{}</socket_frame>\
                      <location>{}</location><orientation>0 0 0</orientation>\

@@ -1114,8 +1114,8 @@ pub fn builtin_guess<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
         let st = model.skeleton.body_states(&q, &zero);
         let mut lowest = f64::INFINITY;
         for leg in &layout.legs {
-            for &b in &leg.contact_bodies {
-                for &p in model.contact.points() {
+            for (slot, &b) in leg.contact_bodies.iter().enumerate() {
+                for &p in model.contact.points_on(slot) {
                     lowest = lowest.min(st[b].point(p).position[1]);
                 }
             }

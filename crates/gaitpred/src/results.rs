@@ -523,6 +523,8 @@ impl std::fmt::Display for GaitType {
 /// The `summary.json` content.
 #[derive(Clone, Debug, Serialize)]
 pub struct Summary {
+    /// The skeleton's generalised coordinates (names, in order): which model this is.
+    pub coordinates: Vec<String>,
     /// How the (last) solve ended.
     pub status: Status,
     /// Why the solver stopped (for a failure: the reason).
@@ -892,6 +894,7 @@ pub fn summarize<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
         })
         .unwrap_or((0.0, String::new()));
     Summary {
+        coordinates: model.skeleton_coordinate_names(),
         status: Status::from(&sol.status),
         status_detail: status_detail(&sol.status),
         iterations: half.stages.iter().map(|s| s.iterations).sum(),
@@ -1505,6 +1508,46 @@ pub fn result_files(path: &Path) -> (std::path::PathBuf, Option<f64>) {
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
         .and_then(|v| v["gravity_m_s2"].as_f64());
     (csv, g)
+}
+
+/// Checks that the result at `path` (a directory or a file in it) was computed with `model`'s
+/// skeleton: its `summary.json` records the coordinates (`coordinates`); a result of another
+/// skeleton (e.g. the foot with toes read with the paper's model) is an error naming both,
+/// not a silently wrong reading. A result without that record (older, or a bare file) passes.
+pub fn check_skeleton<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
+    path: &Path,
+) -> Result<(), Error> {
+    let dir = if path.is_dir() {
+        Some(path.to_path_buf())
+    } else {
+        path.parent().map(|p| p.to_path_buf())
+    };
+    let recorded: Option<Vec<String>> = dir
+        .map(|d| d.join("summary.json"))
+        .and_then(|p| std::fs::read_to_string(p).ok())
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| {
+            v["coordinates"].as_array().map(|a| {
+                a.iter()
+                    .filter_map(|x| x.as_str().map(String::from))
+                    .collect()
+            })
+        });
+    let ours = model.skeleton_coordinate_names();
+    match recorded {
+        Some(r) if r != ours => Err(Error::invalid(
+            "results",
+            path.display(),
+            &format!(
+                "were computed with a skeleton of coordinates [{}]; this uses [{}] (only the \
+                 paper's foot is supported here, or give the same --foot)",
+                r.join(", "),
+                ours.join(", ")
+            ),
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// A written prediction: its summary and the full cycle with its derived quantities (what the

@@ -55,6 +55,16 @@ pub enum SkeletonError {
         /// The number of coordinates.
         n: usize,
     },
+    /// A fraction outside the open interval (0, 1).
+    #[error("{field} must lie in {range}, got {value}")]
+    OutOfRange {
+        /// Field.
+        field: String,
+        /// The value given.
+        value: f64,
+        /// The allowed range, e.g. `(0, 1)`.
+        range: &'static str,
+    },
     /// The mass matrix could not be factorised (non-finite state).
     #[error("mass matrix is not positive definite at this state (non-finite input?)")]
     Singular,

@@ -47,11 +47,13 @@ mod error;
 mod kinematics;
 mod params;
 mod permuted;
+mod toes;
 
 pub use error::SkeletonError;
 pub use kinematics::{BodyState, PointKinematics};
 pub use params::{table1, winter, BodyParams, PassiveJointParams, SegmentParams, SoleGeometry};
 pub use permuted::Permuted;
+pub use toes::{FootWithToes, ToeParams, TOES_BODY_NAMES, TOES_COORDINATE_NAMES, TOES_N_DOF};
 
 use num_dual::DualNum;
 
@@ -455,7 +457,7 @@ impl SevenSegment {
     }
 
     /// Passive moment of one joint (N m) for angle `phi` (rad), rate `phid` (rad/s), range `r`.
-    fn joint_moment<D: Scalar>(&self, phi: D, phid: D, r: [f64; 2]) -> D {
+    pub(crate) fn joint_moment<D: Scalar>(&self, phi: D, phid: D, r: [f64; 2]) -> D {
         let p = &self.passive;
         let mut m = -(phi * p.stiffness_nm_per_rad) - phid * p.damping_nms_per_rad;
         let k2 = p.limit_stiffness_nm_per_rad2;
@@ -470,8 +472,8 @@ impl SevenSegment {
     }
 }
 
-fn fixed_origin<D: Scalar>(q: &[D], qd: &[D], jacobian: bool) -> PointKinematics<D> {
-    let n = if jacobian { N_DOF } else { 0 };
+pub(crate) fn fixed_origin<D: Scalar>(q: &[D], qd: &[D], jacobian: bool) -> PointKinematics<D> {
+    let n = if jacobian { q.len() } else { 0 };
     let mut jx = vec![D::from(0.0); n];
     let mut jy = vec![D::from(0.0); n];
     if jacobian {
@@ -486,13 +488,13 @@ fn fixed_origin<D: Scalar>(q: &[D], qd: &[D], jacobian: bool) -> PointKinematics
     }
 }
 
-fn body<D: Scalar>(
+pub(crate) fn body<D: Scalar>(
     origin: PointKinematics<D>,
     coeffs: &[(usize, f64)],
     q: &[D],
     qd: &[D],
 ) -> BodyState<D> {
-    let mut a = vec![0.0; N_DOF];
+    let mut a = vec![0.0; q.len()];
     let mut angle = D::from(0.0);
     let mut rate = D::from(0.0);
     for &(i, c) in coeffs {

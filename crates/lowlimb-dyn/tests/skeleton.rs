@@ -31,8 +31,8 @@ fn arb_state() -> impl Strategy<Value = (Vec<f64>, Vec<f64>)> {
     )
 }
 
-fn unit(i: usize) -> Vec<f64> {
-    let mut e = vec![0.0; N_DOF];
+fn unit_n(n: usize, i: usize) -> Vec<f64> {
+    let mut e = vec![0.0; n];
     e[i] = 1.0;
     e
 }
@@ -44,35 +44,37 @@ fn add(a: &[f64], b: &[f64], s: f64) -> Vec<f64> {
 /// `(D(q) qd)_i` from the kinetic energy alone: K is quadratic in qd, so
 /// `K(qd + e_i) - K(qd) - K(e_i) = e_i^T D qd` exactly.
 fn momentum_from_energy<S: Skeleton>(m: &S, q: &[f64], qd: &[f64]) -> Vec<f64> {
-    (0..N_DOF)
+    let n = m.n_dof();
+    (0..n)
         .map(|i| {
-            m.kinetic_energy(q, &add(qd, &unit(i), 1.0))
+            m.kinetic_energy(q, &add(qd, &unit_n(n, i), 1.0))
                 - m.kinetic_energy(q, qd)
-                - m.kinetic_energy(q, &unit(i))
+                - m.kinetic_energy(q, &unit_n(n, i))
         })
         .collect()
 }
 
 /// D(q) is symmetric positive definite and equals the Hessian of the kinetic energy in qd.
 fn check_mass_matrix<S: Skeleton>(m: &S, q: &[f64]) -> Result<(), TestCaseError> {
-    let mut d = vec![0.0; 81];
+    let n = m.n_dof();
+    let mut d = vec![0.0; n * n];
     m.mass_matrix(q, &mut d);
-    for i in 0..9 {
-        for j in 0..9 {
-            prop_assert!((d[i * 9 + j] - d[j * 9 + i]).abs() < 1e-12);
+    for i in 0..n {
+        for j in 0..n {
+            prop_assert!((d[i * n + j] - d[j * n + i]).abs() < 1e-12);
             // K(e_i + e_j) - K(e_i) - K(e_j) = D_ij (exact for a quadratic form)
-            let eij = add(&unit(i), &unit(j), 1.0);
+            let eij = add(&unit_n(n, i), &unit_n(n, j), 1.0);
             let dij = if i == j {
-                2.0 * m.kinetic_energy(q, &unit(i))
+                2.0 * m.kinetic_energy(q, &unit_n(n, i))
             } else {
                 m.kinetic_energy(q, &eij)
-                    - m.kinetic_energy(q, &unit(i))
-                    - m.kinetic_energy(q, &unit(j))
+                    - m.kinetic_energy(q, &unit_n(n, i))
+                    - m.kinetic_energy(q, &unit_n(n, j))
             };
-            prop_assert!((d[i * 9 + j] - dij).abs() < 1e-10 * (1.0 + dij.abs()));
+            prop_assert!((d[i * n + j] - dij).abs() < 1e-10 * (1.0 + dij.abs()));
         }
     }
-    let dm = nalgebra::DMatrix::from_row_slice(9, 9, &d);
+    let dm = nalgebra::DMatrix::from_row_slice(n, n, &d);
     let eig = dm.symmetric_eigen();
     prop_assert!(
         eig.eigenvalues.min() > 1e-4,
@@ -85,19 +87,20 @@ fn check_mass_matrix<S: Skeleton>(m: &S, q: &[f64]) -> Result<(), TestCaseError>
 /// C(q, qd) qd + G(q) equals Lagrange's d/dt(dK/dqd) - dK/dq + dV/dq, computed from the
 /// energies only by finite differences (an independent route to Eq. 13-17).
 fn check_bias_forces<S: Skeleton>(m: &S, q: &[f64], qd: &[f64]) -> Result<(), TestCaseError> {
-    let mut bias = vec![0.0; 9];
+    let n = m.n_dof();
+    let mut bias = vec![0.0; n];
     m.bias_forces(q, qd, &mut bias);
     let h = 1e-5;
     // d/dt (D qd) at constant qd (qdd = 0): derivative along q' = qd
     let pp = momentum_from_energy(m, &add(q, qd, h), qd);
     let pm = momentum_from_energy(m, &add(q, qd, -h), qd);
-    for i in 0..9 {
+    for i in 0..n {
         let dp_dt = (pp[i] - pm[i]) / (2.0 * h);
-        let dk_dq = (m.kinetic_energy(&add(q, &unit(i), h), qd)
-            - m.kinetic_energy(&add(q, &unit(i), -h), qd))
+        let dk_dq = (m.kinetic_energy(&add(q, &unit_n(n, i), h), qd)
+            - m.kinetic_energy(&add(q, &unit_n(n, i), -h), qd))
             / (2.0 * h);
-        let dv_dq = (m.potential_energy(&add(q, &unit(i), h))
-            - m.potential_energy(&add(q, &unit(i), -h)))
+        let dv_dq = (m.potential_energy(&add(q, &unit_n(n, i), h))
+            - m.potential_energy(&add(q, &unit_n(n, i), -h)))
             / (2.0 * h);
         let lagrange = dp_dt - dk_dq + dv_dq;
         prop_assert!(
@@ -117,15 +120,18 @@ fn check_point_kinematics<S: Skeleton>(
     qd: &[f64],
     l: [f64; 2],
 ) -> Result<(), TestCaseError> {
+    let n = m.n_dof();
     let h = 1e-6;
     for b in 0..m.body_names().len() {
         let p = m.body_states(q, qd)[b].point(l);
         for c in 0..2 {
-            let v: f64 = (0..9).map(|k| p.jacobian[c][k] * qd[k]).sum();
+            let v: f64 = (0..n).map(|k| p.jacobian[c][k] * qd[k]).sum();
             prop_assert!((v - p.velocity[c]).abs() < 1e-12);
-            for k in 0..9 {
-                let fp = m.body_states(&add(q, &unit(k), h), qd)[b].point(l).position[c];
-                let fm = m.body_states(&add(q, &unit(k), -h), qd)[b]
+            for k in 0..n {
+                let fp = m.body_states(&add(q, &unit_n(n, k), h), qd)[b]
+                    .point(l)
+                    .position[c];
+                let fm = m.body_states(&add(q, &unit_n(n, k), -h), qd)[b]
                     .point(l)
                     .position[c];
                 prop_assert!((p.jacobian[c][k] - (fp - fm) / (2.0 * h)).abs() < 1e-7);
@@ -152,26 +158,27 @@ fn check_residual_derivatives<S: Skeleton>(
     qd: &[f64],
     qdd: &[f64],
 ) -> Result<(), TestCaseError> {
+    let n = m.n_dof();
     for leg in m.legs() {
         for (j, c) in [leg.hip, leg.knee, leg.ankle].into_iter().enumerate() {
             prop_assume!(limits[j].iter().all(|l| (q[c] - l).abs() > 1e-4));
         }
     }
-    let tau = vec![0.0; 9];
+    let tau = vec![0.0; n];
     let f = |q: &[f64], qd: &[f64], qdd: &[f64]| {
-        let mut r = vec![0.0; 9];
+        let mut r = vec![0.0; n];
         m.dynamics_residual(q, qd, qdd, &tau, &mut r);
         r
     };
     let lift = |v: &[f64]| v.iter().map(|&x| Dual64::from(x)).collect::<Vec<_>>();
     let (q, qd, qdd) = (q.to_vec(), qd.to_vec(), qdd.to_vec());
     for which in 0..3 {
-        for k in 0..9 {
+        for k in 0..n {
             let (mut qq, mut vv, mut aa) = (lift(&q), lift(&qd), lift(&qdd));
             let target = [&mut qq, &mut vv, &mut aa];
             let base = [&q, &qd, &qdd][which][k];
             target[which][k] = Dual64::from_re(base).derivative();
-            let mut r = vec![Dual64::from(0.0); 9];
+            let mut r = vec![Dual64::from(0.0); n];
             m.dynamics_residual(&qq, &vv, &aa, &lift(&tau), &mut r);
             let h = 1e-6;
             let mut plus = [q.clone(), qd.clone(), qdd.clone()];
@@ -180,7 +187,7 @@ fn check_residual_derivatives<S: Skeleton>(
             minus[which][k] -= h;
             let fp = f(&plus[0], &plus[1], &plus[2]);
             let fm = f(&minus[0], &minus[1], &minus[2]);
-            for i in 0..9 {
+            for i in 0..n {
                 let fd = (fp[i] - fm[i]) / (2.0 * h);
                 let d = r[i].eps;
                 // relative 1e-6, plus the round-off of the difference quotient (|f| eps / h)
@@ -206,17 +213,18 @@ fn check_residual_assembly<S: Skeleton>(
     qdd: &[f64],
     tau: &[f64],
 ) -> Result<(), TestCaseError> {
-    let mut d = vec![0.0; 81];
+    let n = m.n_dof();
+    let mut d = vec![0.0; n * n];
     m.mass_matrix(q, &mut d);
-    let mut bias = vec![0.0; 9];
+    let mut bias = vec![0.0; n];
     m.bias_forces(q, qd, &mut bias);
-    let mut passive = vec![0.0; 9];
+    let mut passive = vec![0.0; n];
     m.add_passive_forces(q, qd, &mut passive);
-    let mut r = vec![0.0; 9];
+    let mut r = vec![0.0; n];
     m.dynamics_residual(q, qd, qdd, tau, &mut r);
-    for i in 0..9 {
+    for i in 0..n {
         let want: f64 =
-            (0..9).map(|j| d[i * 9 + j] * qdd[j]).sum::<f64>() + bias[i] - passive[i] - tau[i];
+            (0..n).map(|j| d[i * n + j] * qdd[j]).sum::<f64>() + bias[i] - passive[i] - tau[i];
         prop_assert!(
             (r[i] - want).abs() < 1e-9 * (1.0 + want.abs()),
             "row {i}: {} vs {want}",
@@ -236,15 +244,16 @@ fn check_virtual_power<S: Skeleton>(
     qdd: &[f64],
     dq: &[f64],
 ) -> Result<(), TestCaseError> {
-    let mut d = vec![0.0; 81];
+    let n = m.n_dof();
+    let mut d = vec![0.0; n * n];
     m.mass_matrix(q, &mut d);
-    let mut bias = vec![0.0; 9];
+    let mut bias = vec![0.0; n];
     m.bias_forces(q, qd, &mut bias);
-    let mut passive = vec![0.0; 9];
+    let mut passive = vec![0.0; n];
     m.add_passive_forces(q, qd, &mut passive);
-    let want: f64 = (0..9)
+    let want: f64 = (0..n)
         .map(|i| {
-            dq[i] * ((0..9).map(|j| d[i * 9 + j] * qdd[j]).sum::<f64>() + bias[i] - passive[i])
+            dq[i] * ((0..n).map(|j| d[i * n + j] * qdd[j]).sum::<f64>() + bias[i] - passive[i])
         })
         .sum();
     let p = m.virtual_power(q, qd, qdd, dq);
@@ -530,4 +539,108 @@ fn permuted_rejects_an_order_that_is_not_a_permutation() {
         "{e}"
     );
     assert!(e.to_string().contains("[0, 1, 2, 3, 4, 5, 6, 7, 7]"), "{e}");
+}
+
+// ---- the second skeleton: feet with toes (issue 12) ----
+
+fn toes_free() -> lowlimb_dyn::FootWithToes {
+    lowlimb_dyn::FootWithToes::new(
+        passive_free(),
+        lowlimb_dyn::ToeParams {
+            mtp_stiffness_nm_per_rad: 0.0,
+            mtp_damping_nms_per_rad: 0.0,
+            ..lowlimb_dyn::ToeParams::default()
+        },
+    )
+    .unwrap()
+}
+
+fn arb_toes_state() -> impl Strategy<Value = (Vec<f64>, Vec<f64>)> {
+    (
+        proptest::collection::vec(-1.5f64..1.5, 11),
+        proptest::collection::vec(-3.0f64..3.0, 11),
+    )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    #[test]
+    fn toes_skeleton_passes_the_skeleton_checks((q, qd) in arb_toes_state(),
+        qdd in proptest::collection::vec(-5.0f64..5.0, 11),
+        tau in proptest::collection::vec(-50.0f64..50.0, 11),
+        lx in -0.2f64..0.2, ly in -0.3f64..0.3) {
+        let free = toes_free();
+        check_mass_matrix(&free, &q)?;
+        check_bias_forces(&free, &q, &qd)?;
+        check_point_kinematics(&free, &q, &qd, [lx, ly])?;
+        let full = lowlimb_dyn::FootWithToes::paper_default();
+        check_residual_derivatives(&full, limits(full.base()), &q, &qd, &qdd)?;
+        check_residual_assembly(&full, &q, &qd, &qdd, &tau)?;
+        check_virtual_power(&full, &q, &qd, &qdd, &tau)?;
+    }
+}
+
+#[test]
+fn toes_skeleton_conserves_energy_and_keeps_the_70kg_subject() {
+    let m = toes_free();
+    let q0 = vec![0.1, 1.0, 0.2, 0.5, 0.8, -0.3, 0.4, -0.4, 0.2, 0.4, -0.2];
+    let qd0 = vec![1.0, 0.5, -1.0, 2.0, -3.0, 4.0, 3.0, 1.0, 2.0, -2.0, -4.0];
+    let drift = rk4_energy_drift(&m, q0.clone(), qd0.clone(), 1.0, 1e-4);
+    assert!(drift < 1e-8, "relative energy drift {drift}");
+    // the MTP spring-damper dissipates: energy is then not conserved
+    let damped =
+        lowlimb_dyn::FootWithToes::new(passive_free(), lowlimb_dyn::ToeParams::default()).unwrap();
+    assert!(rk4_energy_drift(&damped, q0, qd0, 1.0, 1e-4) > 1e-6);
+    // same total mass as the paper's model; the hindfoot and toes make up its foot
+    let seven = SevenSegment::paper_default();
+    assert_relative_eq!(
+        m.total_mass_kg(),
+        seven.total_mass_kg(),
+        max_relative = 1e-12
+    );
+    assert_relative_eq!(m.total_mass_kg(), 70.0, max_relative = 1e-9);
+    let (h, t) = m.segments();
+    assert_relative_eq!(
+        h.mass_kg + t.mass_kg,
+        seven.body().foot.mass_kg,
+        max_relative = 1e-12
+    );
+    // standing: soles (hindfoot and toes) on the ground line
+    let q = m.standing_pose();
+    let st = m.body_states(&q, &[0.0; 11]);
+    let sole = seven.body().sole.clone();
+    let heel = st[3].point([sole.heel_x_m, sole.sole_y_m]).position;
+    let tip = st[4].point([sole.toe_x_m - m.mtp_point()[0], 0.0]).position;
+    assert!(
+        heel[1].abs() < 1e-12 && tip[1].abs() < 1e-12,
+        "{heel:?} {tip:?}"
+    );
+    // with the toes straight, the toe tip is where the paper's foot has it
+    let seven_tip = seven.body_states(&seven.standing_pose(), &[0.0; 9])[3]
+        .point([sole.toe_x_m, sole.sole_y_m])
+        .position;
+    assert!((tip[0] - seven_tip[0]).abs() < 1e-12);
+    // a positive MTP angle lifts the toe tip (dorsiflexion)
+    let mut qq = q.clone();
+    qq[6] = 0.3;
+    let lifted = m.body_states(&qq, &[0.0; 11])[4]
+        .point([sole.toe_x_m - m.mtp_point()[0], 0.0])
+        .position;
+    assert!(lifted[1] > 0.01, "{lifted:?}");
+    // the passive MTP moment opposes the angle: 25 N m/rad
+    let full = lowlimb_dyn::FootWithToes::paper_default();
+    let mut out = vec![0.0; 11];
+    full.add_passive_forces(&qq, &[0.0; 11], &mut out);
+    assert_relative_eq!(out[6], -25.0 * 0.3, max_relative = 1e-12);
+    // bad toes data are named errors
+    let bad = lowlimb_dyn::FootWithToes::new(
+        SevenSegment::paper_default(),
+        lowlimb_dyn::ToeParams {
+            toe_mass_fraction: 1.5,
+            ..lowlimb_dyn::ToeParams::default()
+        },
+    )
+    .unwrap_err();
+    assert!(bad.to_string().contains("toe_mass_fraction"), "{bad}");
 }

@@ -1,0 +1,42 @@
+//! A prediction with the foot with toes (`gait::model::toes_model`): writes trajectory.csv and
+//! summary.json (as `gaitpred predict` does, without figures or OpenSim files) into DIR.
+//!
+//! Run: `cargo run --release -p gaitpred --example toes -- DIR [speed] [nodes] [objective|realistic]`
+//! e.g. `... -- out/toes 1.3 100 realistic` (Earth gravity; the objective as for
+//! `gaitpred predict --objective`, or `realistic` for the preset).
+use collocation::NoObserver;
+use gaitpred::goals::GoalSpec;
+use gaitpred::predict::{realistic_goals, solve_half_cycle, PredictOptions};
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let dir = std::path::PathBuf::from(
+        args.get(1)
+            .expect("usage: toes DIR [speed] [nodes] [objective]"),
+    );
+    let speed: f64 = args.get(2).map_or(1.1, |s| s.parse().expect("speed"));
+    let nodes: usize = args.get(3).map_or(100, |s| s.parse().expect("nodes"));
+    let (goals, paper_first) = match args.get(4).map(String::as_str) {
+        None => (Vec::new(), false),
+        Some("realistic") => (realistic_goals(), true),
+        Some(text) => (GoalSpec::parse_list(text).expect("objective"), false),
+    };
+    let model = gait::model::toes_model(lowlimb_dyn::EARTH_GRAVITY).expect("model");
+    let opts = PredictOptions {
+        speed_m_s: speed,
+        gravity_m_s2: lowlimb_dyn::EARTH_GRAVITY,
+        nodes,
+        goals,
+        paper_first,
+        ..PredictOptions::default()
+    };
+    let t = std::time::Instant::now();
+    let half = solve_half_cycle(&model, &opts, None, &mut NoObserver).expect("solve");
+    let written = gaitpred::results::write_outputs(&model, &half, &dir, None).expect("write");
+    println!("{}", written.summary.to_text());
+    println!(
+        "wall time {:.1} s, outputs {}",
+        t.elapsed().as_secs_f64(),
+        dir.display()
+    );
+}
