@@ -23,6 +23,7 @@ backward differences (the collocation's), so a prediction needs --id-tolerance 2
 """
 import bisect
 import csv
+import json
 import math
 import os
 import sys
@@ -143,6 +144,11 @@ def main(d):
     n = len(rows)
     coords = ["hip_x", "hip_y", "trunk_angle", "hip_flexion_r", "knee_flexion_r",
               "ankle_dorsiflexion_r", "hip_flexion_l", "knee_flexion_l", "ankle_dorsiflexion_l"]
+    # the skeleton the result records (the foot with toes has 11 coordinates)
+    try:
+        coords = json.load(open(f"{d}/summary.json")).get("coordinates", coords)
+    except (OSError, ValueError):
+        pass
     motion = osim.TimeSeriesTable(f"{d}/motion.mot")
     assert motion.getNumRows() == n, (motion.getNumRows(), n)
     labels = list(motion.getColumnLabels())
@@ -162,7 +168,7 @@ def main(d):
     s_labels = list(states.getColumnLabels())
     assert "/jointset/knee_r/knee_flexion_r/value" in s_labels
     assert "/forceset/vasti_l/activation" in s_labels
-    assert len(s_labels) == 2 * 9 + 2 * 16, len(s_labels)
+    assert len(s_labels) == 2 * len(coords) + 2 * 16, len(s_labels)
     controls = osim.TimeSeriesTable(f"{d}/controls.sto")
     assert controls.getNumColumns() == 16 and controls.getNumRows() == n
     grf = osim.TimeSeriesTable(f"{d}/grf.mot")
@@ -176,7 +182,7 @@ def main(d):
           f"to {worst:.1e}), states.sto ({len(s_labels)} state columns), controls.sto, grf.mot "
           f"(vertical force to {worst_f:.1e} N), external_loads.xml ({loads.getSize()} forces)")
     model, w_com, w_len, w_arm = check_model(d, rows, coords)
-    print(f"OK gaitpred.osim: initSystem, 9 coordinates; centre of mass to {w_com:.1e} m, muscle "
+    print(f"OK gaitpred.osim: initSystem, {len(coords)} coordinates; centre of mass to {w_com:.1e} m, muscle "
           f"lengths to {w_len:.1e} mm, moment arms = -dL/dq to {w_arm:.1e} m")
     rms, overall, residual, peak = check_inverse_dynamics(d, rows, model, tolerance)
     print(f"OK inverse dynamics (OpenSim) vs joint_moment_*_nm: RMS {overall:.3f} N m over all "

@@ -285,17 +285,20 @@ fn point_and_torque(points: &[([f64; 2], [f64; 2])]) -> ([f64; 2], f64, f64) {
     ([fx, fy], px, tz)
 }
 
-/// The ExternalLoads XML that applies `grf.mot` to the feet (`foot_r`, `foot_l` bodies; point
-/// and force expressed in the ground frame).
-pub fn external_loads_xml(sides: &[String]) -> String {
+/// The ExternalLoads XML that applies `grf.mot` to the feet: per `(side, body)` the leg's load
+/// on that body (the paper's `foot_r`, `foot_l`; for the foot with toes the hindfoot carries the
+/// whole foot's load, which leaves hip, knee and ankle moments unchanged, as every load beyond
+/// the ankle reaches it through the same chain, but makes the MTP moment meaningless); point and
+/// force expressed in the ground frame.
+pub fn external_loads_xml(feet: &[(String, String)]) -> String {
     let mut s = String::from(
         "<?xml version=\"1.0\" encoding=\"UTF-8\" ?>\n<OpenSimDocument Version=\"40000\">\n\
          \t<ExternalLoads name=\"externalloads\">\n\t\t<objects>\n",
     );
-    for side in sides {
+    for (side, body) in feet {
         s += &format!(
             "\t\t\t<ExternalForce name=\"grf_{side}\">\n\
-             \t\t\t\t<applied_to_body>foot_{side}</applied_to_body>\n\
+             \t\t\t\t<applied_to_body>{body}</applied_to_body>\n\
              \t\t\t\t<force_expressed_in_body>ground</force_expressed_in_body>\n\
              \t\t\t\t<point_expressed_in_body>ground</point_expressed_in_body>\n\
              \t\t\t\t<force_identifier>ground_force_{side}_v</force_identifier>\n\
@@ -329,9 +332,15 @@ pub fn write_opensim<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     let (osim, _) = osim_model(model)?;
     let p = dir.join("gaitpred.osim");
     write_atomic(&p, osim.as_bytes()).map_err(Error::io("write", &p))?;
-    let sides: Vec<String> = model.layout().legs.iter().map(|l| l.side.clone()).collect();
+    let bodies = model.skeleton.body_names();
+    let feet: Vec<(String, String)> = model
+        .layout()
+        .legs
+        .iter()
+        .map(|l| (l.side.clone(), bodies[l.contact_bodies[0]].clone()))
+        .collect();
     let p = dir.join("external_loads.xml");
-    write_atomic(&p, external_loads_xml(&sides).as_bytes()).map_err(Error::io("write", &p))
+    write_atomic(&p, external_loads_xml(&feet).as_bytes()).map_err(Error::io("write", &p))
 }
 
 /// One joint of the exported model: the child body, its parent (`None`: ground), the joint's
