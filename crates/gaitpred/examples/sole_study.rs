@@ -20,8 +20,12 @@ fn main() {
         ..contact::SoleContactParams::paper(sole.heel_x_m, sole.toe_x_m, sole.sole_y_m)
     })
     .expect("contact");
-    let model = gait::GaitModel::new(skeleton, musculo_core::builtin::paper_leg().unwrap(), contact)
-        .expect("model");
+    let model = gait::GaitModel::new(
+        skeleton,
+        musculo_core::builtin::paper_leg().unwrap(),
+        contact,
+    )
+    .expect("model");
     let opts = PredictOptions {
         speed_m_s: speed,
         gravity_m_s2: 9.81,

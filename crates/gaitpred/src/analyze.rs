@@ -685,20 +685,8 @@ pub fn analysis_csv<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     let names = crate::results::muscle_short_names(model);
     let bw = model.skeleton.total_mass_kg() * model.skeleton.gravity_m_s2();
     let pct = cycle_percent(&id.times, &right_heel_strikes(model, m));
-    let (q_cols, qd_cols) = crate::results::coordinate_columns(model);
-    let mut head: Vec<String> = vec!["time_s".into(), "cycle_percent".into()];
-    head.extend(q_cols);
-    head.extend(qd_cols);
+    let mut head = crate::results::motion_columns(model);
     let sides: Vec<&str> = l.legs.iter().map(|leg| leg.side.as_str()).collect();
-    for s in &sides {
-        head.extend(Joint::ALL.map(|j| format!("{}_{s}_deg", j.name())));
-    }
-    for s in &sides {
-        head.push(format!("grf_vertical_{s}_bw"));
-        head.push(format!("grf_fore_aft_{s}_bw"));
-        head.push(format!("grf_vertical_{s}_n"));
-        head.push(format!("grf_fore_aft_{s}_n"));
-    }
     for s in &sides {
         for n in &names {
             head.push(format!("activation_{n}_{s}_frac"));

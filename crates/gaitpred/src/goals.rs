@@ -218,15 +218,22 @@ where
 {
     spec.validate()?;
     Ok(match spec.kind {
-        GoalKind::Effort { exponent } => {
-            Box::new(EffortGoal(crate::predict::Effort::new(model, exponent)))
-        }
-        GoalKind::Metabolic => Box::new(MetabolicGoal::new(model)?),
-        GoalKind::Passive => Box::new(PassiveGoal {
-            model: model.clone(),
+        GoalKind::Effort { exponent } => Box::new(Term {
+            name: "effort",
+            cost: crate::predict::Effort::new(model, exponent),
         }),
-        GoalKind::ActivationRate => Box::new(ActivationRateGoal {
-            model: model.clone(),
+        GoalKind::Metabolic => Box::new(MetabolicGoal::new(model)?),
+        GoalKind::Passive => Box::new(Term {
+            name: "passive",
+            cost: PassiveGoal {
+                model: model.clone(),
+            },
+        }),
+        GoalKind::ActivationRate => Box::new(Term {
+            name: "activation_rate",
+            cost: ActivationRateGoal {
+                model: model.clone(),
+            },
         }),
     })
 }
@@ -267,27 +274,32 @@ where
         .collect()
 }
 
-struct EffortGoal(crate::predict::Effort);
+/// A goal that is one running cost: its name and the cost.
+struct Term<T> {
+    name: &'static str,
+    cost: T,
+}
 
-impl<S, M, P, C> Goal<S, M, P, C> for EffortGoal
+impl<S, M, P, C, T> Goal<S, M, P, C> for Term<T>
 where
     S: Skeleton + Clone + 'static,
     M: Muscle + Clone + 'static,
     P: MusclePath + Clone + 'static,
     C: ContactModel + Clone + 'static,
+    T: RunningCost + Clone + Send + Sync + 'static,
 {
     fn name(&self) -> String {
-        "effort".into()
+        self.name.into()
     }
     fn integrand(&self, x: &[f64], u: &[f64]) -> f64 {
-        self.0.eval(x, u, &[])
+        self.cost.eval(x, u, &[])
     }
     fn add_to<'a>(
         &self,
         ocp: PredictionOcp<'a, S, M, P, C>,
         weight: f64,
     ) -> PredictionOcp<'a, S, M, P, C> {
-        ocp.add_running_cost(weight, self.0.clone())
+        ocp.add_running_cost(weight, self.cost.clone())
     }
 }
 
@@ -471,28 +483,6 @@ where
     }
 }
 
-impl<S, M, P, C> Goal<S, M, P, C> for PassiveGoal<S, M, P, C>
-where
-    S: Skeleton + Clone + 'static,
-    M: Muscle + Clone + 'static,
-    P: MusclePath + Clone + 'static,
-    C: ContactModel + Clone + 'static,
-{
-    fn name(&self) -> String {
-        "passive".into()
-    }
-    fn integrand(&self, x: &[f64], u: &[f64]) -> f64 {
-        self.eval(x, u, &[])
-    }
-    fn add_to<'a>(
-        &self,
-        ocp: PredictionOcp<'a, S, M, P, C>,
-        weight: f64,
-    ) -> PredictionOcp<'a, S, M, P, C> {
-        ocp.add_running_cost(weight, self.clone())
-    }
-}
-
 /// Squared activation rates `da/dt = g(a, u)` (the activation dynamics), mean over the muscles.
 #[derive(Clone)]
 struct ActivationRateGoal<S, M, P, C> {
@@ -526,27 +516,5 @@ where
         let mut d: Vec<usize> = (l.act()..l.act() + l.n_muscles()).collect();
         d.extend(l.n_states()..l.n_states() + l.n_muscles());
         Some(d)
-    }
-}
-
-impl<S, M, P, C> Goal<S, M, P, C> for ActivationRateGoal<S, M, P, C>
-where
-    S: Skeleton + Clone + 'static,
-    M: Muscle + Clone + 'static,
-    P: MusclePath + Clone + 'static,
-    C: ContactModel + Clone + 'static,
-{
-    fn name(&self) -> String {
-        "activation_rate".into()
-    }
-    fn integrand(&self, x: &[f64], u: &[f64]) -> f64 {
-        self.eval(x, u, &[])
-    }
-    fn add_to<'a>(
-        &self,
-        ocp: PredictionOcp<'a, S, M, P, C>,
-        weight: f64,
-    ) -> PredictionOcp<'a, S, M, P, C> {
-        ocp.add_running_cost(weight, self.clone())
     }
 }

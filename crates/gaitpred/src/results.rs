@@ -1134,6 +1134,39 @@ pub fn coordinate_columns<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel
     )
 }
 
+/// The leading columns of `trajectory.csv` and `analysis.csv`: `time_s`, `cycle_percent`, the
+/// coordinates and speeds ([`coordinate_columns`]), per side the joint angles
+/// `<joint>_<s>_deg` and the ground forces `grf_vertical_<s>_bw`, `grf_fore_aft_<s>_bw`,
+/// `grf_vertical_<s>_n`, `grf_fore_aft_<s>_n`.
+pub fn motion_columns<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
+) -> Vec<String> {
+    let sides: Vec<&str> = model
+        .layout()
+        .legs
+        .iter()
+        .map(|leg| leg.side.as_str())
+        .collect();
+    let mut head: Vec<String> = vec!["time_s".into(), "cycle_percent".into()];
+    let (q_cols, qd_cols) = coordinate_columns(model);
+    head.extend(q_cols);
+    head.extend(qd_cols);
+    for s in &sides {
+        head.extend(Joint::ALL.map(|j| format!("{}_{s}_deg", j.name())));
+    }
+    for s in &sides {
+        for (what, unit) in [
+            ("vertical", "bw"),
+            ("fore_aft", "bw"),
+            ("vertical", "n"),
+            ("fore_aft", "n"),
+        ] {
+            head.push(format!("grf_{what}_{s}_{unit}"));
+        }
+    }
+    head
+}
+
 /// The `trajectory.csv` text (docs/outputs.md lists the columns).
 pub fn trajectory_csv<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     model: &GaitModel<S, M, P, C>,
@@ -1144,21 +1177,7 @@ pub fn trajectory_csv<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     let (nq, mpl) = (l.n_dof, l.muscles_per_leg);
     let sides: Vec<&str> = l.legs.iter().map(|leg| leg.side.as_str()).collect();
     let names = muscle_short_names(model);
-    let mut head: Vec<String> = vec!["time_s".into(), "cycle_percent".into()];
-    let (q_cols, qd_cols) = coordinate_columns(model);
-    head.extend(q_cols);
-    head.extend(qd_cols);
-    for s in &sides {
-        for j in Joint::ALL {
-            head.push(format!("{}_{s}_deg", j.name()));
-        }
-    }
-    for s in &sides {
-        head.push(format!("grf_vertical_{s}_bw"));
-        head.push(format!("grf_fore_aft_{s}_bw"));
-        head.push(format!("grf_vertical_{s}_n"));
-        head.push(format!("grf_fore_aft_{s}_n"));
-    }
+    let mut head = motion_columns(model);
     for s in &sides {
         for m in &names {
             head.push(format!("excitation_{m}_{s}_frac"));
