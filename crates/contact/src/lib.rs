@@ -507,4 +507,18 @@ impl<C: ContactModel> ContactModel for GroundStep<C> {
         self.inner
             .point_force(index, [position[0], position[1] - g], velocity)
     }
+    fn points_on(&self, slot: usize) -> &[[f64; 2]] {
+        self.inner.points_on(slot)
+    }
+    fn point_force_on<D: Scalar>(
+        &self,
+        slot: usize,
+        index: usize,
+        position: [D; 2],
+        velocity: [D; 2],
+    ) -> [D; 2] {
+        let g = self.ground_height(position[0]);
+        self.inner
+            .point_force_on(slot, index, [position[0], position[1] - g], velocity)
+    }
 }

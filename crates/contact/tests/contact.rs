@@ -252,3 +252,38 @@ fn ground_step_shifts_the_ground_and_nothing_else() {
     let e = contact::GroundStep::new(inner, 0.01, 1.0, 0.0).unwrap_err();
     assert!(e.to_string().contains("ramp_m"));
 }
+
+/// A split sole: every inner point lands on one slot, in that slot's frame; forces are the inner
+/// model's at the same world state; a ground step over a split sole shifts the ground for the
+/// points of every slot (it forwards the slots, not the unsplit point list).
+#[test]
+fn split_contact_shares_out_the_points_and_keeps_their_forces() {
+    let inner = sole();
+    let mid = 0.5 * (inner.points()[0][0] + inner.points()[inner.points().len() - 1][0]);
+    let split = contact::SplitContact::new(inner.clone(), 2, |p| {
+        if p[0] <= mid {
+            (0, p)
+        } else {
+            (1, [p[0] - mid, p[1]])
+        }
+    })
+    .unwrap();
+    let (a, b) = (split.points_on(0), split.points_on(1));
+    assert_eq!(a.len() + b.len(), inner.points().len());
+    assert!(!a.is_empty() && !b.is_empty());
+    for (k, p) in b.iter().enumerate() {
+        let original = inner.points()[a.len() + k];
+        assert_eq!([p[0] + mid, p[1]], original);
+        let (y, v): (f64, [f64; 2]) = (-0.003, [0.1, -0.2]);
+        assert_eq!(
+            split.point_force_on(1, k, [0.3, y], v),
+            inner.point_force(a.len() + k, [0.3, y], v)
+        );
+    }
+    assert!(contact::SplitContact::new(inner, 2, |p| (2, p)).is_err());
+    let stepped = contact::GroundStep::new(split.clone(), 0.03, 1.0, 0.02).unwrap();
+    assert_eq!(stepped.points_on(1), split.points_on(1));
+    let deep: [f64; 2] = split.point_force_on(1, 0, [1.5, -0.01], [0.0, 0.0]);
+    let f: [f64; 2] = stepped.point_force_on(1, 0, [1.5, 0.02], [0.0, 0.0]);
+    assert!((f[1] - deep[1]).abs() < 1e-9 * deep[1] && deep[1] > 0.0);
+}
