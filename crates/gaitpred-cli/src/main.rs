@@ -877,144 +877,36 @@ fn run(cli: Cli) -> CliResult {
                     ))
                 }
             };
-            let model = paper_model(g).map_err(|e| e.to_string())?;
-            gaitpred::results::check_skeleton(&model, &results).map_err(|e| e.to_string())?;
-            let tr = read_trajectory(&model, &csv).map_err(|e| e.to_string())?;
-            let defaults = SimulateOptions::default();
-            let controller = match controller.as_deref() {
-                Some("pd") => Controller::Pd,
-                _ => Controller::Lqr,
-            };
-            if controller != Controller::Pd {
-                let pd_flags = [
-                    ("--kp", kp),
-                    ("--kd", kd),
-                    ("--trunk-gain", trunk_gain),
-                    ("--cd", cd),
-                    ("--cv", cv),
-                ];
-                if let Some((flag, _)) = pd_flags.iter().find(|(_, v)| v.is_some()) {
-                    return Err(format!(
-                        "{flag} is a gain of the PD feedback: add --controller pd (the default \
-                         LQR takes its gains from the prediction)"
-                    ));
-                }
-            }
-            if controller != Controller::Lqr && lqr_scales.is_some() {
-                return Err("--lqr-scales are weights of the LQR: not with --controller pd".into());
-            }
-            let lqr = match lqr_scales {
-                Some(v) => LqrWeights::from_scales(&v).map_err(|e| e.to_string())?,
-                None => defaults.lqr,
-            };
-            let push = push.map(|v| Push {
-                impulse_n_s: v[0],
-                at_s: v[1],
-            });
-            let opts = SimulateOptions {
+            let run = SimulateRun {
+                csv: &csv,
                 strides,
-                step_s: step,
+                out: &out,
                 closed_loop,
                 controller,
-                lqr,
+                lqr_scales,
                 push,
-                kp_per_rad: kp.unwrap_or(defaults.kp_per_rad),
-                kd_per_rad_s: kd.unwrap_or(defaults.kd_per_rad_s),
-                trunk_gain: trunk_gain.unwrap_or(defaults.trunk_gain),
-                placement: [
-                    cd.unwrap_or(defaults.placement[0]),
-                    cv.unwrap_or(defaults.placement[1]),
-                ],
-                ..defaults
+                ground_step,
+                kp,
+                kd,
+                trunk_gain,
+                cd,
+                cv,
+                step,
+                no_figures,
+                quiet,
+                force,
             };
-            opts.validate().map_err(|e| e.to_string())?;
-            let ground = ground_step
-                .map(|v| contact::GroundStep::new(model.contact.clone(), v[0], v[1], 0.02))
-                .transpose()
-                .map_err(|e| format!("--ground-step: {e}"))?;
-            // The output is a row per step: refuse a file beyond 100 MB unless asked for.
-            let period = tr.times[tr.times.len() - 1] - tr.times[0];
-            let rows = strides as f64 * period / step + 1.0;
-            let row_bytes = std::fs::metadata(&csv)
-                .map_or(2000.0, |m| m.len() as f64 / (tr.times.len() + 1) as f64);
-            let estimate = rows * row_bytes;
-            if estimate > MAX_OUTPUT_BYTES && !force {
-                return Err(format!(
-                    "the simulation would write about {:.0} MB ({rows:.0} rows of {:.0} bytes); \
-                     use fewer --strides, a larger --step, or --force",
-                    estimate / 1e6,
-                    row_bytes
-                ));
+            // the skeleton the prediction was made with (summary.json's coordinates)
+            let toes = gait::model::toes_model(g).map_err(|e| e.to_string())?;
+            if gaitpred::results::check_skeleton(&toes, &results).is_ok()
+                && gaitpred::results::recorded_coordinates(&results).is_some()
+            {
+                run_simulation(&toes, &run)
+            } else {
+                let model = paper_model(g).map_err(|e| e.to_string())?;
+                gaitpred::results::check_skeleton(&model, &results).map_err(|e| e.to_string())?;
+                run_simulation(&model, &run)
             }
-            let dir = OutputDir::prepare(&out).map_err(|e| format!("--out: {e}"))?;
-            signals::install();
-            let wall = std::time::Instant::now();
-            let mut last_report = 0.0;
-            let mut observe = |t: f64, t_end: f64| -> bool {
-                let w = wall.elapsed().as_secs_f64();
-                if !quiet && (w - last_report >= 2.0) {
-                    last_report = w;
-                    eprintln!(
-                        "simulated {t:.2} of {t_end:.2} s ({:.0} %), {w:.0} s wall",
-                        100.0 * t / t_end
-                    );
-                }
-                signals::STOP.load(std::sync::atomic::Ordering::Relaxed)
-            };
-            let mut sim = match &ground {
-                Some(ground) => {
-                    let ground = ground.clone();
-                    let v = [ground.height_m, ground.from_x_m];
-                    let plant = gaitpred::model::GaitModel::new(
-                        model.skeleton.clone(),
-                        model.leg_muscles.clone(),
-                        ground,
-                    )
-                    .map_err(|e| e.to_string())?;
-                    simulate_plant_observed(&model, &plant, &tr, &opts, &mut observe).map(
-                        |mut sim| {
-                            sim.summary.ground_step_m = Some([v[0], v[1], 0.02]);
-                            sim
-                        },
-                    )
-                }
-                None => simulate_observed(&model, &tr, &opts, &mut observe),
-            }
-            .map_err(|e| e.to_string())?;
-            sim.summary.input = Some(csv.display().to_string());
-            write_simulation(&model, &sim, dir.path()).map_err(|e| kept(&dir, e))?;
-            gaitpred::opensim::write_opensim(&model, &sim.run, dir.path())
-                .map_err(|e| kept(&dir, e))?;
-            let cycles = figure_cycles(&model, &sim, &tr);
-            if !no_figures {
-                if let Some([(first, d), (pred, dp)]) = &cycles {
-                    gaitpred_plot::save_all(
-                        &model,
-                        dir.path(),
-                        first,
-                        d,
-                        Some(("prediction", pred, dp)),
-                    )
-                    .map_err(|e| kept(&dir, format!("figures: {e}")))?;
-                }
-            }
-            if let Some([(first, _), _]) = &cycles {
-                let title = format!(
-                    "gaitpred simulate: {} ({}), {} strides",
-                    csv.display(),
-                    sim.summary.mode,
-                    strides
-                );
-                let value = serde_json::to_value(&sim.summary).map_err(|e| e.to_string())?;
-                gaitpred_plot::save_report(&model, dir.path(), &title, first, &value)
-                    .map_err(|e| kept(&dir, format!("report: {e}")))?;
-            }
-            let target = dir.commit().map_err(|e| e.to_string())?;
-            print_summary(&sim.summary.to_text(), &target)?;
-            Ok(exit_code(
-                sim.summary.outcome == Outcome::Interrupted,
-                sim.summary.outcome == Outcome::IntegrationFailure,
-            ))
         }
         Command::Analyze {
             data,
@@ -1300,6 +1192,189 @@ fn print_summary(text: &str, target: &std::path::Path) -> Result<(), String> {
             target.display()
         )
     })
+}
+
+/// What [`run_simulation`] needs of the command line.
+struct SimulateRun<'a> {
+    csv: &'a std::path::Path,
+    strides: usize,
+    out: &'a std::path::Path,
+    closed_loop: bool,
+    controller: Option<String>,
+    lqr_scales: Option<Vec<f64>>,
+    push: Option<Vec<f64>>,
+    ground_step: Option<Vec<f64>>,
+    kp: Option<f64>,
+    kd: Option<f64>,
+    trunk_gain: Option<f64>,
+    cd: Option<f64>,
+    cv: Option<f64>,
+    step: f64,
+    no_figures: bool,
+    quiet: bool,
+    force: bool,
+}
+
+/// `gaitpred simulate` on `model` (the skeleton the prediction was made with).
+fn run_simulation<S, M, P, C>(model: &gait::GaitModel<S, M, P, C>, a: &SimulateRun) -> CliResult
+where
+    S: gaitpred_plot::StickFigure + Clone + 'static,
+    M: musculo_core::Muscle + Clone + 'static,
+    P: musculo_core::MusclePath + Clone + 'static,
+    C: contact::ContactModel + Clone + 'static,
+{
+    let SimulateRun {
+        csv,
+        strides,
+        out,
+        closed_loop,
+        ref controller,
+        ref lqr_scales,
+        ref push,
+        ref ground_step,
+        kp,
+        kd,
+        trunk_gain,
+        cd,
+        cv,
+        step,
+        no_figures,
+        quiet,
+        force,
+    } = *a;
+    let (controller, lqr_scales, push, ground_step) = (
+        controller.clone(),
+        lqr_scales.clone(),
+        push.clone(),
+        ground_step.clone(),
+    );
+    let tr = read_trajectory(model, csv).map_err(|e| e.to_string())?;
+    let defaults = SimulateOptions::default();
+    let controller = match controller.as_deref() {
+        Some("pd") => Controller::Pd,
+        _ => Controller::Lqr,
+    };
+    if controller != Controller::Pd {
+        let pd_flags = [
+            ("--kp", kp),
+            ("--kd", kd),
+            ("--trunk-gain", trunk_gain),
+            ("--cd", cd),
+            ("--cv", cv),
+        ];
+        if let Some((flag, _)) = pd_flags.iter().find(|(_, v)| v.is_some()) {
+            return Err(format!(
+                "{flag} is a gain of the PD feedback: add --controller pd (the default \
+                 LQR takes its gains from the prediction)"
+            ));
+        }
+    }
+    if controller != Controller::Lqr && lqr_scales.is_some() {
+        return Err("--lqr-scales are weights of the LQR: not with --controller pd".into());
+    }
+    let lqr = match lqr_scales {
+        Some(v) => LqrWeights::from_scales(&v).map_err(|e| e.to_string())?,
+        None => defaults.lqr,
+    };
+    let push = push.map(|v| Push {
+        impulse_n_s: v[0],
+        at_s: v[1],
+    });
+    let opts = SimulateOptions {
+        strides,
+        step_s: step,
+        closed_loop,
+        controller,
+        lqr,
+        push,
+        kp_per_rad: kp.unwrap_or(defaults.kp_per_rad),
+        kd_per_rad_s: kd.unwrap_or(defaults.kd_per_rad_s),
+        trunk_gain: trunk_gain.unwrap_or(defaults.trunk_gain),
+        placement: [
+            cd.unwrap_or(defaults.placement[0]),
+            cv.unwrap_or(defaults.placement[1]),
+        ],
+        ..defaults
+    };
+    opts.validate().map_err(|e| e.to_string())?;
+    let ground = ground_step
+        .map(|v| contact::GroundStep::new(model.contact.clone(), v[0], v[1], 0.02))
+        .transpose()
+        .map_err(|e| format!("--ground-step: {e}"))?;
+    // The output is a row per step: refuse a file beyond 100 MB unless asked for.
+    let period = tr.times[tr.times.len() - 1] - tr.times[0];
+    let rows = strides as f64 * period / step + 1.0;
+    let row_bytes =
+        std::fs::metadata(csv).map_or(2000.0, |m| m.len() as f64 / (tr.times.len() + 1) as f64);
+    let estimate = rows * row_bytes;
+    if estimate > MAX_OUTPUT_BYTES && !force {
+        return Err(format!(
+            "the simulation would write about {:.0} MB ({rows:.0} rows of {:.0} bytes); \
+             use fewer --strides, a larger --step, or --force",
+            estimate / 1e6,
+            row_bytes
+        ));
+    }
+    let dir = OutputDir::prepare(out).map_err(|e| format!("--out: {e}"))?;
+    signals::install();
+    let wall = std::time::Instant::now();
+    let mut last_report = 0.0;
+    let mut observe = |t: f64, t_end: f64| -> bool {
+        let w = wall.elapsed().as_secs_f64();
+        if !quiet && (w - last_report >= 2.0) {
+            last_report = w;
+            eprintln!(
+                "simulated {t:.2} of {t_end:.2} s ({:.0} %), {w:.0} s wall",
+                100.0 * t / t_end
+            );
+        }
+        signals::STOP.load(std::sync::atomic::Ordering::Relaxed)
+    };
+    let mut sim = match &ground {
+        Some(ground) => {
+            let ground = ground.clone();
+            let v = [ground.height_m, ground.from_x_m];
+            let plant = gaitpred::model::GaitModel::new(
+                model.skeleton.clone(),
+                model.leg_muscles.clone(),
+                ground,
+            )
+            .map_err(|e| e.to_string())?;
+            simulate_plant_observed(model, &plant, &tr, &opts, &mut observe).map(|mut sim| {
+                sim.summary.ground_step_m = Some([v[0], v[1], 0.02]);
+                sim
+            })
+        }
+        None => simulate_observed(model, &tr, &opts, &mut observe),
+    }
+    .map_err(|e| e.to_string())?;
+    sim.summary.input = Some(csv.display().to_string());
+    write_simulation(model, &sim, dir.path()).map_err(|e| kept(&dir, e))?;
+    gaitpred::opensim::write_opensim(model, &sim.run, dir.path()).map_err(|e| kept(&dir, e))?;
+    let cycles = figure_cycles(model, &sim, &tr);
+    if !no_figures {
+        if let Some([(first, d), (pred, dp)]) = &cycles {
+            gaitpred_plot::save_all(model, dir.path(), first, d, Some(("prediction", pred, dp)))
+                .map_err(|e| kept(&dir, format!("figures: {e}")))?;
+        }
+    }
+    if let Some([(first, _), _]) = &cycles {
+        let title = format!(
+            "gaitpred simulate: {} ({}), {} strides",
+            csv.display(),
+            sim.summary.mode,
+            strides
+        );
+        let value = serde_json::to_value(&sim.summary).map_err(|e| e.to_string())?;
+        gaitpred_plot::save_report(model, dir.path(), &title, first, &value)
+            .map_err(|e| kept(&dir, format!("report: {e}")))?;
+    }
+    let target = dir.commit().map_err(|e| e.to_string())?;
+    print_summary(&sim.summary.to_text(), &target)?;
+    Ok(exit_code(
+        sim.summary.outcome == Outcome::Interrupted,
+        sim.summary.outcome == Outcome::IntegrationFailure,
+    ))
 }
 
 /// What [`run_prediction`] needs of the command line.

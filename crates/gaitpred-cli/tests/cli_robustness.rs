@@ -565,10 +565,11 @@ fn analyze_of_joint_angles_reconstructs_the_motion_first() {
 }
 
 /// `predict --foot toes`: the second skeleton through the whole command (outputs, figures,
-/// OpenSim files); its summary records the eleven coordinates, and commands that support only
-/// the paper's skeleton refuse the result by name instead of reading it wrongly.
+/// OpenSim files); its summary records the eleven coordinates; `simulate` takes that skeleton,
+/// and commands that support only the paper's skeleton refuse the result by name instead of
+/// reading it wrongly.
 #[test]
-fn a_toes_prediction_is_written_and_other_commands_refuse_it_by_name() {
+fn a_toes_prediction_is_written_simulated_and_refused_where_unsupported() {
     let dir = scratch("toes");
     let out = dir.join("toes");
     let o = gaitpred(&[
@@ -607,14 +608,28 @@ fn a_toes_prediction_is_written_and_other_commands_refuse_it_by_name() {
         .any(|c| c == "mtp_dorsiflexion_l_rad"));
     let osim = std::fs::read_to_string(out.join("gaitpred.osim")).unwrap();
     assert!(osim.contains("mtp_r") && osim.contains("toes_l"));
+    // simulate takes the skeleton the prediction records
+    let sim = dir.join("sim");
+    let o = gaitpred(&[
+        "simulate",
+        out.to_str().unwrap(),
+        "--strides",
+        "1",
+        "--quiet",
+        "--no-figures",
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let sim_head = std::fs::read_to_string(sim.join("trajectory.csv")).unwrap();
+    assert!(sim_head
+        .lines()
+        .next()
+        .unwrap()
+        .split(',')
+        .any(|c| c == "mtp_dorsiflexion_r_rad"));
     let o2 = dir.join("other");
     for a in [
-        vec![
-            "simulate",
-            out.to_str().unwrap(),
-            "--out",
-            o2.to_str().unwrap(),
-        ],
         vec!["export", out.to_str().unwrap()],
         vec![
             "predict",

@@ -1529,21 +1529,14 @@ pub fn result_files(path: &Path) -> (std::path::PathBuf, Option<f64>) {
     (csv, g)
 }
 
-/// Checks that the result at `path` (a directory or a file in it) was computed with `model`'s
-/// skeleton: its `summary.json` records the coordinates (`coordinates`); a result of another
-/// skeleton (e.g. the foot with toes read with the paper's model) is an error naming both,
-/// not a silently wrong reading. A result without that record (older, or a bare file) passes.
-pub fn check_skeleton<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
-    model: &GaitModel<S, M, P, C>,
-    path: &Path,
-) -> Result<(), Error> {
+/// The coordinates a result's `summary.json` records (`None`: no summary, or one without them).
+pub fn recorded_coordinates(path: &Path) -> Option<Vec<String>> {
     let dir = if path.is_dir() {
         Some(path.to_path_buf())
     } else {
         path.parent().map(|p| p.to_path_buf())
     };
-    let recorded: Option<Vec<String>> = dir
-        .map(|d| d.join("summary.json"))
+    dir.map(|d| d.join("summary.json"))
         .and_then(|p| std::fs::read_to_string(p).ok())
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
         .and_then(|v| {
@@ -1552,7 +1545,18 @@ pub fn check_skeleton<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
                     .filter_map(|x| x.as_str().map(String::from))
                     .collect()
             })
-        });
+        })
+}
+
+/// Checks that the result at `path` (a directory or a file in it) was computed with `model`'s
+/// skeleton: its `summary.json` records the coordinates (`coordinates`); a result of another
+/// skeleton (e.g. the foot with toes read with the paper's model) is an error naming both,
+/// not a silently wrong reading. A result without that record (older, or a bare file) passes.
+pub fn check_skeleton<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+    model: &GaitModel<S, M, P, C>,
+    path: &Path,
+) -> Result<(), Error> {
+    let recorded = recorded_coordinates(path);
     let ours = model.skeleton_coordinate_names();
     match recorded {
         Some(r) if r != ours => Err(Error::invalid(
