@@ -897,15 +897,16 @@ fn run(cli: Cli) -> CliResult {
                 force,
             };
             // the skeleton the prediction was made with (summary.json's coordinates)
-            let toes = gait::model::toes_model(g).map_err(|e| e.to_string())?;
-            if gaitpred::results::check_skeleton(&toes, &results).is_ok()
-                && gaitpred::results::recorded_coordinates(&results).is_some()
-            {
-                run_simulation(&toes, &run)
+            let toes_names: Vec<String> = lowlimb_dyn::TOES_COORDINATE_NAMES
+                .iter()
+                .map(|c| c.to_string())
+                .collect();
+            if gaitpred::results::recorded_coordinates(&results) == Some(toes_names) {
+                run_simulation(&gait::model::toes_model(g).map_err(|e| e.to_string())?, run)
             } else {
                 let model = paper_model(g).map_err(|e| e.to_string())?;
                 gaitpred::results::check_skeleton(&model, &results).map_err(|e| e.to_string())?;
-                run_simulation(&model, &run)
+                run_simulation(&model, run)
             }
         }
         Command::Analyze {
@@ -1216,7 +1217,7 @@ struct SimulateRun<'a> {
 }
 
 /// `gaitpred simulate` on `model` (the skeleton the prediction was made with).
-fn run_simulation<S, M, P, C>(model: &gait::GaitModel<S, M, P, C>, a: &SimulateRun) -> CliResult
+fn run_simulation<S, M, P, C>(model: &gait::GaitModel<S, M, P, C>, a: SimulateRun) -> CliResult
 where
     S: gaitpred_plot::StickFigure + Clone + 'static,
     M: musculo_core::Muscle + Clone + 'static,
@@ -1228,10 +1229,10 @@ where
         strides,
         out,
         closed_loop,
-        ref controller,
-        ref lqr_scales,
-        ref push,
-        ref ground_step,
+        controller,
+        lqr_scales,
+        push,
+        ground_step,
         kp,
         kd,
         trunk_gain,
@@ -1241,13 +1242,7 @@ where
         no_figures,
         quiet,
         force,
-    } = *a;
-    let (controller, lqr_scales, push, ground_step) = (
-        controller.clone(),
-        lqr_scales.clone(),
-        push.clone(),
-        ground_step.clone(),
-    );
+    } = a;
     let tr = read_trajectory(model, csv).map_err(|e| e.to_string())?;
     let defaults = SimulateOptions::default();
     let controller = match controller.as_deref() {

@@ -12,7 +12,6 @@ use gaitpred::lqr::LqrWeights;
 use gaitpred::model::{paper_model, GaitModel};
 use gaitpred::results::{read_trajectory, result_files, Trajectory};
 use gaitpred::simulate::{simulate, simulate_plant_observed, Controller, Push, SimulateOptions};
-use lowlimb_dyn::Skeleton;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -141,7 +140,7 @@ fn largest(ok: &dyn Fn(f64) -> bool, first: f64, tol: f64, max: f64) -> f64 {
 /// 5 % of body weight) in the prediction.
 fn mid_stance(model: &GaitModel, tr: &Trajectory) -> f64 {
     let n = model.layout().n_dof;
-    let bw = model.skeleton.total_mass_kg() * model.skeleton.gravity_m_s2();
+    let bw = model.body_weight_n();
     let on: Vec<bool> = tr
         .states
         .iter()

@@ -77,16 +77,7 @@ pub fn read_measured<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     if m.times.len() < 3 {
         return Err(Error::data(motion, None, None, "fewer than 3 rows"));
     }
-    for k in 1..m.times.len() {
-        if m.times[k].partial_cmp(&m.times[k - 1]) != Some(std::cmp::Ordering::Greater) {
-            return Err(Error::data(
-                motion,
-                Some(k + 1),
-                Some("time"),
-                format!("{} does not increase", m.times[k]),
-            ));
-        }
-    }
+    m.check_increasing_times(motion)?;
     let q: Vec<Vec<f64>> = (0..m.times.len())
         .map(|k| {
             (0..coords.len())
@@ -496,6 +487,16 @@ fn joint_names<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
         .collect()
 }
 
+/// The coordinates without an actuator, whose inverse-dynamics force is a residual: the root
+/// translations and the trunk angle.
+fn root_coordinates(l: &gait::model::Layout) -> Vec<usize> {
+    l.root_translations
+        .iter()
+        .copied()
+        .chain(l.trunk())
+        .collect()
+}
+
 /// The summary of an analysis (the caller sets `motion`, `grf` and `wall_time_s`).
 pub fn summarise<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     model: &GaitModel<S, M, P, C>,
@@ -510,12 +511,7 @@ pub fn summarise<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     };
     let frames = id.times.len();
     let mut root = std::collections::BTreeMap::new();
-    let roots: Vec<usize> = l
-        .root_translations
-        .iter()
-        .copied()
-        .chain(l.trunk())
-        .collect();
+    let roots = root_coordinates(l);
     for c in roots {
         root.insert(
             names[c].clone(),
@@ -626,35 +622,27 @@ pub fn emg_timing<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
         let Some(p) = periods.get(name) else {
             continue;
         };
-        let mut acc: Option<crate::results::EmgTiming> = None;
-        let mut cycles = 0.0;
-        for w in strikes.windows(2) {
-            let (pct, a): (Vec<f64>, Vec<f64>) = times
-                .iter()
-                .zip(&so.activations)
-                .filter(|(t, _)| **t >= w[0] && **t <= w[1])
-                .map(|(t, a)| (100.0 * (t - w[0]) / (w[1] - w[0]), a[i]))
-                .unzip();
-            if pct.len() < 3 {
-                continue;
-            }
-            let e = crate::results::emg_timing_of(&pct, &a, p);
-            cycles += 1.0;
-            acc = Some(match acc {
-                None => e,
-                Some(s) => crate::results::EmgTiming {
-                    activation_share_in_periods: s.activation_share_in_periods
-                        + e.activation_share_in_periods,
-                    periods_share_of_cycle: s.periods_share_of_cycle + e.periods_share_of_cycle,
-                },
-            });
-        }
-        if let Some(s) = acc {
+        let per_cycle: Vec<crate::results::EmgTiming> = strikes
+            .windows(2)
+            .filter_map(|w| {
+                let (pct, a): (Vec<f64>, Vec<f64>) = times
+                    .iter()
+                    .zip(&so.activations)
+                    .filter(|(t, _)| **t >= w[0] && **t <= w[1])
+                    .map(|(t, a)| (100.0 * (t - w[0]) / (w[1] - w[0]), a[i]))
+                    .unzip();
+                (pct.len() >= 3).then(|| crate::results::emg_timing_of(&pct, &a, p))
+            })
+            .collect();
+        if !per_cycle.is_empty() {
+            let n = per_cycle.len() as f64;
+            let mean =
+                |f: fn(&crate::results::EmgTiming) -> f64| per_cycle.iter().map(f).sum::<f64>() / n;
             out.insert(
                 name.clone(),
                 crate::results::EmgTiming {
-                    activation_share_in_periods: s.activation_share_in_periods / cycles,
-                    periods_share_of_cycle: s.periods_share_of_cycle / cycles,
+                    activation_share_in_periods: mean(|e| e.activation_share_in_periods),
+                    periods_share_of_cycle: mean(|e| e.periods_share_of_cycle),
                 },
             );
         }
@@ -683,7 +671,7 @@ pub fn analysis_csv<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     let coords = model.skeleton_coordinate_names();
     let mpl = l.muscles_per_leg;
     let names = crate::results::muscle_short_names(model);
-    let bw = model.skeleton.total_mass_kg() * model.skeleton.gravity_m_s2();
+    let bw = model.body_weight_n();
     let pct = cycle_percent(&id.times, &right_heel_strikes(model, m));
     let mut head = crate::results::motion_columns(model);
     let sides: Vec<&str> = l.legs.iter().map(|leg| leg.side.as_str()).collect();
@@ -703,12 +691,7 @@ pub fn analysis_csv<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
             head.extend(Joint::ALL.map(|j| format!("{what}_{}_{s}_nm", j.name())));
         }
     }
-    let roots: Vec<usize> = l
-        .root_translations
-        .iter()
-        .copied()
-        .chain(l.trunk())
-        .collect();
+    let roots = root_coordinates(l);
     for &c in &roots {
         let unit = if l.root_translations.contains(&c) {
             "n"

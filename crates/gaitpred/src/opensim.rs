@@ -42,6 +42,21 @@ pub struct Storage {
 }
 
 impl Storage {
+    /// An error naming `path`, the data row (1-based) and column `time` unless the times
+    /// increase strictly.
+    pub fn check_increasing_times(&self, path: &Path) -> Result<(), Error> {
+        for k in 1..self.times.len() {
+            if self.times[k].partial_cmp(&self.times[k - 1]) != Some(std::cmp::Ordering::Greater) {
+                return Err(Error::data(
+                    path,
+                    Some(k + 1),
+                    Some("time"),
+                    format!("{} does not increase", self.times[k]),
+                ));
+            }
+        }
+        Ok(())
+    }
     /// The file text.
     pub fn to_text(&self) -> String {
         let mut s = format!(

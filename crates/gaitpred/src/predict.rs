@@ -240,43 +240,42 @@ impl Tracking {
             return Err(bad(None, "fewer than 2 rows".into()));
         }
         let (t0, t1) = (m.times[0], m.times[m.times.len() - 1]);
-        for k in 1..m.times.len() {
-            if m.times[k].partial_cmp(&m.times[k - 1]) != Some(std::cmp::Ordering::Greater) {
-                return Err(Error::data(
-                    path,
-                    Some(k + 1),
-                    Some("time"),
-                    format!("{} does not increase", m.times[k]),
-                ));
-            }
-        }
+        m.check_increasing_times(path)?;
         let percent: Vec<f64> = m
             .times
             .iter()
             .map(|t| 100.0 * (t - t0) / (t1 - t0))
             .collect();
-        let mut cols: Vec<Option<Vec<f64>>> = Vec::new();
-        for side in ["r", "l"] {
-            for j in ["hip_flexion", "knee_flexion", "ankle_dorsiflexion"] {
-                let name = format!("{j}_{side}");
-                let c = m.column(&name);
-                if c.is_none() && (side == "r" || !mirror) {
-                    let hint = if side == "l" {
-                        " (or --mirror: the right side half a cycle later)"
-                    } else {
-                        ""
-                    };
-                    return Err(bad(Some(&name), format!("missing column{hint}")));
-                }
-                cols.push(c.map(|v| {
-                    if m.in_degrees {
-                        v.iter().map(|d| d.to_radians()).collect()
-                    } else {
-                        v
-                    }
-                }));
+        let cols = angle_columns(
+            mirror,
+            "",
+            |name| m.column(name),
+            |name, reason| bad(Some(name), reason),
+        )?;
+        let to_rad = |v: Vec<f64>| {
+            if m.in_degrees {
+                v.iter().map(|d| d.to_radians()).collect()
+            } else {
+                v
             }
-        }
+        };
+        Self::from_columns(
+            path,
+            weight,
+            percent,
+            cols.into_iter().map(|c| c.map(to_rad)).collect(),
+            None,
+        )
+    }
+    /// A tracking of the six angle columns (rad; the left ones `None` to take the right side
+    /// half a cycle later) over `percent`, with optional ground forces (BW); validated.
+    fn from_columns(
+        path: &std::path::Path,
+        weight: f64,
+        percent: Vec<f64>,
+        cols: Vec<Option<Vec<f64>>>,
+        grf_bw: Option<Vec<[f64; 4]>>,
+    ) -> Result<Self, Error> {
         let at = |y: &[f64], p: f64| crate::results::interp(&percent, y, p.rem_euclid(100.0));
         let angles_rad = (0..percent.len())
             .map(|k| {
@@ -288,7 +287,7 @@ impl Tracking {
             .collect();
         let t = Self {
             weight,
-            grf_bw: None,
+            grf_bw,
             grf_weight: DEFAULT_TRACK_GRF_WEIGHT,
             percent,
             angles_rad,
@@ -333,23 +332,9 @@ impl Tracking {
             ((c, true), Some(t)) if csv.len() > 0 && all_blank(c) => (t, false),
             (c, _) => c,
         };
-        let joints = ["hip_flexion", "knee_flexion", "ankle_dorsiflexion"];
-        let mut cols: Vec<Option<usize>> = Vec::new();
-        for side in ["r", "l"] {
-            for j in joints {
-                let name = format!("{j}_{side}_deg");
-                let c = find(&name);
-                if c.is_none() && (side == "r" || !mirror) {
-                    let hint = if side == "l" {
-                        " (or --mirror: the right side half a cycle later)"
-                    } else {
-                        ""
-                    };
-                    return Err(bad(None, Some(&name), format!("missing column{hint}")));
-                }
-                cols.push(c);
-            }
-        }
+        let cols = angle_columns(mirror, "_deg", find, |name, reason| {
+            bad(None, Some(name), reason)
+        })?;
         // optional ground forces per side in body weights: `grf_vertical_<s>_bw`,
         // `grf_fore_aft_<s>_bw` (all four, or none)
         let mut grf_names: Vec<String> = ["r", "l"]
@@ -453,39 +438,22 @@ impl Tracking {
             let (t0, t1) = (cyc[0], cyc[cyc.len() - 1]);
             cyc.iter().map(|t| 100.0 * (t - t0) / (t1 - t0)).collect()
         };
-        let right: Vec<Vec<f64>> = (0..3)
-            .map(|j| rows.iter().map(|r| r[j].expect("required")).collect())
-            .collect();
-        let at = |y: &[f64], p: f64| crate::results::interp(&percent, y, p.rem_euclid(100.0));
-        let angles_rad = (0..rows.len())
-            .map(|k| {
-                std::array::from_fn(|j| {
-                    let deg = match rows[k][j] {
-                        Some(v) => v,
-                        None => at(&right[j - 3], percent[k] + 50.0),
-                    };
-                    deg.to_radians()
+        let cols_rad = (0..cols.len())
+            .map(|j| {
+                cols[j].map(|_| {
+                    rows.iter()
+                        .map(|r: &Vec<Option<f64>>| r[j].expect("present").to_radians())
+                        .collect()
                 })
             })
             .collect();
-        let t = Self {
+        Self::from_columns(
+            path,
             weight,
-            grf_bw: with_grf.then_some(grf_rows),
-            grf_weight: DEFAULT_TRACK_GRF_WEIGHT,
             percent,
-            angles_rad,
-            source: format!(
-                "{}{}",
-                path.display(),
-                if mirror && cols[3].is_none() {
-                    ", left = right + 50 %"
-                } else {
-                    ""
-                }
-            ),
-        };
-        t.validate()?;
-        Ok(t)
+            cols_rad,
+            with_grf.then_some(grf_rows),
+        )
     }
     /// The four target ground forces at cycle percent `p` (BW; `None` without GRF data).
     pub fn grf_at(&self, p: f64) -> Option<[f64; 4]> {
@@ -532,6 +500,34 @@ impl Tracking {
         }
         Ok(())
     }
+}
+
+/// The six joint-angle columns of a measured-gait file, right then left (hip flexion, knee
+/// flexion, ankle dorsiflexion; names `<joint>_<s><suffix>`), found by `find`. A missing right
+/// column is an error, a missing left one too unless `mirror`; `bad(name, reason)` makes it.
+fn angle_columns<T>(
+    mirror: bool,
+    suffix: &str,
+    find: impl Fn(&str) -> Option<T>,
+    bad: impl Fn(&str, String) -> Error,
+) -> Result<Vec<Option<T>>, Error> {
+    let mut cols = Vec::new();
+    for side in ["r", "l"] {
+        for j in ["hip_flexion", "knee_flexion", "ankle_dorsiflexion"] {
+            let name = format!("{j}_{side}{suffix}");
+            let c = find(&name);
+            if c.is_none() && (side == "r" || !mirror) {
+                let hint = if side == "l" {
+                    " (or --mirror: the right side half a cycle later)"
+                } else {
+                    ""
+                };
+                return Err(bad(&name, format!("missing column{hint}")));
+            }
+            cols.push(c);
+        }
+    }
+    Ok(cols)
 }
 
 /// The running cost of a [`Tracking`] on the solved nodes.
@@ -591,7 +587,7 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> RunningCost
         _p: &[D],
     ) -> D {
         let n = self.model.layout().n_dof;
-        let bw = self.model.skeleton.total_mass_kg() * self.model.skeleton.gravity_m_s2();
+        let bw = self.model.body_weight_n();
         let f = self.model.foot_forces(&x[..n], &x[n..2 * n]);
         let t = &self.targets[node.min(self.targets.len() - 1)];
         let mut s = D::from(0.0);
@@ -658,7 +654,7 @@ pub struct Support<S, M, P, C> {
 impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> Support<S, M, P, C> {
     fn total_bw<D: DualNum<Primitive = f64> + Copy>(&self, x: &[D]) -> D {
         let n = self.model.layout().n_dof;
-        let bw = self.model.skeleton.total_mass_kg() * self.model.skeleton.gravity_m_s2();
+        let bw = self.model.body_weight_n();
         let f = self.model.foot_forces(&x[..n], &x[n..2 * n]);
         let mut s = D::from(0.0);
         for leg in &f {
@@ -1083,7 +1079,7 @@ pub fn builtin_guess<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
         .position[1];
     let step = opts.speed_m_s * t_full / 2.0;
     let amp = (0.5 * step / leg).clamp(0.05, 0.6).asin();
-    let weight = model.skeleton.total_mass_kg() * model.skeleton.gravity_m_s2();
+    let weight = model.body_weight_n();
     let n_points = model.contact.points().len().max(1) as f64;
     // Static depth of one sole carrying the body on all its points (Eq. 29 at rest, a = 5e7).
     let depth = (weight / n_points / 5.0e7).cbrt().min(0.02);

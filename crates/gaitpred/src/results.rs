@@ -78,7 +78,7 @@ pub fn full_cycle<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
             (nh, th)
         }
     };
-    let bw = model.skeleton.total_mass_kg() * model.skeleton.gravity_m_s2();
+    let bw = model.body_weight_n();
     let nq = layout.n_dof;
     let vertical_r = |x: &[f64]| model.foot_forces(&x[..nq], &x[nq..2 * nq])[0].total[1] / bw;
     let mut strike = None;
@@ -175,7 +175,7 @@ pub fn derive<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     let mut muscle_power = Vec::new();
     let mut cop = Vec::new();
     let mut com = Vec::new();
-    let bw = model.skeleton.total_mass_kg() * model.skeleton.gravity_m_s2();
+    let bw = model.body_weight_n();
     let n_bodies = model.skeleton.body_names().len();
     for k in 0..=n {
         let x = &c.states[k];
@@ -1516,36 +1516,36 @@ fn check_one_cycle<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
 /// The trajectory file of a result (a directory's `trajectory.csv`, or the file itself) and the
 /// gravity (m/s^2) recorded in the result's `summary.json`, if there is one.
 pub fn result_files(path: &Path) -> (std::path::PathBuf, Option<f64>) {
-    let (csv, dir) = if path.is_dir() {
-        (path.join("trajectory.csv"), Some(path.to_path_buf()))
+    let csv = if path.is_dir() {
+        path.join("trajectory.csv")
     } else {
-        (path.to_path_buf(), path.parent().map(|p| p.to_path_buf()))
+        path.to_path_buf()
     };
-    let g = dir
-        .map(|d| d.join("summary.json"))
-        .and_then(|p| std::fs::read_to_string(p).ok())
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .and_then(|v| v["gravity_m_s2"].as_f64());
+    let g = recorded_summary(path).and_then(|v| v["gravity_m_s2"].as_f64());
     (csv, g)
+}
+
+/// The `summary.json` of the result at `path` (a directory, or a file in it), if it can be read.
+fn recorded_summary(path: &Path) -> Option<serde_json::Value> {
+    let dir = if path.is_dir() {
+        Some(path)
+    } else {
+        path.parent()
+    };
+    let text = std::fs::read_to_string(dir?.join("summary.json")).ok()?;
+    serde_json::from_str(&text).ok()
 }
 
 /// The coordinates a result's `summary.json` records (`None`: no summary, or one without them).
 pub fn recorded_coordinates(path: &Path) -> Option<Vec<String>> {
-    let dir = if path.is_dir() {
-        Some(path.to_path_buf())
-    } else {
-        path.parent().map(|p| p.to_path_buf())
-    };
-    dir.map(|d| d.join("summary.json"))
-        .and_then(|p| std::fs::read_to_string(p).ok())
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .and_then(|v| {
-            v["coordinates"].as_array().map(|a| {
-                a.iter()
-                    .filter_map(|x| x.as_str().map(String::from))
-                    .collect()
-            })
-        })
+    let v = recorded_summary(path)?;
+    let names = v["coordinates"].as_array()?;
+    Some(
+        names
+            .iter()
+            .filter_map(|x| x.as_str().map(String::from))
+            .collect(),
+    )
 }
 
 /// Checks that the result at `path` (a directory or a file in it) was computed with `model`'s

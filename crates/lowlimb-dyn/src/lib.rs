@@ -593,16 +593,28 @@ impl SevenSegment {
         let mut out = Vec::with_capacity(7);
         out.push(trunk);
         for side in 0..2 {
-            let (ih, ik, ia) = (3 + 3 * side, 4 + 3 * side, 5 + 3 * side);
-            let thigh = body(hip.clone(), &[(2, 1.0), (ih, 1.0)], q, qd);
-            let knee = thigh.point([0.0, -self.body.thigh.length_m]);
-            let shank = body(knee, &[(2, 1.0), (ih, 1.0), (ik, -1.0)], q, qd);
-            let ankle = shank.point([0.0, -self.body.shank.length_m]);
-            let foot = body(ankle, &[(2, 1.0), (ih, 1.0), (ik, -1.0), (ia, 1.0)], q, qd);
-            out.push(thigh);
-            out.push(shank);
-            out.push(foot);
+            let o = 3 + 3 * side;
+            out.extend(leg_chain(&self.body, &hip, [o, o + 1, o + 2], q, qd));
         }
         out
     }
+}
+
+/// Thigh, shank and foot of one leg (Appendix A, Eq. A-1...A-3, relative joint coordinates):
+/// thigh origin at the hip, knee at `(0, -L_thigh)` in the thigh frame, ankle at
+/// `(0, -L_shank)` in the shank frame; `[hip, knee, ankle]` are the leg's coordinates and
+/// coordinate 2 the trunk angle.
+pub(crate) fn leg_chain<D: Scalar>(
+    b: &BodyParams,
+    hip: &PointKinematics<D>,
+    [ih, ik, ia]: [usize; 3],
+    q: &[D],
+    qd: &[D],
+) -> [BodyState<D>; 3] {
+    let thigh = body(hip.clone(), &[(2, 1.0), (ih, 1.0)], q, qd);
+    let knee = thigh.point([0.0, -b.thigh.length_m]);
+    let shank = body(knee, &[(2, 1.0), (ih, 1.0), (ik, -1.0)], q, qd);
+    let ankle = shank.point([0.0, -b.shank.length_m]);
+    let foot = body(ankle, &[(2, 1.0), (ih, 1.0), (ik, -1.0), (ia, 1.0)], q, qd);
+    [thigh, shank, foot]
 }

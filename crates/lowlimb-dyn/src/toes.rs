@@ -19,7 +19,7 @@
 
 use crate::error::{non_negative, positive, SkeletonError};
 use crate::kinematics::BodyState;
-use crate::{body, fixed_origin, Leg, Scalar, SegmentParams, SevenSegment, Skeleton};
+use crate::{body, fixed_origin, leg_chain, Leg, Scalar, SegmentParams, SevenSegment, Skeleton};
 
 /// Number of generalised coordinates of [`FootWithToes`].
 pub const TOES_N_DOF: usize = 11;
@@ -201,24 +201,21 @@ impl FootWithToes {
         out.push(body(hip.clone(), &[(2, 1.0)], q, qd));
         for side in 0..2 {
             let o = 3 + 4 * side;
-            let (ih, ik, ia, im) = (o, o + 1, o + 2, o + 3);
-            let thigh = body(hip.clone(), &[(2, 1.0), (ih, 1.0)], q, qd);
-            let knee = thigh.point([0.0, -b.thigh.length_m]);
-            let shank = body(knee, &[(2, 1.0), (ih, 1.0), (ik, -1.0)], q, qd);
-            let ankle = shank.point([0.0, -b.shank.length_m]);
-            let foot_c = [(2, 1.0), (ih, 1.0), (ik, -1.0), (ia, 1.0)];
-            let hindfoot = body(ankle, &foot_c, q, qd);
+            let [thigh, shank, hindfoot] = leg_chain(b, &hip, [o, o + 1, o + 2], q, qd);
             let mtp = hindfoot.point(self.mtp);
             let toes = body(
                 mtp,
-                &[(2, 1.0), (ih, 1.0), (ik, -1.0), (ia, 1.0), (im, 1.0)],
+                &[
+                    (2, 1.0),
+                    (o, 1.0),
+                    (o + 1, -1.0),
+                    (o + 2, 1.0),
+                    (o + 3, 1.0),
+                ],
                 q,
                 qd,
             );
-            out.push(thigh);
-            out.push(shank);
-            out.push(hindfoot);
-            out.push(toes);
+            out.extend([thigh, shank, hindfoot, toes]);
         }
         out
     }
