@@ -651,3 +651,39 @@ fn a_toes_prediction_is_written_simulated_and_refused_where_unsupported() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `--track-grf-weight` applies to a tracked file (it used to be ignored for files, which were
+/// always tracked with weight 1): a result's trajectory.csv has ground forces, tracked with the
+/// weight given.
+#[test]
+fn the_ground_force_weight_applies_to_a_tracked_file() {
+    let dir = scratch("track-grf");
+    let pred = dir.join("pred");
+    let o = quick_prediction(&pred, "3", &["--no-figures"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let out = dir.join("tracked");
+    let o = gaitpred(&[
+        "predict",
+        "--gravity",
+        "earth",
+        "--nodes",
+        "8",
+        "--max-iter",
+        "1",
+        "--quiet",
+        "--no-figures",
+        "--track",
+        pred.join("trajectory.csv").to_str().unwrap(),
+        "--track-grf-weight",
+        "0.25",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let sj = json(&out.join("summary.json"));
+    assert_eq!(
+        sj["settings"]["tracking"]["grf_weight"].as_f64(),
+        Some(0.25)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
