@@ -212,6 +212,10 @@ pub struct SolveTimings {
     pub total_s: f64,
     /// Function, gradient, Jacobian and Hessian evaluations (including quasi-Newton updates).
     pub evaluation_s: f64,
+    /// The part of `evaluation_s` spent on Hessians (exact, convexified or quasi-Newton).
+    pub hessian_s: f64,
+    /// The part of `evaluation_s` spent on gradients and Jacobians.
+    pub jacobian_s: f64,
     /// Assembling KKT matrices.
     pub kkt_assembly_s: f64,
     /// Numeric factorisations.

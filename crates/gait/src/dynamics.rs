@@ -13,6 +13,8 @@ use lowlimb_dyn::Skeleton;
 use musculo_core::{Muscle, MusclePath, Scalar};
 use num_dual::{DualNum, DualSVec64, HyperDualSVec64};
 
+type D7 = DualSVec64<7>;
+
 /// The `z` indices of muscle `i`'s inputs: fibre length, its rate, activation and the three
 /// angles of its leg (in this order).
 fn muscle_inputs(l: &Layout, i: usize) -> [usize; 6] {
@@ -320,9 +322,11 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> Dynamics for GaitMo
     /// [`Dynamics::hessian_sparsity`]:
     /// * the skeleton (virtual power of its equations of motion, [`Skeleton::virtual_power`]):
     ///   its root translations and their rates enter only linearly, so the `(q, q)`, `(v, q)`
-    ///   and `(v, v)` blocks need passes over the other coordinates only (chunks of 7), the
-    ///   `(v', q)` block passes of 9 x 7;
-    /// * each contact body: passes over the coordinates that move it (chunks of 6);
+    ///   and `(v, v)` blocks need passes over the other coordinates only (chunks of 7); the
+    ///   `(v', q)` block is the `q`-Jacobian of `D(q) mu` ([`Skeleton::mass_matrix_times`]),
+    ///   by first-order dual passes;
+    /// * each contact body: passes over the coordinates that move it (chunks of 6), through the
+    ///   chain to that body only ([`Skeleton::body_motion_of`]);
     /// * one 6 x 6 pass per muscle (contraction row plus its moments), one 3 x 3 pass per
     ///   activation row.
     ///
@@ -433,22 +437,29 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
             .filter(|j| !l.root_translations.contains(j))
             .collect();
         let ang = chunks(&angles, 7);
-        let all = chunks(&(0..n).collect::<Vec<_>>(), 9);
         let z = mech;
         let lag = |w: &[HyperDualSVec64<7, 7>]| {
             self.skeleton_lagrangian(&w[..n], &w[n..2 * n], &w[2 * n..], mu)
         };
         position_velocity_passes::<7>(z, n, &ang, lag, add);
-        let lag97 = |w: &[HyperDualSVec64<9, 7>]| {
-            self.skeleton_lagrangian(&w[..n], &w[n..2 * n], &w[2 * n..], mu)
-        };
-        for va in &all {
-            for qb in &ang {
-                let ia: Vec<usize> = va.iter().map(|&j| 2 * n + j).collect();
-                let h = hd_pass::<9, 7>(z, &ia, qb, lag97);
-                for (i, &ja) in va.iter().enumerate() {
-                    for (j, &jb) in qb.iter().enumerate() {
-                        add(3, ja, jb, h[i * qb.len() + j]);
+        // The `(v', q)` block: the virtual power is linear in `v'` with coefficient `D(q) mu`
+        // (Skeleton::mass_matrix_times), so the block is the `q`-Jacobian of `D(q) mu`, one
+        // first-order dual pass per chunk of angles.
+        let virt: Vec<D7> = mu[n..2 * n].iter().map(|&m| D7::from(m)).collect();
+        for qb in &ang {
+            let mut q: Vec<D7> = z[..n].iter().map(|&v| D7::from(v)).collect();
+            for (k, &j) in qb.iter().enumerate() {
+                q[j] = q[j].derivative(k);
+            }
+            for (i, dm) in self
+                .skeleton
+                .mass_matrix_times(&q, &virt)
+                .iter()
+                .enumerate()
+            {
+                if let Some(d) = dm.eps.0.as_ref() {
+                    for (k, &jb) in qb.iter().enumerate() {
+                        add(3, i, jb, d[k]);
                     }
                 }
             }
@@ -491,14 +502,18 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
     fn contact_lagrangian<D: Scalar>(&self, body: usize, q: &[D], v: &[D], mu: &[f64]) -> D {
         let n = q.len();
         let virt_rate: Vec<D> = mu[n..2 * n].iter().map(|&m| D::from(m)).collect();
-        let real = self.skeleton.body_motion(q, v);
-        let virt = self.skeleton.body_motion(q, &virt_rate);
+        let real = self.skeleton.body_motion_of(body, q, v);
+        let virt = self.skeleton.body_motion_of(body, q, &virt_rate);
         let mut l = D::from(0.0);
         let slot = self.layout().contact_slot(body);
         for (k, &local) in self.contact.points_on(slot).iter().enumerate() {
-            let p = real[body].point(local);
-            let w = virt[body].point_velocity(local);
-            let f = self.contact.point_force_on(slot, k, p.position, p.velocity);
+            // one `q`: both motions share the point's offset
+            let r = real.offset(local);
+            let o = &real.origin.position;
+            let position = [o[0] + r[0], o[1] + r[1]];
+            let velocity = real.velocity_at(r);
+            let w = virt.velocity_at(r);
+            let f = self.contact.point_force_on(slot, k, position, velocity);
             l -= f[0] * w[0] + f[1] * w[1];
         }
         l

@@ -6,7 +6,7 @@
 
 use collocation::Dynamics;
 use contact::ContactModel;
-use gait::model::{paper_model, GaitModel};
+use gait::model::{paper_model, toes_model, GaitModel};
 use lowlimb_dyn::{Permuted, SevenSegment, Skeleton};
 use musculo_core::{Muscle, MusclePath};
 use num_dual::HyperDualSVec64;
@@ -77,6 +77,9 @@ fn permuted_standing(m: &GaitModel<Permuted<SevenSegment>>) -> (Vec<f64>, usize)
 fn structured_hessian_equals_dense_hessian_of_the_residual() {
     let paper = paper_model(9.81).unwrap();
     check_hessian(&paper, &paper.skeleton.standing_pose(), 1);
+    // the foot with toes: 11 coordinates (two chunks of angles), a sole split over two bodies
+    let toes = toes_model(9.81).unwrap();
+    check_hessian(&toes, &toes.skeleton.standing_pose(), 1);
     for hide_roots in [false, true] {
         let permuted = permuted_model(hide_roots);
         let (q, vertical) = permuted_standing(&permuted);
@@ -175,6 +178,9 @@ fn check_hessian<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
 fn structured_jacobian_equals_dense_jacobian_of_the_residual() {
     let paper = paper_model(9.81).unwrap();
     check_jacobian(&paper, &paper.skeleton.standing_pose(), 1);
+    // the foot with toes: 11 coordinates (two chunks of angles), a sole split over two bodies
+    let toes = toes_model(9.81).unwrap();
+    check_jacobian(&toes, &toes.skeleton.standing_pose(), 1);
     for hide_roots in [false, true] {
         let permuted = permuted_model(hide_roots);
         let (q, vertical) = permuted_standing(&permuted);

@@ -68,6 +68,12 @@ fn main() {
         1e3 * tm.solve_s / it
     );
     println!(
+        "  evaluation per iteration: Hessian {:.1} + gradient and Jacobian {:.1} + functions (line search) {:.1} ms",
+        1e3 * tm.hessian_s / it,
+        1e3 * tm.jacobian_s / it,
+        1e3 * (tm.evaluation_s - tm.hessian_s - tm.jacobian_s) / it
+    );
+    println!(
         "KKT dimension {}, nonzeros {} (lower), factor {}",
         tm.kkt_dim, tm.kkt_nnz, tm.factor_nnz
     );
@@ -102,6 +108,6 @@ fn main() {
         nlp.hessian_values(&xs, 1.0, &lam, &mut hv)
     });
     println!(
-        "one evaluation at the solution: constraints {t_c:.2} ms, Jacobian + gradient {t_j:.2} ms, Hessian (convexified, with its Jacobian) {t_h:.2} ms"
+        "one evaluation at the solution: constraints {t_c:.2} ms, Jacobian + gradient {t_j:.2} ms, Hessian (exact, with its Jacobian) {t_h:.2} ms"
     );
 }

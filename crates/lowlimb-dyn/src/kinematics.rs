@@ -16,6 +16,27 @@ pub struct PointKinematics<D> {
     pub bias_acceleration: [D; 2],
 }
 
+/// The velocity of a rigid body for some rates at a known configuration: its origin's
+/// velocity (m/s) and its angular velocity (rad/s). Velocities are linear in the rates, so the
+/// body motion of one configuration gives them for any other rates cheaply
+/// ([`crate::Skeleton::body_velocities`]).
+#[derive(Debug, Clone, Copy)]
+pub struct BodyVelocity<D> {
+    /// Velocity of the frame origin (m/s).
+    pub origin: [D; 2],
+    /// Angular velocity (rad/s).
+    pub angular: D,
+}
+
+impl<D: Scalar> BodyVelocity<D> {
+    /// The velocity `v_o + w (-r_y, r_x)` (m/s) of the point at the world-frame offset `r`
+    /// ([`BodyState::offset`]) from the origin.
+    pub fn at(&self, [rx, ry]: [D; 2]) -> [D; 2] {
+        let (o, w) = (&self.origin, self.angular);
+        [o[0] - w * ry, o[1] + w * rx]
+    }
+}
+
 /// Kinematic state of one rigid body: its frame origin as a [`PointKinematics`], its absolute
 /// angle (rad, counter-clockwise positive, zero in standing) and angular velocity, and the
 /// constant row `d angle / d q`.
@@ -60,10 +81,44 @@ impl<D: Scalar> BodyState<D> {
     /// motion for other rates (`Skeleton::body_motion` of `q''` or of a virtual velocity) this
     /// is `J q''` or `J dq`.
     pub fn point_velocity(&self, local: [f64; 2]) -> [D; 2] {
-        let [rx, ry] = self.offset(local);
-        let w = self.angular_velocity;
-        let o = &self.origin.velocity;
-        [o[0] - w * ry, o[1] + w * rx]
+        self.velocity_at(self.offset(local))
+    }
+
+    /// Only the position `o + r` (m) and velocity `v_o + w (-r_y, r_x)` (m/s) of the point at
+    /// `local`: [`BodyState::point`] without the Jacobian rows and the bias acceleration.
+    pub fn point_motion(&self, local: [f64; 2]) -> ([D; 2], [D; 2]) {
+        let r = self.offset(local);
+        let o = &self.origin.position;
+        ([o[0] + r[0], o[1] + r[1]], self.velocity_at(r))
+    }
+
+    /// Only the velocity-product acceleration `J_o' q' - w^2 r` (m/s^2) of the point at
+    /// `local` ([`BodyState::point`]'s `bias_acceleration`).
+    pub fn point_bias_acceleration(&self, local: [f64; 2]) -> [D; 2] {
+        self.bias_acceleration_at(self.offset(local))
+    }
+
+    /// The velocity `v_o + w (-r_y, r_x)` (m/s) of the point at the world-frame offset `r`
+    /// ([`BodyState::offset`]) from the origin. Body motions of one `q` with other rates share
+    /// the offsets, so a caller can compute `r` once for all of them.
+    pub fn velocity_at(&self, r: [D; 2]) -> [D; 2] {
+        self.velocity().at(r)
+    }
+
+    /// The body's velocity: its origin's velocity and its angular velocity.
+    pub fn velocity(&self) -> BodyVelocity<D> {
+        BodyVelocity {
+            origin: self.origin.velocity,
+            angular: self.angular_velocity,
+        }
+    }
+
+    /// The velocity-product acceleration `J_o' q' - w^2 r` (m/s^2) of the point at the
+    /// world-frame offset `r` from the origin.
+    pub fn bias_acceleration_at(&self, [rx, ry]: [D; 2]) -> [D; 2] {
+        let w2 = self.angular_velocity * self.angular_velocity;
+        let b = &self.origin.bias_acceleration;
+        [b[0] - w2 * rx, b[1] - w2 * ry]
     }
 
     /// Kinematics of the point at `local` (m) in this body's frame.

@@ -50,7 +50,7 @@ mod permuted;
 mod toes;
 
 pub use error::SkeletonError;
-pub use kinematics::{BodyState, PointKinematics};
+pub use kinematics::{BodyState, BodyVelocity, PointKinematics};
 pub use params::{table1, winter, BodyParams, PassiveJointParams, SegmentParams, SoleGeometry};
 pub use permuted::Permuted;
 pub use toes::{FootWithToes, ToeParams, TOES_BODY_NAMES, TOES_COORDINATE_NAMES, TOES_N_DOF};
@@ -157,12 +157,36 @@ pub trait Skeleton: Send + Sync {
     fn body_inertia(&self, b: usize) -> (f64, [f64; 2], f64);
     /// Kinematic state of every body at `(q, q')`.
     fn body_states<D: Scalar>(&self, q: &[D], qd: &[D]) -> Vec<BodyState<D>>;
-    /// [`Skeleton::body_states`] without the Jacobian rows (their vectors may be empty):
+    /// [`Skeleton::body_states`] without the Jacobian rows (their vectors, and the angle rows
+    /// `angle_jacobian`, may be empty):
     /// positions, velocities `J q'` and velocity-product accelerations `J' q'` only. A
     /// skeleton can override it to skip the Jacobians, which is what makes
     /// [`Skeleton::virtual_power`] cheap. Default: [`Skeleton::body_states`].
     fn body_motion<D: Scalar>(&self, q: &[D], qd: &[D]) -> Vec<BodyState<D>> {
         self.body_states(q, qd)
+    }
+    /// The bodies' velocities for the rates `rates` at the configuration of `motion` (the
+    /// [`Skeleton::body_motion`] at `q`, for any rates): the velocities of
+    /// `body_motion(q, rates)`, which is the default. A skeleton can override it to reuse
+    /// `motion`'s angles and offsets, since velocities are linear in the rates; that is what
+    /// makes [`Skeleton::virtual_power`] cheap.
+    fn body_velocities<D: Scalar>(
+        &self,
+        motion: &[BodyState<D>],
+        q: &[D],
+        rates: &[D],
+    ) -> Vec<BodyVelocity<D>> {
+        let _ = motion;
+        self.body_motion(q, rates)
+            .iter()
+            .map(BodyState::velocity)
+            .collect()
+    }
+    /// [`Skeleton::body_motion`] of body `b` alone. A skeleton can override it to compute only
+    /// the chain from the root to `b`, which is what makes the second derivatives of a foot's
+    /// contact forces cheap. Default: the whole [`Skeleton::body_motion`]'s entry `b`.
+    fn body_motion_of<D: Scalar>(&self, b: usize, q: &[D], qd: &[D]) -> BodyState<D> {
+        self.body_motion(q, qd).swap_remove(b)
     }
     /// Passive joint moments as generalised forces (N m), added to `out`.
     fn add_passive_forces<D: Scalar>(&self, q: &[D], qd: &[D], out: &mut [D]);
@@ -208,6 +232,31 @@ pub trait Skeleton: Send + Sync {
                 }
             }
         }
+    }
+
+    /// The mass matrix times a vector, `D(q) x` (paper Eq. 9-10), without forming `D`:
+    /// `sum_b m_b J_b^T (J_b x) + I_b a_b (a_b . x)` over the bodies' centre-of-mass Jacobians
+    /// `J_b` and angle rows `a_b`. It is the derivative of the virtual power in `q''`, which is
+    /// what second derivatives of the equations of motion in `(q'', q)` need.
+    fn mass_matrix_times<D: Scalar>(&self, q: &[D], x: &[D]) -> Vec<D> {
+        let n = self.n_dof();
+        let zero = vec![D::from(0.0); n];
+        let mut out = vec![D::from(0.0); n];
+        for (b, st) in self.body_states(q, &zero).iter().enumerate() {
+            let (m, com, inertia) = self.body_inertia(b);
+            let p = st.point(com);
+            let (mut vx, mut vy, mut w) = (D::from(0.0), D::from(0.0), D::from(0.0));
+            for (k, &xk) in x.iter().enumerate().take(n) {
+                vx += p.jacobian[0][k] * xk;
+                vy += p.jacobian[1][k] * xk;
+                w += xk * st.angle_jacobian[k];
+            }
+            let (vx, vy, w) = (vx * m, vy * m, w * inertia);
+            for (i, o) in out.iter_mut().enumerate() {
+                *o += p.jacobian[0][i] * vx + p.jacobian[1][i] * vy + w * st.angle_jacobian[i];
+            }
+        }
+        out
     }
 
     /// Velocity-product and gravity terms `C(q, q') q' + G(q)` (paper Eq. 15-17), into `out`.
@@ -292,19 +341,20 @@ pub trait Skeleton: Send + Sync {
     /// Lagrangian, whose second derivatives an optimiser needs.
     fn virtual_power<D: Scalar>(&self, q: &[D], qd: &[D], qdd: &[D], dq: &[D]) -> D {
         let real = self.body_motion(q, qd);
-        let accel = self.body_motion(q, qdd);
-        let virt = self.body_motion(q, dq);
+        let accel = self.body_velocities(&real, q, qdd);
+        let virt = self.body_velocities(&real, q, dq);
         self.virtual_power_with(&real, &accel, &virt, q, qd, dq)
     }
 
-    /// [`Skeleton::virtual_power`] from the body motions at `(q, q')` (`real`), `(q, q'')`
-    /// (`accel`) and `(q, dq)` (`virt`), computed by the caller (who may need them for applied
+    /// [`Skeleton::virtual_power`] from the body motion at `(q, q')` (`real`) and the bodies'
+    /// velocities for `q''` (`accel`) and `dq` (`virt`) at that `q`
+    /// ([`Skeleton::body_velocities`]), computed by the caller (who may need them for applied
     /// forces too).
     fn virtual_power_with<D: Scalar>(
         &self,
         real: &[BodyState<D>],
-        accel: &[BodyState<D>],
-        virt: &[BodyState<D>],
+        accel: &[BodyVelocity<D>],
+        virt: &[BodyVelocity<D>],
         q: &[D],
         qd: &[D],
         dq: &[D],
@@ -313,13 +363,14 @@ pub trait Skeleton: Send + Sync {
         let mut p = D::from(0.0);
         for b in 0..real.len() {
             let (m, com, inertia) = self.body_inertia(b);
-            let r = real[b].point(com);
-            let a = accel[b].point_velocity(com);
-            let v = virt[b].point_velocity(com);
-            let ax = r.bias_acceleration[0] + a[0];
-            let ay = r.bias_acceleration[1] + a[1] + g;
-            p += (ax * v[0] + ay * v[1]) * m
-                + accel[b].angular_velocity * virt[b].angular_velocity * inertia;
+            // one `q`: the three motions share the centre of mass's offset
+            let off = real[b].offset(com);
+            let r = real[b].bias_acceleration_at(off);
+            let a = accel[b].at(off);
+            let v = virt[b].at(off);
+            let ax = r[0] + a[0];
+            let ay = r[1] + a[1] + g;
+            p += (ax * v[0] + ay * v[1]) * m + accel[b].angular * virt[b].angular * inertia;
         }
         let mut passive = vec![D::from(0.0); self.n_dof()];
         self.add_passive_forces(q, qd, &mut passive);
@@ -494,11 +545,18 @@ pub(crate) fn body<D: Scalar>(
     q: &[D],
     qd: &[D],
 ) -> BodyState<D> {
-    let mut a = vec![0.0; q.len()];
+    // Without Jacobian rows (`Skeleton::body_motion`) the angle row is left empty too.
+    let mut a = if origin.jacobian[0].is_empty() {
+        Vec::new()
+    } else {
+        vec![0.0; q.len()]
+    };
     let mut angle = D::from(0.0);
     let mut rate = D::from(0.0);
     for &(i, c) in coeffs {
-        a[i] = c;
+        if let Some(ai) = a.get_mut(i) {
+            *ai = c;
+        }
         angle += q[i] * c;
         rate += qd[i] * c;
     }
@@ -537,6 +595,48 @@ impl Skeleton for SevenSegment {
 
     fn body_motion<D: Scalar>(&self, q: &[D], qd: &[D]) -> Vec<BodyState<D>> {
         self.chain(q, qd, false)
+    }
+
+    /// The chain of [`Skeleton::body_states`] for velocities only, on `motion`'s offsets.
+    fn body_velocities<D: Scalar>(
+        &self,
+        motion: &[BodyState<D>],
+        _q: &[D],
+        rates: &[D],
+    ) -> Vec<BodyVelocity<D>> {
+        let hip = [rates[0], rates[1]];
+        let mut out = Vec::with_capacity(7);
+        out.push(BodyVelocity {
+            origin: hip,
+            angular: rates[2],
+        });
+        for side in 0..2 {
+            let o = 3 + 3 * side;
+            let leg = &motion[1 + 3 * side..4 + 3 * side];
+            out.extend(leg_velocities(
+                &self.body,
+                leg,
+                hip,
+                rates,
+                [o, o + 1, o + 2],
+            ));
+        }
+        out
+    }
+
+    /// The trunk, or the leg chain up to body `b` only.
+    fn body_motion_of<D: Scalar>(&self, b: usize, q: &[D], qd: &[D]) -> BodyState<D> {
+        let hip = fixed_origin(q, qd, false);
+        if b == 0 {
+            return body(hip, &[(2, 1.0)], q, qd);
+        }
+        let o = 3 + 3 * ((b - 1) / 3);
+        let [thigh, shank, foot] = leg_chain(&self.body, &hip, [o, o + 1, o + 2], q, qd);
+        match (b - 1) % 3 {
+            0 => thigh,
+            1 => shank,
+            _ => foot,
+        }
     }
 
     fn legs(&self) -> Vec<Leg> {
@@ -616,5 +716,32 @@ pub(crate) fn leg_chain<D: Scalar>(
     let shank = body(knee, &[(2, 1.0), (ih, 1.0), (ik, -1.0)], q, qd);
     let ankle = shank.point([0.0, -b.shank.length_m]);
     let foot = body(ankle, &[(2, 1.0), (ih, 1.0), (ik, -1.0), (ia, 1.0)], q, qd);
+    [thigh, shank, foot]
+}
+
+/// The velocities of [`leg_chain`]'s bodies for the rates `r`, on the offsets of that chain's
+/// bodies `leg` (thigh, shank, foot) at the same configuration; `hip` is the hip's velocity.
+/// The angular velocities sum the rates in the order [`body`] does, so they are the same to
+/// the bit as a chain computed with these rates.
+pub(crate) fn leg_velocities<D: Scalar>(
+    b: &BodyParams,
+    leg: &[BodyState<D>],
+    hip: [D; 2],
+    r: &[D],
+    [ih, ik, ia]: [usize; 3],
+) -> [BodyVelocity<D>; 3] {
+    let zero = D::from(0.0);
+    let thigh = BodyVelocity {
+        origin: hip,
+        angular: zero + r[2] * 1.0 + r[ih] * 1.0,
+    };
+    let shank = BodyVelocity {
+        origin: thigh.at(leg[0].offset([0.0, -b.thigh.length_m])),
+        angular: zero + r[2] * 1.0 + r[ih] * 1.0 + r[ik] * -1.0,
+    };
+    let foot = BodyVelocity {
+        origin: shank.at(leg[1].offset([0.0, -b.shank.length_m])),
+        angular: zero + r[2] * 1.0 + r[ih] * 1.0 + r[ik] * -1.0 + r[ia] * 1.0,
+    };
     [thigh, shank, foot]
 }

@@ -1,6 +1,6 @@
 //! A skeleton with its generalised coordinates in another order.
 
-use crate::kinematics::{BodyState, PointKinematics};
+use crate::kinematics::{BodyState, BodyVelocity, PointKinematics};
 use crate::{Leg, Scalar, Skeleton, SkeletonError};
 
 /// The skeleton `S` with its generalised coordinates reordered: coordinate `k` of this
@@ -126,6 +126,23 @@ impl<S: Skeleton> Skeleton for Permuted<S> {
             .into_iter()
             .map(|s| self.outer_state(s))
             .collect()
+    }
+    /// The inner skeleton's velocities (they use only `motion`'s offsets, which the
+    /// permutation leaves unchanged).
+    fn body_velocities<D: Scalar>(
+        &self,
+        motion: &[BodyState<D>],
+        q: &[D],
+        rates: &[D],
+    ) -> Vec<BodyVelocity<D>> {
+        self.inner
+            .body_velocities(motion, &self.to_inner(q), &self.to_inner(rates))
+    }
+    fn body_motion_of<D: Scalar>(&self, b: usize, q: &[D], qd: &[D]) -> BodyState<D> {
+        self.outer_state(
+            self.inner
+                .body_motion_of(b, &self.to_inner(q), &self.to_inner(qd)),
+        )
     }
     fn add_passive_forces<D: Scalar>(&self, q: &[D], qd: &[D], out: &mut [D]) {
         let mut inner = self.to_inner(out);

@@ -18,8 +18,11 @@
 //!   dorsiflexion (toes up).
 
 use crate::error::{non_negative, positive, SkeletonError};
-use crate::kinematics::BodyState;
-use crate::{body, fixed_origin, leg_chain, Leg, Scalar, SegmentParams, SevenSegment, Skeleton};
+use crate::kinematics::{BodyState, BodyVelocity};
+use crate::{
+    body, fixed_origin, leg_chain, leg_velocities, Leg, Scalar, SegmentParams, SevenSegment,
+    Skeleton,
+};
 
 /// Number of generalised coordinates of [`FootWithToes`].
 pub const TOES_N_DOF: usize = 11;
@@ -202,22 +205,33 @@ impl FootWithToes {
         for side in 0..2 {
             let o = 3 + 4 * side;
             let [thigh, shank, hindfoot] = leg_chain(b, &hip, [o, o + 1, o + 2], q, qd);
-            let mtp = hindfoot.point(self.mtp);
-            let toes = body(
-                mtp,
-                &[
-                    (2, 1.0),
-                    (o, 1.0),
-                    (o + 1, -1.0),
-                    (o + 2, 1.0),
-                    (o + 3, 1.0),
-                ],
-                q,
-                qd,
-            );
+            let toes = self.toes_body(&hindfoot, o, q, qd);
             out.extend([thigh, shank, hindfoot, toes]);
         }
         out
+    }
+
+    /// The toes of the leg whose hip coordinate is `o`, from its hindfoot: origin at the MTP
+    /// joint, angle trunk + hip - knee + ankle + MTP.
+    fn toes_body<D: Scalar>(
+        &self,
+        hindfoot: &BodyState<D>,
+        o: usize,
+        q: &[D],
+        qd: &[D],
+    ) -> BodyState<D> {
+        body(
+            hindfoot.point(self.mtp),
+            &[
+                (2, 1.0),
+                (o, 1.0),
+                (o + 1, -1.0),
+                (o + 2, 1.0),
+                (o + 3, 1.0),
+            ],
+            q,
+            qd,
+        )
     }
 }
 
@@ -253,6 +267,52 @@ impl Skeleton for FootWithToes {
     }
     fn body_motion<D: Scalar>(&self, q: &[D], qd: &[D]) -> Vec<BodyState<D>> {
         self.chain(q, qd, false)
+    }
+    /// The chain of [`Skeleton::body_states`] for velocities only, on `motion`'s offsets.
+    fn body_velocities<D: Scalar>(
+        &self,
+        motion: &[BodyState<D>],
+        _q: &[D],
+        rates: &[D],
+    ) -> Vec<BodyVelocity<D>> {
+        let hip = [rates[0], rates[1]];
+        let mut out = Vec::with_capacity(9);
+        out.push(BodyVelocity {
+            origin: hip,
+            angular: rates[2],
+        });
+        for side in 0..2 {
+            let o = 3 + 4 * side;
+            let leg = &motion[1 + 4 * side..5 + 4 * side];
+            let [thigh, shank, hindfoot] =
+                leg_velocities(self.base.body(), leg, hip, rates, [o, o + 1, o + 2]);
+            let toes = BodyVelocity {
+                origin: hindfoot.at(leg[2].offset(self.mtp)),
+                angular: D::from(0.0)
+                    + rates[2] * 1.0
+                    + rates[o] * 1.0
+                    + rates[o + 1] * -1.0
+                    + rates[o + 2] * 1.0
+                    + rates[o + 3] * 1.0,
+            };
+            out.extend([thigh, shank, hindfoot, toes]);
+        }
+        out
+    }
+    /// The trunk, or the leg chain up to body `b` only.
+    fn body_motion_of<D: Scalar>(&self, b: usize, q: &[D], qd: &[D]) -> BodyState<D> {
+        let hip = fixed_origin(q, qd, false);
+        if b == 0 {
+            return body(hip, &[(2, 1.0)], q, qd);
+        }
+        let o = 3 + 4 * ((b - 1) / 4);
+        let [thigh, shank, hindfoot] = leg_chain(self.base.body(), &hip, [o, o + 1, o + 2], q, qd);
+        match (b - 1) % 4 {
+            0 => thigh,
+            1 => shank,
+            2 => hindfoot,
+            _ => self.toes_body(&hindfoot, o, q, qd),
+        }
     }
     fn add_passive_forces<D: Scalar>(&self, q: &[D], qd: &[D], out: &mut [D]) {
         let p = self.base.passive();

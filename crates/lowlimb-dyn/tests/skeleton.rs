@@ -236,7 +236,9 @@ fn check_residual_assembly<S: Skeleton>(
 
 /// The virtual power, computed without Jacobians or the mass matrix, equals the virtual
 /// velocity times the residual assembled from the mass matrix and bias forces; the
-/// Jacobian-free body motion has the same positions, velocities and accelerations.
+/// Jacobian-free body motion (of all bodies, and of each alone) has the same positions,
+/// velocities and accelerations; `D(q) x` without the mass matrix equals the product with it
+/// and the change of the virtual power with `q''`.
 fn check_virtual_power<S: Skeleton>(
     m: &S,
     q: &[f64],
@@ -261,13 +263,50 @@ fn check_virtual_power<S: Skeleton>(
         (p - want).abs() < 1e-9 * (1.0 + want.abs()),
         "{p} vs {want}"
     );
-    for (a, b) in m.body_states(q, qd).iter().zip(m.body_motion(q, qd).iter()) {
+    for (i, (a, b)) in m
+        .body_states(q, qd)
+        .iter()
+        .zip(m.body_motion(q, qd).iter())
+        .enumerate()
+    {
         let (pa, pb) = (a.point([0.05, -0.1]), b.point([0.05, -0.1]));
+        // one body's motion alone, and its partial point kinematics
+        let c = m.body_motion_of(i, q, qd);
+        let pc = c.point([0.05, -0.1]);
+        let (pos, vel) = c.point_motion([0.05, -0.1]);
+        let bias = c.point_bias_acceleration([0.05, -0.1]);
+        prop_assert_eq!(a.angle, c.angle);
+        prop_assert_eq!(a.angular_velocity, c.angular_velocity);
         for k in 0..2 {
             prop_assert_eq!(pa.position[k], pb.position[k]);
             prop_assert_eq!(pa.velocity[k], pb.velocity[k]);
             prop_assert_eq!(pa.bias_acceleration[k], pb.bias_acceleration[k]);
+            prop_assert_eq!(pa.position[k], pc.position[k]);
+            prop_assert_eq!(pa.velocity[k], pc.velocity[k]);
+            prop_assert_eq!(pa.bias_acceleration[k], pc.bias_acceleration[k]);
+            prop_assert_eq!(pa.position[k], pos[k]);
+            prop_assert_eq!(pa.velocity[k], vel[k]);
+            prop_assert_eq!(pa.bias_acceleration[k], bias[k]);
         }
+    }
+    // D(q) x against the mass matrix, and against the virtual power, which is linear in q''
+    // with coefficient D(q) dq (no Jacobian is formed on that route).
+    let dx = m.mass_matrix_times(q, dq);
+    let zero = vec![0.0; n];
+    let p0 = m.virtual_power(q, qd, &zero, dq);
+    for i in 0..n {
+        let from_d: f64 = (0..n).map(|j| d[i * n + j] * dq[j]).sum();
+        let from_power = m.virtual_power(q, qd, &unit_n(n, i), dq) - p0;
+        prop_assert!(
+            (dx[i] - from_d).abs() < 1e-10 * (1.0 + from_d.abs()),
+            "{} vs {from_d}",
+            dx[i]
+        );
+        prop_assert!(
+            (dx[i] - from_power).abs() < 1e-9 * (1.0 + from_power.abs()),
+            "{} vs {from_power}",
+            dx[i]
+        );
     }
     Ok(())
 }

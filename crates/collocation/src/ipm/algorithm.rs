@@ -863,6 +863,8 @@ impl<'a> Ipm<'a> {
         let last = history.last().cloned();
         let mut timings = self.lin.timings.clone();
         timings.evaluation_s = self.sc.timings.evaluation_s;
+        timings.hessian_s = self.sc.timings.hessian_s;
+        timings.jacobian_s = self.sc.timings.jacobian_s;
         NlpSolution {
             status,
             objective,

@@ -163,6 +163,7 @@ impl Hessian {
             }
         }
         sc.timings.evaluation_s += t.elapsed().as_secs_f64();
+        sc.timings.hessian_s += t.elapsed().as_secs_f64();
     }
 
     /// Replaces the values by the convexified Hessian at the point of the last evaluation, if
@@ -179,6 +180,7 @@ impl Hessian {
             .nlp
             .convexified_hessian_values(x, *sigma, lambda, &mut self.buf);
         sc.timings.evaluation_s += t.elapsed().as_secs_f64();
+        sc.timings.hessian_s += t.elapsed().as_secs_f64();
         if !ok {
             // The buffer may hold partial values: restore the exact ones.
             let (x, sigma, lambda) = self.last.clone().expect("checked");

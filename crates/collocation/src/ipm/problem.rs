@@ -302,6 +302,7 @@ impl<'a> Scaled<'a> {
         }
         jac.resize(self.jac_rows.len(), -1.0);
         self.timings.evaluation_s += t.elapsed().as_secs_f64();
+        self.timings.jacobian_s += t.elapsed().as_secs_f64();
         p.grad = grad;
         p.jac = jac;
         p.grad.iter().all(|v| v.is_finite()) && p.jac.iter().all(|v| v.is_finite())
