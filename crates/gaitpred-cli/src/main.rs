@@ -897,11 +897,7 @@ fn run(cli: Cli) -> CliResult {
                 force,
             };
             // the skeleton the prediction was made with (summary.json's coordinates)
-            let toes_names: Vec<String> = lowlimb_dyn::TOES_COORDINATE_NAMES
-                .iter()
-                .map(|c| c.to_string())
-                .collect();
-            if gaitpred::results::recorded_coordinates(&results) == Some(toes_names) {
+            if is_toes_result(&results) {
                 run_simulation(&gait::model::toes_model(g).map_err(|e| e.to_string())?, run)
             } else {
                 let model = paper_model(g).map_err(|e| e.to_string())?;
@@ -1000,59 +996,23 @@ fn run(cli: Cli) -> CliResult {
                     ))
                 }
             };
-            let model = paper_model(g).map_err(|e| e.to_string())?;
-            gaitpred::results::check_skeleton(&model, &motion).map_err(|e| e.to_string())?;
-            let settings = gaitpred::analyze::StaticOptimisationSettings { reserve_weight };
-            settings.validate().map_err(|e| e.to_string())?;
-            let m = gaitpred::analyze::read_measured(&model, &motion, grf.as_deref())
-                .map_err(|e| e.to_string())?;
-            let dir = OutputDir::prepare(&out).map_err(|e| format!("--out: {e}"))?;
-            let id = gaitpred::analyze::inverse_dynamics(&model, &m);
-            let so = gaitpred::analyze::static_optimisation(&model, &m, &id, &settings)
-                .map_err(|e| e.to_string())?;
-            let mut summary = gaitpred::analyze::summarise(&model, &m, &id, &so);
-            summary.motion = motion.display().to_string();
-            summary.grf = grf.as_ref().map(|p| p.display().to_string());
-            summary.reconstructed_from = reconstructed;
-            summary.wall_time_s = wall.elapsed().as_secs_f64();
-            let csv = gaitpred::analyze::analysis_csv(&model, &m, &id, &so);
-            let p = dir.path().join("analysis.csv");
-            gaitpred::results::write_atomic(&p, csv.as_bytes()).map_err(|e| kept(&dir, e))?;
-            let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
-            let p = dir.path().join("summary.json");
-            gaitpred::results::write_atomic(&p, json.as_bytes()).map_err(|e| kept(&dir, e))?;
-            if !no_figures {
-                gaitpred_plot::save_analysis(
-                    &model,
-                    dir.path(),
-                    &id,
-                    &so,
-                    &summary.heel_strikes_r_s,
-                )
-                .map_err(|e| kept(&dir, e))?;
-            }
-            let target = dir.commit().map_err(|e| e.to_string())?;
-            let worst_root = summary
-                .root_residual_rms
-                .iter()
-                .map(|(k, v)| format!("{k} {v:.2}"))
-                .collect::<Vec<_>>()
-                .join(", ");
-            out_text(&format!(
-                "analyzed {} frames ({:.1} s): root residuals RMS {worst_root}; largest reserve \
-                 {:.2} N m; {} frames unsolved\noutputs: {}\n",
-                summary.frames,
-                summary.wall_time_s,
-                summary.reserve_max_nm,
-                summary.unsolved_frames.len(),
-                target.display()
-            ))
-            .map_err(|e| format!("cannot write to standard output: {e}"))?;
-            Ok(if summary.unsolved_frames.is_empty() {
-                ExitCode::SUCCESS
+            let run = AnalyzeRun {
+                motion: &motion,
+                grf: grf.as_deref(),
+                out: &out,
+                reserve_weight,
+                no_figures,
+                reconstructed,
+                wall,
+            };
+            // the skeleton the motion was computed with (summary.json, or the file's columns)
+            if is_toes_result(&motion) {
+                run_analysis(&gait::model::toes_model(g).map_err(|e| e.to_string())?, run)
             } else {
-                ExitCode::from(2)
-            })
+                let model = paper_model(g).map_err(|e| e.to_string())?;
+                gaitpred::results::check_skeleton(&model, &motion).map_err(|e| e.to_string())?;
+                run_analysis(&model, run)
+            }
         }
         Command::Export { dir, to: _ } => {
             let (csv, recorded) = result_files(&dir);
@@ -1062,23 +1022,17 @@ fn run(cli: Cli) -> CliResult {
                     dir.display()
                 )
             })?;
-            let model = paper_model(g).map_err(|e| e.to_string())?;
-            gaitpred::results::check_skeleton(&model, &dir).map_err(|e| e.to_string())?;
-            let tr = read_trajectory(&model, &csv).map_err(|e| e.to_string())?;
-            let cycle = gaitpred::results::FullCycle {
-                duration_s: tr.times[tr.times.len() - 1] - tr.times[0],
-                times: tr.times.clone(),
-                states: tr.states.clone(),
-                controls: tr.controls.clone(),
-                speed_m_s: 0.0,
-                rotated_by: 0,
-                periodic: false,
-                layout: model.layout().clone(),
-            };
-            gaitpred::opensim::write_opensim(&model, &cycle, &dir).map_err(|e| e.to_string())?;
-            out_text(&format!("OpenSim files written into {}\n", dir.display()))
-                .map_err(|e| format!("cannot write to standard output: {e}"))?;
-            Ok(ExitCode::SUCCESS)
+            if is_toes_result(&dir) {
+                run_export(
+                    &gait::model::toes_model(g).map_err(|e| e.to_string())?,
+                    &dir,
+                    &csv,
+                )
+            } else {
+                let model = paper_model(g).map_err(|e| e.to_string())?;
+                gaitpred::results::check_skeleton(&model, &dir).map_err(|e| e.to_string())?;
+                run_export(&model, &dir, &csv)
+            }
         }
         Command::Sweep { action, run } => match action {
             Some(SweepAction::Merge { dir }) => {
@@ -1214,6 +1168,132 @@ struct SimulateRun<'a> {
     no_figures: bool,
     quiet: bool,
     force: bool,
+}
+
+/// `gaitpred export` with `model` (the skeleton the result was computed with): the OpenSim
+/// model and files of the trajectory at `csv`, into `dir`.
+fn run_export<S, M, P, C>(
+    model: &gait::GaitModel<S, M, P, C>,
+    dir: &std::path::Path,
+    csv: &std::path::Path,
+) -> CliResult
+where
+    S: lowlimb_dyn::Skeleton,
+    M: musculo_core::Muscle,
+    P: musculo_core::MusclePath,
+    C: contact::ContactModel,
+{
+    let tr = read_trajectory(model, csv).map_err(|e| e.to_string())?;
+    let cycle = gaitpred::results::FullCycle {
+        duration_s: tr.times[tr.times.len() - 1] - tr.times[0],
+        times: tr.times.clone(),
+        states: tr.states.clone(),
+        controls: tr.controls.clone(),
+        speed_m_s: 0.0,
+        rotated_by: 0,
+        periodic: false,
+        layout: model.layout().clone(),
+    };
+    gaitpred::opensim::write_opensim(model, &cycle, dir).map_err(|e| e.to_string())?;
+    out_text(&format!("OpenSim files written into {}\n", dir.display()))
+        .map_err(|e| format!("cannot write to standard output: {e}"))?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Whether the result at `path` (a directory or a file in it) was computed with the foot with
+/// toes: its summary.json's coordinates, or, without one, an MTP column in the file itself.
+fn is_toes_result(path: &std::path::Path) -> bool {
+    let toes: Vec<String> = lowlimb_dyn::TOES_COORDINATE_NAMES
+        .iter()
+        .map(|c| c.to_string())
+        .collect();
+    match gaitpred::results::recorded_coordinates(path) {
+        Some(recorded) => recorded == toes,
+        None => {
+            path.is_file()
+                && std::fs::read_to_string(path).is_ok_and(|t| {
+                    t.lines().take(64).any(|l| {
+                        l.split(['\t', ','])
+                            .any(|c| c.starts_with("mtp_dorsiflexion_"))
+                    })
+                })
+        }
+    }
+}
+
+/// What `gaitpred analyze` works on, once the motion file and gravity are known.
+struct AnalyzeRun<'a> {
+    motion: &'a std::path::Path,
+    grf: Option<&'a std::path::Path>,
+    out: &'a std::path::Path,
+    reserve_weight: f64,
+    no_figures: bool,
+    reconstructed: Option<String>,
+    wall: std::time::Instant,
+}
+
+/// `gaitpred analyze` with `model` (the skeleton the motion was computed with): inverse
+/// dynamics, static optimisation, analysis.csv, summary.json and figures.
+fn run_analysis<S, M, P, C>(model: &gait::GaitModel<S, M, P, C>, a: AnalyzeRun) -> CliResult
+where
+    S: lowlimb_dyn::Skeleton,
+    M: musculo_core::Muscle,
+    P: musculo_core::MusclePath,
+    C: contact::ContactModel,
+{
+    let AnalyzeRun {
+        motion,
+        grf,
+        out,
+        reserve_weight,
+        no_figures,
+        reconstructed,
+        wall,
+    } = a;
+    let settings = gaitpred::analyze::StaticOptimisationSettings { reserve_weight };
+    settings.validate().map_err(|e| e.to_string())?;
+    let m = gaitpred::analyze::read_measured(model, motion, grf).map_err(|e| e.to_string())?;
+    let dir = OutputDir::prepare(out).map_err(|e| format!("--out: {e}"))?;
+    let id = gaitpred::analyze::inverse_dynamics(model, &m);
+    let so = gaitpred::analyze::static_optimisation(model, &m, &id, &settings)
+        .map_err(|e| e.to_string())?;
+    let mut summary = gaitpred::analyze::summarise(model, &m, &id, &so);
+    summary.motion = motion.display().to_string();
+    summary.grf = grf.as_ref().map(|p| p.display().to_string());
+    summary.reconstructed_from = reconstructed;
+    summary.wall_time_s = wall.elapsed().as_secs_f64();
+    let csv = gaitpred::analyze::analysis_csv(model, &m, &id, &so);
+    let p = dir.path().join("analysis.csv");
+    gaitpred::results::write_atomic(&p, csv.as_bytes()).map_err(|e| kept(&dir, e))?;
+    let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
+    let p = dir.path().join("summary.json");
+    gaitpred::results::write_atomic(&p, json.as_bytes()).map_err(|e| kept(&dir, e))?;
+    if !no_figures {
+        gaitpred_plot::save_analysis(model, dir.path(), &id, &so, &summary.heel_strikes_r_s)
+            .map_err(|e| kept(&dir, e))?;
+    }
+    let target = dir.commit().map_err(|e| e.to_string())?;
+    let worst_root = summary
+        .root_residual_rms
+        .iter()
+        .map(|(k, v)| format!("{k} {v:.2}"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    out_text(&format!(
+        "analyzed {} frames ({:.1} s): root residuals RMS {worst_root}; largest reserve \
+         {:.2} N m; {} frames unsolved\noutputs: {}\n",
+        summary.frames,
+        summary.wall_time_s,
+        summary.reserve_max_nm,
+        summary.unsolved_frames.len(),
+        target.display()
+    ))
+    .map_err(|e| format!("cannot write to standard output: {e}"))?;
+    Ok(if summary.unsolved_frames.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(2)
+    })
 }
 
 /// `gaitpred simulate` on `model` (the skeleton the prediction was made with).

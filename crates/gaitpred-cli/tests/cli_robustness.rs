@@ -565,11 +565,11 @@ fn analyze_of_joint_angles_reconstructs_the_motion_first() {
 }
 
 /// `predict --foot toes`: the second skeleton through the whole command (outputs, figures,
-/// OpenSim files); its summary records the eleven coordinates; `simulate` takes that skeleton,
-/// and commands that support only the paper's skeleton refuse the result by name instead of
-/// reading it wrongly.
+/// OpenSim files); its summary records the eleven coordinates; `simulate`, `export` and
+/// `analyze` take that skeleton, and a warm start with the other foot is refused by name
+/// instead of reading the result wrongly.
 #[test]
-fn a_toes_prediction_is_written_simulated_and_refused_where_unsupported() {
+fn a_toes_prediction_is_written_simulated_exported_and_analysed() {
     let dir = scratch("toes");
     let out = dir.join("toes");
     let o = gaitpred(&[
@@ -628,27 +628,53 @@ fn a_toes_prediction_is_written_simulated_and_refused_where_unsupported() {
         .unwrap()
         .split(',')
         .any(|c| c == "mtp_dorsiflexion_r_rad"));
-    let o2 = dir.join("other");
-    for a in [
-        vec!["export", out.to_str().unwrap()],
-        vec![
-            "predict",
-            "--gravity",
-            "earth",
-            "--guess",
-            out.to_str().unwrap(),
-            "--out",
-            o2.to_str().unwrap(),
-        ],
+    // export and analyze take that skeleton too: export rewrites the OpenSim files from
+    // trajectory.csv (the same motion, to the CSV's precision), analyze reports the legs' joints
+    std::fs::remove_file(out.join("motion.mot")).unwrap();
+    let o = gaitpred(&["export", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let mot = std::fs::read_to_string(out.join("motion.mot")).unwrap();
+    assert!(mot.contains("mtp_dorsiflexion_l"), "{mot}");
+    let an = dir.join("analysis");
+    let o = gaitpred(&[
+        "analyze",
+        out.to_str().unwrap(),
+        "--no-figures",
+        "--out",
+        an.to_str().unwrap(),
+    ]);
+    assert!(
+        matches!(o.status.code(), Some(0) | Some(2)),
+        "{}",
+        stderr(&o)
+    );
+    let head = std::fs::read_to_string(an.join("analysis.csv")).unwrap();
+    let cols: Vec<&str> = head.lines().next().unwrap().split(',').collect();
+    for c in [
+        "mtp_dorsiflexion_r_rad",
+        "joint_moment_ankle_dorsiflexion_l_nm",
+        "reserve_moment_knee_flexion_r_nm",
     ] {
-        let o = gaitpred(&a);
-        assert_eq!(o.status.code(), Some(1), "{a:?}: {}", stderr(&o));
-        assert!(
-            stderr(&o).contains("mtp_dorsiflexion_r"),
-            "{a:?}: {}",
-            stderr(&o)
-        );
+        assert!(cols.contains(&c), "{c} in {cols:?}");
     }
+    // a warm start needs the same foot: the paper's foot from a toes result is refused by name
+    let o2 = dir.join("other");
+    let a = [
+        "predict",
+        "--gravity",
+        "earth",
+        "--guess",
+        out.to_str().unwrap(),
+        "--out",
+        o2.to_str().unwrap(),
+    ];
+    let o = gaitpred(&a);
+    assert_eq!(o.status.code(), Some(1), "{a:?}: {}", stderr(&o));
+    assert!(
+        stderr(&o).contains("mtp_dorsiflexion_r"),
+        "{a:?}: {}",
+        stderr(&o)
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -1563,8 +1563,9 @@ pub fn check_skeleton<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
             "results",
             path.display(),
             &format!(
-                "were computed with a skeleton of coordinates [{}]; this uses [{}] (only the \
-                 paper's foot is supported here, or give the same --foot)",
+                "were computed with a skeleton of coordinates [{}]; this uses [{}] (a warm \
+                 start needs the same --foot; the commands read results of the paper's foot \
+                 and of the foot with toes)",
                 r.join(", "),
                 ours.join(", ")
             ),

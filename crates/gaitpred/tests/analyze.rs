@@ -6,6 +6,7 @@ use gaitpred::analyze::{
     StaticOptimisationSettings,
 };
 use gaitpred::model::paper_model;
+use gaitpred::model::GaitModel;
 use gaitpred::predict::{solve_half_cycle, PredictOptions};
 use gaitpred::results::{derive, full_cycle, Trajectory};
 use gaitpred::simulate::{simulate, SimulateOptions};
@@ -23,16 +24,30 @@ fn scratch(name: &str) -> std::path::PathBuf {
 /// motion: the joint-moment RMS against the muscle moments that drove it, their peak, the root
 /// residuals (RMS: horizontal, vertical force, trunk moment), and the static optimisation.
 fn replay_and_analyse(step: f64) -> (f64, f64, Vec<f64>, gaitpred::analyze::StaticOptimisation) {
-    let model = paper_model(9.81).unwrap();
+    replay_and_analyse_with(&paper_model(9.81).unwrap(), 0, step)
+}
+
+/// [`replay_and_analyse`] with any gait model; `coarse_nodes` of the prediction's coarse start.
+fn replay_and_analyse_with<S, M, P, C>(
+    model: &GaitModel<S, M, P, C>,
+    coarse_nodes: usize,
+    step: f64,
+) -> (f64, f64, Vec<f64>, gaitpred::analyze::StaticOptimisation)
+where
+    S: lowlimb_dyn::Skeleton + Clone + 'static,
+    M: musculo_core::Muscle + Clone + 'static,
+    P: musculo_core::MusclePath + Clone + 'static,
+    C: contact::ContactModel + Clone + 'static,
+{
     let opts = PredictOptions {
         nodes: 24,
-        coarse_nodes: 0,
+        coarse_nodes,
         gravity_m_s2: 9.81,
         max_iterations: 1000,
         ..PredictOptions::default()
     };
-    let half = solve_half_cycle(&model, &opts, None, &mut collocation::NoObserver).unwrap();
-    let c = full_cycle(&model, &half).unwrap();
+    let half = solve_half_cycle(model, &opts, None, &mut collocation::NoObserver).unwrap();
+    let c = full_cycle(model, &half).unwrap();
     let tr = Trajectory {
         times: c.times.clone(),
         states: c.states.clone(),
@@ -42,18 +57,23 @@ fn replay_and_analyse(step: f64) -> (f64, f64, Vec<f64>, gaitpred::analyze::Stat
         step_s: step,
         ..SimulateOptions::default()
     };
-    let sim = simulate(&model, &tr, &sim_opts).unwrap();
-    let n_keep = sim.run.states.len().min((0.5 / step).round() as usize + 1);
+    let sim = simulate(model, &tr, &sim_opts).unwrap();
+    let n_keep = (0.5 / step).round() as usize + 1;
+    assert!(
+        sim.run.states.len() >= n_keep,
+        "the simulation covers 0.5 s"
+    );
     let mut run = sim.run.clone();
     run.times.truncate(n_keep);
     run.states.truncate(n_keep);
     run.controls.truncate(n_keep);
-    let d = derive(&model, &run);
-    let dir = scratch(&format!("id{}", (step * 1e6) as usize));
-    gaitpred::opensim::write_opensim(&model, &run, &dir).unwrap();
-    let m = read_measured(&model, &dir.join("motion.mot"), Some(&dir.join("grf.mot"))).unwrap();
+    let d = derive(model, &run);
+    let n = model.layout().n_dof;
+    let dir = scratch(&format!("id{}-{n}", (step * 1e6) as usize));
+    gaitpred::opensim::write_opensim(model, &run, &dir).unwrap();
+    let m = read_measured(model, &dir.join("motion.mot"), Some(&dir.join("grf.mot"))).unwrap();
     assert_eq!(m.times.len(), n_keep);
-    let id = inverse_dynamics(&model, &m);
+    let id = inverse_dynamics(model, &m);
     let l = model.layout();
     let (mut sq, mut count, mut peak, mut root_sq) = (0.0, 0usize, 0.0f64, [0.0f64; 3]);
     let skip = (0.005 / step) as usize; // one-sided differences at the ends
@@ -74,14 +94,14 @@ fn replay_and_analyse(step: f64) -> (f64, f64, Vec<f64>, gaitpred::analyze::Stat
     let frames = (n_keep - 2 * skip) as f64;
     let root: Vec<f64> = root_sq.iter().map(|s| (s / frames).sqrt()).collect();
     // net = muscle + passive
-    let mut passive = vec![0.0; 9];
+    let mut passive = vec![0.0; n];
     let k = n_keep / 2;
     lowlimb_dyn::Skeleton::add_passive_forces(&model.skeleton, &m.q[k], &id.qd[k], &mut passive);
     for (j, p) in passive.iter().enumerate() {
         let diff = id.net_generalised_force[k][j] - id.muscle_generalised_force[k][j];
         assert!((diff - p).abs() < 1e-9);
     }
-    let so = static_optimisation(&model, &m, &id, &StaticOptimisationSettings::default()).unwrap();
+    let so = static_optimisation(model, &m, &id, &StaticOptimisationSettings::default()).unwrap();
     let _ = std::fs::remove_dir_all(&dir);
     ((sq / count as f64).sqrt(), peak, root, so)
 }
@@ -123,6 +143,35 @@ fn inverse_dynamics_returns_the_moments_that_drove_a_simulation() {
         .sqrt();
     eprintln!("static optimisation: reserve RMS {reserve_rms:.4} N m");
     assert!(reserve_rms < 0.02 * peak, "reserves {reserve_rms} N m");
+}
+
+/// The same for the foot with toes (11 coordinates, the sole split over hindfoot and toes):
+/// the hip, knee and ankle moments that drove a simulation are recovered from its OpenSim files,
+/// where each foot's load is a resultant (force, centre of pressure, free torque) applied to the
+/// hindfoot. That is exact for every coordinate but the MTP joint: a point of the toes and the
+/// point of the hindfoot at the same place move alike under the ankle and every joint above
+/// it. (The MTP joint itself is not analysed: which part of a measured load acts on the toes is
+/// not known.)
+#[test]
+fn inverse_dynamics_of_the_foot_with_toes_returns_the_moments_that_drove_a_simulation() {
+    let model = gaitpred::model::toes_model(9.81).unwrap();
+    let (fine, peak, root, so) = replay_and_analyse_with(&model, 12, 5e-4);
+    eprintln!("toes inverse dynamics: joint RMS {fine:.3} N m at 0.5 ms (peak {peak:.1}); root RMS {root:?}");
+    let bw = 9.81 * 70.0;
+    assert!(
+        peak > 20.0,
+        "a motion with real muscle moments (peak {peak})"
+    );
+    assert!(
+        fine < 0.02 * peak,
+        "joint moments: RMS {fine} N m against peak {peak}"
+    );
+    assert!(
+        root[0] < 0.01 * bw && root[1] < 0.01 * bw,
+        "root forces {root:?}"
+    );
+    assert!(root[2] < 0.05 * peak, "trunk moment {root:?}");
+    assert!(so.unsolved_frames.is_empty(), "{:?}", so.unsolved_frames);
 }
 
 /// One joint, one muscle: `min w a^2 + c r^2` s.t. `R (F_p + a F_a) + r = M` has the closed form
