@@ -502,8 +502,9 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
     fn contact_lagrangian<D: Scalar>(&self, body: usize, q: &[D], v: &[D], mu: &[f64]) -> D {
         let n = q.len();
         let virt_rate: Vec<D> = mu[n..2 * n].iter().map(|&m| D::from(m)).collect();
-        let real = self.skeleton.body_motion_of(body, q, v);
-        let virt = self.skeleton.body_motion_of(body, q, &virt_rate);
+        let (real, virt) = self
+            .skeleton
+            .body_motion_and_velocity_of(body, q, v, &virt_rate);
         let mut l = D::from(0.0);
         let slot = self.layout().contact_slot(body);
         for (k, &local) in self.contact.points_on(slot).iter().enumerate() {
@@ -512,7 +513,7 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
             let o = &real.origin.position;
             let position = [o[0] + r[0], o[1] + r[1]];
             let velocity = real.velocity_at(r);
-            let w = virt.velocity_at(r);
+            let w = virt.at(r);
             let f = self.contact.point_force_on(slot, k, position, velocity);
             l -= f[0] * w[0] + f[1] * w[1];
         }

@@ -182,6 +182,21 @@ pub trait Skeleton: Send + Sync {
             .map(BodyState::velocity)
             .collect()
     }
+    /// [`Skeleton::body_motion_of`] body `b` at `(q, qd)` with, from the same chain, the body's
+    /// velocity for the rates `rates` (what a contact force's virtual power needs). Default: two
+    /// [`Skeleton::body_motion_of`] calls.
+    fn body_motion_and_velocity_of<D: Scalar>(
+        &self,
+        b: usize,
+        q: &[D],
+        qd: &[D],
+        rates: &[D],
+    ) -> (BodyState<D>, BodyVelocity<D>) {
+        (
+            self.body_motion_of(b, q, qd),
+            self.body_motion_of(b, q, rates).velocity(),
+        )
+    }
     /// [`Skeleton::body_motion`] of body `b` alone. A skeleton can override it to compute only
     /// the chain from the root to `b`, which is what makes the second derivatives of a foot's
     /// contact forces cheap. Default: the whole [`Skeleton::body_motion`]'s entry `b`.
@@ -636,6 +651,41 @@ impl Skeleton for SevenSegment {
             0 => thigh,
             1 => shank,
             _ => foot,
+        }
+    }
+
+    /// The leg chain up to body `b` once, its velocities for `rates` on its offsets.
+    fn body_motion_and_velocity_of<D: Scalar>(
+        &self,
+        b: usize,
+        q: &[D],
+        qd: &[D],
+        rates: &[D],
+    ) -> (BodyState<D>, BodyVelocity<D>) {
+        if b == 0 {
+            return (
+                self.body_motion_of(0, q, qd),
+                BodyVelocity {
+                    origin: [rates[0], rates[1]],
+                    angular: rates[2],
+                },
+            );
+        }
+        let o = 3 + 3 * ((b - 1) / 3);
+        let hip = fixed_origin(q, qd, false);
+        let leg = leg_chain(&self.body, &hip, [o, o + 1, o + 2], q, qd);
+        let v = leg_velocities(
+            &self.body,
+            &leg,
+            [rates[0], rates[1]],
+            rates,
+            [o, o + 1, o + 2],
+        );
+        let [thigh, shank, foot] = leg;
+        match (b - 1) % 3 {
+            0 => (thigh, v[0]),
+            1 => (shank, v[1]),
+            _ => (foot, v[2]),
         }
     }
 

@@ -138,6 +138,21 @@ impl<S: Skeleton> Skeleton for Permuted<S> {
         self.inner
             .body_velocities(motion, &self.to_inner(q), &self.to_inner(rates))
     }
+    fn body_motion_and_velocity_of<D: Scalar>(
+        &self,
+        b: usize,
+        q: &[D],
+        qd: &[D],
+        rates: &[D],
+    ) -> (BodyState<D>, BodyVelocity<D>) {
+        let (st, v) = self.inner.body_motion_and_velocity_of(
+            b,
+            &self.to_inner(q),
+            &self.to_inner(qd),
+            &self.to_inner(rates),
+        );
+        (self.outer_state(st), v)
+    }
     fn body_motion_of<D: Scalar>(&self, b: usize, q: &[D], qd: &[D]) -> BodyState<D> {
         self.outer_state(
             self.inner

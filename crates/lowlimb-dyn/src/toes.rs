@@ -299,6 +299,47 @@ impl Skeleton for FootWithToes {
         }
         out
     }
+    /// The leg chain up to body `b` once, its velocities for `rates` on its offsets.
+    fn body_motion_and_velocity_of<D: Scalar>(
+        &self,
+        b: usize,
+        q: &[D],
+        qd: &[D],
+        rates: &[D],
+    ) -> (BodyState<D>, BodyVelocity<D>) {
+        if b == 0 {
+            return (
+                self.body_motion_of(0, q, qd),
+                BodyVelocity {
+                    origin: [rates[0], rates[1]],
+                    angular: rates[2],
+                },
+            );
+        }
+        let o = 3 + 4 * ((b - 1) / 4);
+        let hip = fixed_origin(q, qd, false);
+        let leg = leg_chain(self.base.body(), &hip, [o, o + 1, o + 2], q, qd);
+        let hip_v = [rates[0], rates[1]];
+        let v = leg_velocities(self.base.body(), &leg, hip_v, rates, [o, o + 1, o + 2]);
+        let [thigh, shank, hindfoot] = leg;
+        match (b - 1) % 4 {
+            0 => (thigh, v[0]),
+            1 => (shank, v[1]),
+            2 => (hindfoot, v[2]),
+            _ => {
+                let toes_v = BodyVelocity {
+                    origin: v[2].at(hindfoot.offset(self.mtp)),
+                    angular: D::from(0.0)
+                        + rates[2] * 1.0
+                        + rates[o] * 1.0
+                        + rates[o + 1] * -1.0
+                        + rates[o + 2] * 1.0
+                        + rates[o + 3] * 1.0,
+                };
+                (self.toes_body(&hindfoot, o, q, qd), toes_v)
+            }
+        }
+    }
     /// The trunk, or the leg chain up to body `b` only.
     fn body_motion_of<D: Scalar>(&self, b: usize, q: &[D], qd: &[D]) -> BodyState<D> {
         let hip = fixed_origin(q, qd, false);

@@ -272,6 +272,17 @@ fn check_virtual_power<S: Skeleton>(
         let (pa, pb) = (a.point([0.05, -0.1]), b.point([0.05, -0.1]));
         // one body's motion alone, and its partial point kinematics
         let c = m.body_motion_of(i, q, qd);
+        // with, from the same chain, its velocity for other rates: those of the motion at dq
+        let (c2, v2) = m.body_motion_and_velocity_of(i, q, qd, dq);
+        let at_dq = m.body_motion(q, dq)[i].velocity();
+        prop_assert_eq!(c2.angle, c.angle);
+        prop_assert_eq!(c2.origin.velocity, c.origin.velocity);
+        prop_assert_eq!(v2.angular, at_dq.angular);
+        for k in 0..2 {
+            prop_assert!(
+                (v2.origin[k] - at_dq.origin[k]).abs() < 1e-12 * (1.0 + at_dq.origin[k].abs())
+            );
+        }
         let pc = c.point([0.05, -0.1]);
         let (pos, vel) = c.point_motion([0.05, -0.1]);
         let bias = c.point_bias_acceleration([0.05, -0.1]);
