@@ -58,6 +58,17 @@ impl RunningCost for Cost {
         u[0] * u[0] * x[1] + (u[1] * x[0]).sin() + p[0] * x[2]
     }
 }
+/// A running cost that declares its dependencies (`x1`, `u0`, `p0` of `[x | u | p]`): its
+/// Hessian is a block of those inputs only, overlapping the dense cost's.
+struct SparseCost;
+impl RunningCost for SparseCost {
+    fn eval<D: DualNum<Primitive = f64> + Copy>(&self, x: &[D], u: &[D], p: &[D]) -> D {
+        x[1] * x[1] * u[0] + (p[0] * u[0]).sin()
+    }
+    fn dependencies(&self) -> Option<Vec<usize>> {
+        Some(vec![1, 3, 5])
+    }
+}
 struct Path;
 impl PathConstraint for Path {
     fn n_rows(&self) -> usize {
@@ -104,6 +115,7 @@ fn check<S: Transcription>(scheme: S, averaged: bool) {
             upper: 2.0,
         })
         .add_running_cost(0.7, Cost)
+        .add_running_cost(0.4, SparseCost)
         .with_time_averaged_running_cost(averaged)
         .add_path_constraint(Path)
         .add_endpoint_constraint(End)

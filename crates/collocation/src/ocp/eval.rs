@@ -8,7 +8,7 @@ use crate::dynamics::Dynamics;
 
 use super::erased::{Ad, CH, D1, D2};
 use super::scheme::{StencilMap, Transcription};
-use super::structure::{Element, ModelPatterns};
+use super::structure::{Element, ModelPatterns, NodeTerm};
 use super::{Convexification, Ocp};
 
 /// Read-only data to evaluate elements.
@@ -28,7 +28,8 @@ pub(crate) struct Evaluator<'a, M: Dynamics, S: Transcription> {
 #[derive(Clone, Default)]
 pub(crate) struct ElementSecond {
     pub hz: Vec<f64>,
-    pub node: Option<DMatrix<f64>>,
+    /// The blocks of [`Element::node_blocks`], in order.
+    pub node: Option<Vec<DMatrix<f64>>>,
 }
 
 /// The positive-semidefinite modification of a symmetric block: `V max(Lambda, 0) V^T` (the
@@ -343,7 +344,7 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
         if matches!(e.node, Some(k) if k >= 1) {
             self.defect_hessian(e, &xl, &w, jac, cvx, hit, sec, &mut acc);
         }
-        if !e.node_active.is_empty() {
+        if !e.node_blocks.is_empty() {
             self.node_hessian(e, &xl, &w, cvx, hit, sec, &mut acc);
         }
     }
@@ -476,9 +477,11 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
             .collect()
     }
 
-    /// The node part of an element (path constraints, running cost) or an endpoint element:
-    /// a dense Hessian over the element's active inputs by hyper-dual passes, `CH x CH`
-    /// input pairs per pass.
+    /// The node part of an element (path constraints, running costs) or an endpoint element:
+    /// a dense Hessian per block of [`Element::node_blocks`] (the path constraints together,
+    /// each running cost over its own inputs) by hyper-dual passes, `CH x CH` input pairs per
+    /// pass, summed into the dense block over the node part's inputs; with `cvx`, that block is
+    /// convexified.
     #[allow(clippy::too_many_arguments)]
     fn node_hessian(
         &self,
@@ -490,21 +493,34 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
         sec: &mut ElementSecond,
         acc: &mut Accumulator,
     ) {
-        let mut wn = w.to_vec();
-        if matches!(e.node, Some(k) if k >= 1) {
-            wn[0..self.n].iter_mut().for_each(|v| *v = 0.0);
-        }
-        let act = &e.node_active;
-        let na = act.len();
         let cached = if hit { sec.node.clone() } else { None };
-        let mut hn = match cached {
+        let blocks = match cached {
             Some(h) => h,
             None => {
-                let h = self.node_hessian_passes(e, xl, &wn);
+                let h: Vec<DMatrix<f64>> = e
+                    .node_blocks
+                    .iter()
+                    .map(|(term, inputs)| self.node_hessian_passes(e, xl, w, *term, inputs))
+                    .collect();
                 sec.node = Some(h.clone());
                 h
             }
         };
+        // The blocks summed into the dense block over `node_active` (convexified as a whole).
+        let act = &e.node_active;
+        let na = act.len();
+        let mut hn = DMatrix::<f64>::zeros(na, na);
+        for ((_, inputs), hb) in e.node_blocks.iter().zip(&blocks) {
+            let pos: Vec<usize> = inputs
+                .iter()
+                .map(|i| act.binary_search(i).expect("block inputs are node inputs"))
+                .collect();
+            for (ia, &pa) in pos.iter().enumerate() {
+                for (ib, &pb) in pos.iter().enumerate() {
+                    hn[(pa, pb)] += hb[(ia, ib)];
+                }
+            }
+        }
         if let Some(how) = cvx {
             hn = convexify_block(hn, how);
         }
@@ -517,13 +533,87 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
         }
     }
 
-    /// The hyper-dual passes of [`Self::node_hessian`]: `d^2 (wn^T c(w)) / dw_a dw_b` over
-    /// the active inputs.
-    fn node_hessian_passes(&self, e: &Element, xl: &[f64], wn: &[f64]) -> DMatrix<f64> {
-        let act = &e.node_active;
+    /// `term`'s share of the weighted node part at local inputs `z`: the path rows times their
+    /// multipliers (`w[..rows]`, the defect rows excluded), one running cost's quadrature share
+    /// times the cost weight (`w`'s last entry), or, for an endpoint element, everything.
+    fn node_term<D: Ad>(&self, e: &Element, z: &[D], w: &[f64], term: NodeTerm) -> D {
+        let (n, m, np) = (self.n, self.m, self.np);
+        let ocp = self.ocp;
+        let sigma = w[w.len() - 1];
+        let k = match (term, e.node) {
+            (NodeTerm::All, _) | (_, None) => {
+                let mut out = vec![D::from(0.0); w.len()];
+                self.eval_element(e, z, &mut out, false);
+                let mut sum = D::from(0.0);
+                for (o, &wq) in out.iter().zip(w) {
+                    if wq != 0.0 {
+                        sum += *o * wq;
+                    }
+                }
+                return sum;
+            }
+            (_, Some(k)) => k,
+        };
+        // the inputs as eval_element reads them: [x_prev, (u_prev), x, u, p, T]
+        let off = if k == 0 {
+            0
+        } else if ocp.scheme.uses_previous_control() {
+            n + m
+        } else {
+            n
+        };
+        let x = &z[off..off + n];
+        let u = &z[off + n..off + n + m];
+        let p = &z[off + n + m..off + n + m + np];
+        let first = if k >= 1 { n } else { 0 };
+        match term {
+            NodeTerm::Path => {
+                let mut sum = D::from(0.0);
+                let mut o = first;
+                for pc in &ocp.path {
+                    let r = pc.n_rows();
+                    let mut out = vec![D::from(0.0); r];
+                    D::path(pc.as_ref(), x, u, p, &mut out);
+                    for (v, &wq) in out.iter().zip(&w[o..o + r]) {
+                        if wq != 0.0 {
+                            sum += *v * wq;
+                        }
+                    }
+                    o += r;
+                }
+                sum
+            }
+            NodeTerm::Cost(q) => {
+                let (wt, c) = &ocp.running[q];
+                let l = D::running(c.as_ref(), [k, ocp.n_intervals], x, u, p) * (*wt * sigma);
+                // the quadrature of eval_element: w_k h L_k, h = T/N; time-averaged: over T
+                let wk = self.quad[k] / ocp.n_intervals as f64;
+                if ocp.time_averaged {
+                    l * wk
+                } else {
+                    l * z[e.t_local] * wk
+                }
+            }
+            NodeTerm::All => unreachable!("handled above"),
+        }
+    }
+
+    /// The hyper-dual passes of [`Self::node_hessian`] for one block: `d^2 term / dw_a dw_b`
+    /// over the block's inputs `act` (local indices).
+    fn node_hessian_passes(
+        &self,
+        e: &Element,
+        xl: &[f64],
+        w: &[f64],
+        term: NodeTerm,
+        act: &[usize],
+    ) -> DMatrix<f64> {
+        let mut wn = w.to_vec();
+        if matches!(e.node, Some(k) if k >= 1) {
+            wn[0..self.n].iter_mut().for_each(|v| *v = 0.0);
+        }
         let na = act.len();
         let mut hn = DMatrix::<f64>::zeros(na, na);
-        let mut out = vec![D2::from(0.0); wn.len()];
         let mut zz: Vec<D2> = xl.iter().map(|&v| D2::from(v)).collect();
         for a0 in (0..na).step_by(CH) {
             let a1 = (a0 + CH).min(na);
@@ -538,13 +628,7 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
                 for (qb, &li) in act.iter().enumerate().take(b1).skip(b0) {
                     zz[li] = zz[li].derivative2(qb - b0);
                 }
-                self.eval_element(e, &zz, &mut out, false);
-                let mut sum = D2::from(0.0);
-                for (o, &wq) in out.iter().zip(wn) {
-                    if wq != 0.0 {
-                        sum += *o * wq;
-                    }
-                }
+                let sum = self.node_term(e, &zz, &wn, term);
                 if let Some(d) = sum.eps1eps2.0.as_ref() {
                     for ia in a0..a1 {
                         for ib in b0..b1 {

@@ -37,11 +37,27 @@ pub(crate) struct Element {
     /// running cost of a node (its defect is handled by the model Hessian and the chain rule), or
     /// all inputs of the endpoint element.
     pub node_active: Vec<usize>,
+    /// The node part's Hessian as a sum of dense blocks, each over the local inputs (sorted) of
+    /// one term: the path constraints together, each running cost alone (they are separable:
+    /// a cost of a few inputs is differentiated in those only), or, for the endpoint element,
+    /// everything. The Hessian pattern holds the dense block over `node_active`.
+    pub node_blocks: Vec<(NodeTerm, Vec<usize>)>,
     /// Defect Jacobian entries on the current and previous state: `(row, state, previous?, nz)`.
     pub defect_state_jac: Vec<(usize, usize, bool, usize)>,
     /// For a model-provided residual Jacobian ([`Dynamics::residual_jacobian`]): per residual
     /// sparsity entry, the global nonzero each of its (up to three) stencil columns adds to.
     pub defect_scatter: Vec<[usize; 3]>,
+}
+
+/// Which terms of an element a block of its node Hessian ([`Element::node_blocks`]) holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum NodeTerm {
+    /// All path constraints of a node.
+    Path,
+    /// Running cost `q` of a node (its share in the quadrature).
+    Cost(usize),
+    /// Everything an endpoint element has.
+    All,
 }
 
 /// Sizes and index arithmetic of the variable vector `[x_0, u_0, ..., x_N, u_N, p, T]`.
@@ -363,6 +379,8 @@ fn deps_or_dense(
 struct NodeTerms {
     path_deps: Vec<Vec<usize>>,
     running_deps: BTreeSet<usize>,
+    /// The dependencies of each running cost.
+    running_each: Vec<Vec<usize>>,
     path_bounds: Vec<Bounds>,
 }
 
@@ -379,12 +397,11 @@ fn node_terms<M: Dynamics, S: Transcription>(
         )?);
     }
     let mut running_deps = BTreeSet::new();
+    let mut running_each = Vec::new();
     for (q, (_, c)) in ocp.running.iter().enumerate() {
-        running_deps.extend(deps_or_dense(
-            c.deps(),
-            n_inputs,
-            &format!("running cost {q}"),
-        )?);
+        let d = deps_or_dense(c.deps(), n_inputs, &format!("running cost {q}"))?;
+        running_deps.extend(d.iter().copied());
+        running_each.push(d);
     }
     let path_bounds: Vec<Bounds> = ocp.path.iter().map(|p| p.bounds()).collect();
     for (q, p) in ocp.path.iter().enumerate() {
@@ -393,6 +410,7 @@ fn node_terms<M: Dynamics, S: Transcription>(
     Ok(NodeTerms {
         path_deps,
         running_deps,
+        running_each,
         path_bounds,
     })
 }
@@ -598,12 +616,34 @@ pub(crate) fn node_elements<M: Dynamics, S: Transcription>(
             }
         }
         let node_active: Vec<usize> = node_set.into_iter().collect();
+        let mut node_blocks = Vec::new();
+        if !ocp.path.is_empty() {
+            let set: BTreeSet<usize> = terms
+                .path_deps
+                .iter()
+                .flatten()
+                .map(|&d| to_local(d))
+                .collect();
+            node_blocks.push((NodeTerm::Path, set.into_iter().collect()));
+        }
+        if quad[k] != 0.0 {
+            for (q, deps) in terms.running_each.iter().enumerate() {
+                let mut set: BTreeSet<usize> = deps.iter().map(|&d| to_local(d)).collect();
+                if !ocp.time_averaged {
+                    set.insert(t_local);
+                }
+                node_blocks.push((NodeTerm::Cost(q), set.into_iter().collect()));
+            }
+        }
         let mut hs = BTreeSet::new();
         let (defect_state_jac, defect_scatter) = if k >= 1 {
             defect_hessian_pattern(&smap, pat, &jac, &mut hs)
         } else {
             (Vec::new(), Vec::new())
         };
+        // Dense over the node part's inputs: the convexified Hessian modifies that block as a
+        // whole (blocks convexified one by one would be sparser but, measured on the metabolic
+        // gait problem, changed the iterations for the worse).
         for &a in &node_active {
             for &b in &node_active {
                 if a >= b {
@@ -624,6 +664,7 @@ pub(crate) fn node_elements<M: Dynamics, S: Transcription>(
             hess,
             hess_index,
             node_active,
+            node_blocks,
             defect_state_jac,
             defect_scatter,
         });
@@ -759,6 +800,7 @@ pub(crate) fn endpoint_element<M: Dynamics, S: Transcription>(
         t_local: ni - 1,
         hess,
         hess_index,
+        node_blocks: vec![(NodeTerm::All, node_active.clone())],
         node_active,
         defect_state_jac: Vec::new(),
         defect_scatter: Vec::new(),
