@@ -585,14 +585,17 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
             }
             NodeTerm::Cost(q) => {
                 let (wt, c) = &ocp.running[q];
-                let l = D::running(c.as_ref(), [k, ocp.n_intervals], x, u, p) * (*wt * sigma);
-                // the quadrature of eval_element: w_k h L_k, h = T/N; time-averaged: over T
+                // the quadrature of eval_element, in its order of operations (a problem with
+                // one running cost gets the same values to the bit): w_k h L_k, h = T/N;
+                // time-averaged: over T
+                let l = D::running(c.as_ref(), [k, ocp.n_intervals], x, u, p) * *wt;
                 let wk = self.quad[k] / ocp.n_intervals as f64;
-                if ocp.time_averaged {
+                let cost = if ocp.time_averaged {
                     l * wk
                 } else {
                     l * z[e.t_local] * wk
-                }
+                };
+                cost * sigma
             }
             NodeTerm::All => unreachable!("handled above"),
         }
