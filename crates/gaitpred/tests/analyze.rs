@@ -116,22 +116,8 @@ fn inverse_dynamics_returns_the_moments_that_drove_a_simulation() {
     let (coarse, _, _, _) = replay_and_analyse(1e-3);
     let (fine, peak, root, so) = replay_and_analyse(5e-4);
     eprintln!("inverse dynamics: joint RMS {coarse:.3} N m at 1 ms, {fine:.3} N m at 0.5 ms (peak {peak:.1}); root RMS {root:?}");
-    let bw = 9.81 * 70.0;
-    assert!(
-        peak > 20.0,
-        "a motion with real muscle moments (peak {peak})"
-    );
     assert!(fine < 0.6 * coarse, "no convergence: {coarse} -> {fine}");
-    assert!(
-        fine < 0.02 * peak,
-        "joint moments: RMS {fine} N m against peak {peak}"
-    );
-    assert!(
-        root[0] < 0.01 * bw && root[1] < 0.01 * bw,
-        "root forces {root:?}"
-    );
-    assert!(root[2] < 0.05 * peak, "trunk moment {root:?}");
-    assert!(so.unsolved_frames.is_empty(), "{:?}", so.unsolved_frames);
+    assert_moments_recovered(fine, peak, &root, &so);
     let a_ok = so
         .activations
         .iter()
@@ -157,6 +143,18 @@ fn inverse_dynamics_of_the_foot_with_toes_returns_the_moments_that_drove_a_simul
     let model = gaitpred::model::toes_model(9.81).unwrap();
     let (fine, peak, root, so) = replay_and_analyse_with(&model, 12, 5e-4);
     eprintln!("toes inverse dynamics: joint RMS {fine:.3} N m at 0.5 ms (peak {peak:.1}); root RMS {root:?}");
+    assert_moments_recovered(fine, peak, &root, &so);
+}
+
+/// The joint moments of a replayed simulation within 2 % of their peak (a motion with real
+/// moments, peak above 20 N m), root forces below 1 % of body weight, the trunk moment below
+/// 5 % of the peak, every static-optimisation frame solved.
+fn assert_moments_recovered(
+    fine: f64,
+    peak: f64,
+    root: &[f64],
+    so: &gaitpred::analyze::StaticOptimisation,
+) {
     let bw = 9.81 * 70.0;
     assert!(
         peak > 20.0,

@@ -663,13 +663,7 @@ impl Skeleton for SevenSegment {
         rates: &[D],
     ) -> (BodyState<D>, BodyVelocity<D>) {
         if b == 0 {
-            return (
-                self.body_motion_of(0, q, qd),
-                BodyVelocity {
-                    origin: [rates[0], rates[1]],
-                    angular: rates[2],
-                },
-            );
+            return trunk_motion_and_velocity(q, qd, rates);
         }
         let o = 3 + 3 * ((b - 1) / 3);
         let hip = fixed_origin(q, qd, false);
@@ -767,6 +761,22 @@ pub(crate) fn leg_chain<D: Scalar>(
     let ankle = shank.point([0.0, -b.shank.length_m]);
     let foot = body(ankle, &[(2, 1.0), (ih, 1.0), (ik, -1.0), (ia, 1.0)], q, qd);
     [thigh, shank, foot]
+}
+
+/// The trunk's motion (origin at the hip, angle coordinate 2) at `(q, qd)` and its velocity for
+/// the rates `rates`.
+pub(crate) fn trunk_motion_and_velocity<D: Scalar>(
+    q: &[D],
+    qd: &[D],
+    rates: &[D],
+) -> (BodyState<D>, BodyVelocity<D>) {
+    (
+        body(fixed_origin(q, qd, false), &[(2, 1.0)], q, qd),
+        BodyVelocity {
+            origin: [rates[0], rates[1]],
+            angular: rates[2],
+        },
+    )
 }
 
 /// The velocities of [`leg_chain`]'s bodies for the rates `r`, on the offsets of that chain's

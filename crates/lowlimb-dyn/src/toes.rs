@@ -20,8 +20,8 @@
 use crate::error::{non_negative, positive, SkeletonError};
 use crate::kinematics::{BodyState, BodyVelocity};
 use crate::{
-    body, fixed_origin, leg_chain, leg_velocities, Leg, Scalar, SegmentParams, SevenSegment,
-    Skeleton,
+    body, fixed_origin, leg_chain, leg_velocities, trunk_motion_and_velocity, Leg, Scalar,
+    SegmentParams, SevenSegment, Skeleton,
 };
 
 /// Number of generalised coordinates of [`FootWithToes`].
@@ -211,6 +211,27 @@ impl FootWithToes {
         out
     }
 
+    /// The velocity of the toes of the leg whose hip coordinate is `o` for the rates `r`, from
+    /// the hindfoot's velocity and state at the same configuration ([`Self::toes_body`]'s
+    /// chain; the rates summed in [`body`]'s order).
+    fn toes_velocity<D: Scalar>(
+        &self,
+        hindfoot_v: &BodyVelocity<D>,
+        hindfoot: &BodyState<D>,
+        o: usize,
+        r: &[D],
+    ) -> BodyVelocity<D> {
+        BodyVelocity {
+            origin: hindfoot_v.at(hindfoot.offset(self.mtp)),
+            angular: D::from(0.0)
+                + r[2] * 1.0
+                + r[o] * 1.0
+                + r[o + 1] * -1.0
+                + r[o + 2] * 1.0
+                + r[o + 3] * 1.0,
+        }
+    }
+
     /// The toes of the leg whose hip coordinate is `o`, from its hindfoot: origin at the MTP
     /// joint, angle trunk + hip - knee + ankle + MTP.
     fn toes_body<D: Scalar>(
@@ -286,15 +307,7 @@ impl Skeleton for FootWithToes {
             let leg = &motion[1 + 4 * side..5 + 4 * side];
             let [thigh, shank, hindfoot] =
                 leg_velocities(self.base.body(), leg, hip, rates, [o, o + 1, o + 2]);
-            let toes = BodyVelocity {
-                origin: hindfoot.at(leg[2].offset(self.mtp)),
-                angular: D::from(0.0)
-                    + rates[2] * 1.0
-                    + rates[o] * 1.0
-                    + rates[o + 1] * -1.0
-                    + rates[o + 2] * 1.0
-                    + rates[o + 3] * 1.0,
-            };
+            let toes = self.toes_velocity(&hindfoot, &leg[2], o, rates);
             out.extend([thigh, shank, hindfoot, toes]);
         }
         out
@@ -308,13 +321,7 @@ impl Skeleton for FootWithToes {
         rates: &[D],
     ) -> (BodyState<D>, BodyVelocity<D>) {
         if b == 0 {
-            return (
-                self.body_motion_of(0, q, qd),
-                BodyVelocity {
-                    origin: [rates[0], rates[1]],
-                    angular: rates[2],
-                },
-            );
+            return trunk_motion_and_velocity(q, qd, rates);
         }
         let o = 3 + 4 * ((b - 1) / 4);
         let hip = fixed_origin(q, qd, false);
@@ -327,15 +334,7 @@ impl Skeleton for FootWithToes {
             1 => (shank, v[1]),
             2 => (hindfoot, v[2]),
             _ => {
-                let toes_v = BodyVelocity {
-                    origin: v[2].at(hindfoot.offset(self.mtp)),
-                    angular: D::from(0.0)
-                        + rates[2] * 1.0
-                        + rates[o] * 1.0
-                        + rates[o + 1] * -1.0
-                        + rates[o + 2] * 1.0
-                        + rates[o + 3] * 1.0,
-                };
+                let toes_v = self.toes_velocity(&v[2], &hindfoot, o, rates);
                 (self.toes_body(&hindfoot, o, q, qd), toes_v)
             }
         }
