@@ -326,7 +326,8 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> Dynamics for GaitMo
     ///   `(v', q)` block is the `q`-Jacobian of `D(q) mu` ([`Skeleton::mass_matrix_times`]),
     ///   by first-order dual passes;
     /// * each contact body: passes over the coordinates that move it (chunks of 6), through the
-    ///   chain to that body only ([`Skeleton::body_motion_of`]);
+    ///   chain to that body only, once for its motion and virtual velocity
+    ///   ([`Skeleton::body_motion_and_velocity_of`]);
     /// * one 6 x 6 pass per muscle (contraction row plus its moments), one 3 x 3 pass per
     ///   activation row.
     ///
@@ -512,7 +513,7 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
             let r = real.offset(local);
             let o = &real.origin.position;
             let position = [o[0] + r[0], o[1] + r[1]];
-            let velocity = real.velocity_at(r);
+            let velocity = real.velocity().at(r);
             let w = virt.at(r);
             let f = self.contact.point_force_on(slot, k, position, velocity);
             l -= f[0] * w[0] + f[1] * w[1];

@@ -897,13 +897,7 @@ fn run(cli: Cli) -> CliResult {
                 force,
             };
             // the skeleton the prediction was made with (summary.json's coordinates)
-            if is_toes_result(&results) {
-                run_simulation(&gait::model::toes_model(g).map_err(|e| e.to_string())?, run)
-            } else {
-                let model = paper_model(g).map_err(|e| e.to_string())?;
-                gaitpred::results::check_skeleton(&model, &results).map_err(|e| e.to_string())?;
-                run_simulation(&model, run)
-            }
+            with_recorded_model!(&results, g, |model| run_simulation(model, run))
         }
         Command::Analyze {
             data,
@@ -1006,13 +1000,7 @@ fn run(cli: Cli) -> CliResult {
                 wall,
             };
             // the skeleton the motion was computed with (summary.json, or the file's columns)
-            if is_toes_result(&motion) {
-                run_analysis(&gait::model::toes_model(g).map_err(|e| e.to_string())?, run)
-            } else {
-                let model = paper_model(g).map_err(|e| e.to_string())?;
-                gaitpred::results::check_skeleton(&model, &motion).map_err(|e| e.to_string())?;
-                run_analysis(&model, run)
-            }
+            with_recorded_model!(&motion, g, |model| run_analysis(model, run))
         }
         Command::Export { dir, to: _ } => {
             let (csv, recorded) = result_files(&dir);
@@ -1022,17 +1010,7 @@ fn run(cli: Cli) -> CliResult {
                     dir.display()
                 )
             })?;
-            if is_toes_result(&dir) {
-                run_export(
-                    &gait::model::toes_model(g).map_err(|e| e.to_string())?,
-                    &dir,
-                    &csv,
-                )
-            } else {
-                let model = paper_model(g).map_err(|e| e.to_string())?;
-                gaitpred::results::check_skeleton(&model, &dir).map_err(|e| e.to_string())?;
-                run_export(&model, &dir, &csv)
-            }
+            with_recorded_model!(&dir, g, |model| run_export(model, &dir, &csv))
         }
         Command::Sweep { action, run } => match action {
             Some(SweepAction::Merge { dir }) => {
@@ -1199,6 +1177,25 @@ where
         .map_err(|e| format!("cannot write to standard output: {e}"))?;
     Ok(ExitCode::SUCCESS)
 }
+
+/// Runs `$run` with `$model` bound to the gait model (gravity `$g`) of the skeleton the result
+/// at `$path` was computed with: the foot with toes ([`is_toes_result`]) or the paper's, which
+/// must then match what the result records ([`gaitpred::results::check_skeleton`]). A macro,
+/// since the two models are different types.
+macro_rules! with_recorded_model {
+    ($path:expr, $g:expr, |$model:ident| $run:expr) => {{
+        let path: &std::path::Path = $path;
+        if is_toes_result(path) {
+            let $model = &gait::model::toes_model($g).map_err(|e| e.to_string())?;
+            $run
+        } else {
+            let $model = &paper_model($g).map_err(|e| e.to_string())?;
+            gaitpred::results::check_skeleton($model, path).map_err(|e| e.to_string())?;
+            $run
+        }
+    }};
+}
+use with_recorded_model;
 
 /// Whether the result at `path` (a directory or a file in it) was computed with the foot with
 /// toes: its summary.json's coordinates, or, without one, an MTP column in the file itself.

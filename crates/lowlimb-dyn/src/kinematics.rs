@@ -81,28 +81,7 @@ impl<D: Scalar> BodyState<D> {
     /// motion for other rates (`Skeleton::body_motion` of `q''` or of a virtual velocity) this
     /// is `J q''` or `J dq`.
     pub fn point_velocity(&self, local: [f64; 2]) -> [D; 2] {
-        self.velocity_at(self.offset(local))
-    }
-
-    /// Only the position `o + r` (m) and velocity `v_o + w (-r_y, r_x)` (m/s) of the point at
-    /// `local`: [`BodyState::point`] without the Jacobian rows and the bias acceleration.
-    pub fn point_motion(&self, local: [f64; 2]) -> ([D; 2], [D; 2]) {
-        let r = self.offset(local);
-        let o = &self.origin.position;
-        ([o[0] + r[0], o[1] + r[1]], self.velocity_at(r))
-    }
-
-    /// Only the velocity-product acceleration `J_o' q' - w^2 r` (m/s^2) of the point at
-    /// `local` ([`BodyState::point`]'s `bias_acceleration`).
-    pub fn point_bias_acceleration(&self, local: [f64; 2]) -> [D; 2] {
-        self.bias_acceleration_at(self.offset(local))
-    }
-
-    /// The velocity `v_o + w (-r_y, r_x)` (m/s) of the point at the world-frame offset `r`
-    /// ([`BodyState::offset`]) from the origin. Body motions of one `q` with other rates share
-    /// the offsets, so a caller can compute `r` once for all of them.
-    pub fn velocity_at(&self, r: [D; 2]) -> [D; 2] {
-        self.velocity().at(r)
+        self.velocity().at(self.offset(local))
     }
 
     /// The body's velocity: its origin's velocity and its angular velocity.

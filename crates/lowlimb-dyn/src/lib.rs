@@ -621,10 +621,7 @@ impl Skeleton for SevenSegment {
     ) -> Vec<BodyVelocity<D>> {
         let hip = [rates[0], rates[1]];
         let mut out = Vec::with_capacity(7);
-        out.push(BodyVelocity {
-            origin: hip,
-            angular: rates[2],
-        });
+        out.push(trunk_velocity(rates));
         for side in 0..2 {
             let o = 3 + 3 * side;
             let leg = &motion[1 + 3 * side..4 + 3 * side];
@@ -772,11 +769,17 @@ pub(crate) fn trunk_motion_and_velocity<D: Scalar>(
 ) -> (BodyState<D>, BodyVelocity<D>) {
     (
         body(fixed_origin(q, qd, false), &[(2, 1.0)], q, qd),
-        BodyVelocity {
-            origin: [rates[0], rates[1]],
-            angular: rates[2],
-        },
+        trunk_velocity(rates),
     )
+}
+
+/// The trunk's velocity for the rates `rates`: origin at the hip (coordinates 0 and 1), angle
+/// coordinate 2.
+pub(crate) fn trunk_velocity<D: Scalar>(rates: &[D]) -> BodyVelocity<D> {
+    BodyVelocity {
+        origin: [rates[0], rates[1]],
+        angular: rates[2],
+    }
 }
 
 /// The velocities of [`leg_chain`]'s bodies for the rates `r`, on the offsets of that chain's

@@ -20,8 +20,8 @@
 use crate::error::{non_negative, positive, SkeletonError};
 use crate::kinematics::{BodyState, BodyVelocity};
 use crate::{
-    body, fixed_origin, leg_chain, leg_velocities, trunk_motion_and_velocity, Leg, Scalar,
-    SegmentParams, SevenSegment, Skeleton,
+    body, fixed_origin, leg_chain, leg_velocities, trunk_motion_and_velocity, trunk_velocity, Leg,
+    Scalar, SegmentParams, SevenSegment, Skeleton,
 };
 
 /// Number of generalised coordinates of [`FootWithToes`].
@@ -298,10 +298,7 @@ impl Skeleton for FootWithToes {
     ) -> Vec<BodyVelocity<D>> {
         let hip = [rates[0], rates[1]];
         let mut out = Vec::with_capacity(9);
-        out.push(BodyVelocity {
-            origin: hip,
-            angular: rates[2],
-        });
+        out.push(trunk_velocity(rates));
         for side in 0..2 {
             let o = 3 + 4 * side;
             let leg = &motion[1 + 4 * side..5 + 4 * side];

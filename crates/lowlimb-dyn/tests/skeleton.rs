@@ -270,7 +270,7 @@ fn check_virtual_power<S: Skeleton>(
         .enumerate()
     {
         let (pa, pb) = (a.point([0.05, -0.1]), b.point([0.05, -0.1]));
-        // one body's motion alone, and its partial point kinematics
+        // one body's motion alone
         let c = m.body_motion_of(i, q, qd);
         // with, from the same chain, its velocity for other rates: those of the motion at dq
         let (c2, v2) = m.body_motion_and_velocity_of(i, q, qd, dq);
@@ -284,8 +284,6 @@ fn check_virtual_power<S: Skeleton>(
             );
         }
         let pc = c.point([0.05, -0.1]);
-        let (pos, vel) = c.point_motion([0.05, -0.1]);
-        let bias = c.point_bias_acceleration([0.05, -0.1]);
         prop_assert_eq!(a.angle, c.angle);
         prop_assert_eq!(a.angular_velocity, c.angular_velocity);
         for k in 0..2 {
@@ -295,9 +293,6 @@ fn check_virtual_power<S: Skeleton>(
             prop_assert_eq!(pa.position[k], pc.position[k]);
             prop_assert_eq!(pa.velocity[k], pc.velocity[k]);
             prop_assert_eq!(pa.bias_acceleration[k], pc.bias_acceleration[k]);
-            prop_assert_eq!(pa.position[k], pos[k]);
-            prop_assert_eq!(pa.velocity[k], vel[k]);
-            prop_assert_eq!(pa.bias_acceleration[k], bias[k]);
         }
     }
     // D(q) x against the mass matrix, and against the virtual power, which is linear in q''

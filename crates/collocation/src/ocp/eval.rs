@@ -62,30 +62,71 @@ pub(crate) fn convexify_block(m: DMatrix<f64>, how: Convexification) -> DMatrix<
 }
 
 impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
-    pub fn eval_element<D: Ad>(&self, e: &Element, z: &[D], out: &mut [D], defect: bool) {
+    /// The inputs of node `k`'s element as slices of its local inputs `z`:
+    /// `[x_prev, u_prev, x, u, p]` (`x_prev` empty at node 0, `u_prev` unless the scheme uses
+    /// the previous control).
+    fn node_inputs<'z, D>(&self, k: usize, z: &'z [D]) -> [&'z [D]; 5] {
         let (n, m, np) = (self.n, self.m, self.np);
+        let (off, xp, up) = if k == 0 {
+            (0, &z[0..0], &z[0..0])
+        } else if self.ocp.scheme.uses_previous_control() {
+            (n + m, &z[0..n], &z[n..n + m])
+        } else {
+            (n, &z[0..n], &z[0..0])
+        };
+        [
+            xp,
+            up,
+            &z[off..off + n],
+            &z[off + n..off + n + m],
+            &z[off + n + m..off + n + m + np],
+        ]
+    }
+
+    /// All path constraints' rows at `(x, u, p)`, into `out` (one entry per row, in order).
+    fn path_rows<D: Ad>(&self, x: &[D], u: &[D], p: &[D], out: &mut [D]) {
+        let mut o = 0;
+        for pc in &self.ocp.path {
+            let r = pc.n_rows();
+            D::path(pc.as_ref(), x, u, p, &mut out[o..o + r]);
+            o += r;
+        }
+    }
+
+    /// The quadrature share at node `k` of the running costs `costs` (indices into
+    /// `Ocp::running`, each with its weight): `w_k h L_k` with `h = T/N` (`t` is `T`);
+    /// time-averaged, divided by `T`.
+    fn running_share<D: Ad>(
+        &self,
+        k: usize,
+        x: &[D],
+        u: &[D],
+        p: &[D],
+        t: D,
+        costs: impl Iterator<Item = usize>,
+    ) -> D {
+        let ocp = self.ocp;
+        let mut l = D::from(0.0);
+        for q in costs {
+            let (wt, c) = &ocp.running[q];
+            l += D::running(c.as_ref(), [k, ocp.n_intervals], x, u, p) * *wt;
+        }
+        let w = self.quad[k] / ocp.n_intervals as f64;
+        if ocp.time_averaged {
+            l * w
+        } else {
+            l * t * w
+        }
+    }
+
+    pub fn eval_element<D: Ad>(&self, e: &Element, z: &[D], out: &mut [D], defect: bool) {
+        let (n, np) = (self.n, self.np);
         let ocp = self.ocp;
         let t = z[z.len() - 1];
         match e.node {
             Some(k) => {
+                let [xp, up, x, u, p] = self.node_inputs(k, z);
                 let mut o = 0;
-                let mut off = 0;
-                let (xp, up): (&[D], &[D]) = if k >= 1 {
-                    let xp = &z[0..n];
-                    off = n;
-                    let up = if ocp.scheme.uses_previous_control() {
-                        off += m;
-                        &z[n..n + m]
-                    } else {
-                        &z[0..0]
-                    };
-                    (xp, up)
-                } else {
-                    (&z[0..0], &z[0..0])
-                };
-                let x = &z[off..off + n];
-                let u = &z[off + n..off + n + m];
-                let p = &z[off + n + m..off + n + m + np];
                 if k >= 1 {
                     if defect {
                         let h = t * (1.0 / ocp.n_intervals as f64);
@@ -94,25 +135,14 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
                     }
                     o = n;
                 }
-                for pc in &ocp.path {
-                    let r = pc.n_rows();
-                    D::path(pc.as_ref(), x, u, p, &mut out[o..o + r]);
-                    o += r;
-                }
-                let w = self.quad[k];
-                let mut cost = D::from(0.0);
-                if w != 0.0 && !ocp.running.is_empty() {
-                    let mut l = D::from(0.0);
-                    for (wt, c) in &ocp.running {
-                        l += D::running(c.as_ref(), [k, ocp.n_intervals], x, u, p) * *wt;
-                    }
-                    // Quadrature: w_k h L_k with h = T/N; time-averaged: divide by T.
-                    cost = if ocp.time_averaged {
-                        l * (w / ocp.n_intervals as f64)
-                    } else {
-                        l * t * (w / ocp.n_intervals as f64)
-                    };
-                }
+                let r = out.len() - 1 - o;
+                self.path_rows(x, u, p, &mut out[o..o + r]);
+                o += r;
+                let cost = if self.quad[k] != 0.0 && !ocp.running.is_empty() {
+                    self.running_share(k, x, u, p, t, 0..ocp.running.len())
+                } else {
+                    D::from(0.0)
+                };
                 out[o] = cost;
             }
             None => {
@@ -534,70 +564,35 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
     }
 
     /// `term`'s share of the weighted node part at local inputs `z`: the path rows times their
-    /// multipliers (`w[..rows]`, the defect rows excluded), one running cost's quadrature share
+    /// multipliers (`w`, in the element's output order), one running cost's quadrature share
     /// times the cost weight (`w`'s last entry), or, for an endpoint element, everything.
     fn node_term<D: Ad>(&self, e: &Element, z: &[D], w: &[f64], term: NodeTerm) -> D {
-        let (n, m, np) = (self.n, self.m, self.np);
-        let ocp = self.ocp;
-        let sigma = w[w.len() - 1];
-        let k = match (term, e.node) {
-            (NodeTerm::All, _) | (_, None) => {
-                let mut out = vec![D::from(0.0); w.len()];
-                self.eval_element(e, z, &mut out, false);
-                let mut sum = D::from(0.0);
-                for (o, &wq) in out.iter().zip(w) {
-                    if wq != 0.0 {
-                        sum += *o * wq;
-                    }
+        let weighted = |out: &[D], w: &[f64]| {
+            let mut sum = D::from(0.0);
+            for (o, &wq) in out.iter().zip(w) {
+                if wq != 0.0 {
+                    sum += *o * wq;
                 }
-                return sum;
             }
-            (_, Some(k)) => k,
+            sum
         };
-        // the inputs as eval_element reads them: [x_prev, (u_prev), x, u, p, T]
-        let off = if k == 0 {
-            0
-        } else if ocp.scheme.uses_previous_control() {
-            n + m
-        } else {
-            n
+        let Some(k) = e.node else {
+            let mut out = vec![D::from(0.0); w.len()];
+            self.eval_element(e, z, &mut out, false);
+            return weighted(&out, w);
         };
-        let x = &z[off..off + n];
-        let u = &z[off + n..off + n + m];
-        let p = &z[off + n + m..off + n + m + np];
-        let first = if k >= 1 { n } else { 0 };
+        let [_, _, x, u, p] = self.node_inputs(k, z);
         match term {
             NodeTerm::Path => {
-                let mut sum = D::from(0.0);
-                let mut o = first;
-                for pc in &ocp.path {
-                    let r = pc.n_rows();
-                    let mut out = vec![D::from(0.0); r];
-                    D::path(pc.as_ref(), x, u, p, &mut out);
-                    for (v, &wq) in out.iter().zip(&w[o..o + r]) {
-                        if wq != 0.0 {
-                            sum += *v * wq;
-                        }
-                    }
-                    o += r;
-                }
-                sum
+                let first = if k >= 1 { self.n } else { 0 };
+                let mut out = vec![D::from(0.0); w.len() - 1 - first];
+                self.path_rows(x, u, p, &mut out);
+                weighted(&out, &w[first..])
             }
             NodeTerm::Cost(q) => {
-                let (wt, c) = &ocp.running[q];
-                // the quadrature of eval_element, in its order of operations (a problem with
-                // one running cost gets the same values to the bit): w_k h L_k, h = T/N;
-                // time-averaged: over T
-                let l = D::running(c.as_ref(), [k, ocp.n_intervals], x, u, p) * *wt;
-                let wk = self.quad[k] / ocp.n_intervals as f64;
-                let cost = if ocp.time_averaged {
-                    l * wk
-                } else {
-                    l * z[e.t_local] * wk
-                };
-                cost * sigma
+                self.running_share(k, x, u, p, z[e.t_local], std::iter::once(q)) * w[w.len() - 1]
             }
-            NodeTerm::All => unreachable!("handled above"),
+            NodeTerm::All => unreachable!("only the endpoint element has an `All` block"),
         }
     }
 
@@ -611,10 +606,6 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
         term: NodeTerm,
         act: &[usize],
     ) -> DMatrix<f64> {
-        let mut wn = w.to_vec();
-        if matches!(e.node, Some(k) if k >= 1) {
-            wn[0..self.n].iter_mut().for_each(|v| *v = 0.0);
-        }
         let na = act.len();
         let mut hn = DMatrix::<f64>::zeros(na, na);
         let mut zz: Vec<D2> = xl.iter().map(|&v| D2::from(v)).collect();
@@ -631,7 +622,7 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
                 for (qb, &li) in act.iter().enumerate().take(b1).skip(b0) {
                     zz[li] = zz[li].derivative2(qb - b0);
                 }
-                let sum = self.node_term(e, &zz, &wn, term);
+                let sum = self.node_term(e, &zz, w, term);
                 if let Some(d) = sum.eps1eps2.0.as_ref() {
                     for ia in a0..a1 {
                         for ib in b0..b1 {

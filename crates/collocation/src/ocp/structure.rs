@@ -378,7 +378,6 @@ fn deps_or_dense(
 /// path constraints' bounds, validated once for all nodes.
 struct NodeTerms {
     path_deps: Vec<Vec<usize>>,
-    running_deps: BTreeSet<usize>,
     /// The dependencies of each running cost.
     running_each: Vec<Vec<usize>>,
     path_bounds: Vec<Bounds>,
@@ -396,12 +395,13 @@ fn node_terms<M: Dynamics, S: Transcription>(
             &format!("path constraint {q}"),
         )?);
     }
-    let mut running_deps = BTreeSet::new();
     let mut running_each = Vec::new();
     for (q, (_, c)) in ocp.running.iter().enumerate() {
-        let d = deps_or_dense(c.deps(), n_inputs, &format!("running cost {q}"))?;
-        running_deps.extend(d.iter().copied());
-        running_each.push(d);
+        running_each.push(deps_or_dense(
+            c.deps(),
+            n_inputs,
+            &format!("running cost {q}"),
+        )?);
     }
     let path_bounds: Vec<Bounds> = ocp.path.iter().map(|p| p.bounds()).collect();
     for (q, p) in ocp.path.iter().enumerate() {
@@ -409,7 +409,6 @@ fn node_terms<M: Dynamics, S: Transcription>(
     }
     Ok(NodeTerms {
         path_deps,
-        running_deps,
         running_each,
         path_bounds,
     })
@@ -605,18 +604,7 @@ pub(crate) fn node_elements<M: Dynamics, S: Transcription>(
         }
         let jac_range = (jac_start, rows.jac_structure.len());
         // Hessian structure: the defect through the chain rule, then the node part.
-        let mut node_set = BTreeSet::new();
-        for d in terms.path_deps.iter().flatten() {
-            node_set.insert(to_local(*d));
-        }
-        if quad[k] != 0.0 && !ocp.running.is_empty() {
-            node_set.extend(terms.running_deps.iter().map(|&d| to_local(d)));
-            if !ocp.time_averaged {
-                node_set.insert(t_local);
-            }
-        }
-        let node_active: Vec<usize> = node_set.into_iter().collect();
-        let mut node_blocks = Vec::new();
+        let mut node_blocks: Vec<(NodeTerm, Vec<usize>)> = Vec::new();
         if !ocp.path.is_empty() {
             let set: BTreeSet<usize> = terms
                 .path_deps
@@ -635,6 +623,12 @@ pub(crate) fn node_elements<M: Dynamics, S: Transcription>(
                 node_blocks.push((NodeTerm::Cost(q), set.into_iter().collect()));
             }
         }
+        let node_active: Vec<usize> = node_blocks
+            .iter()
+            .flat_map(|(_, inputs)| inputs.iter().copied())
+            .collect::<BTreeSet<usize>>()
+            .into_iter()
+            .collect();
         let mut hs = BTreeSet::new();
         let (defect_state_jac, defect_scatter) = if k >= 1 {
             defect_hessian_pattern(&smap, pat, &jac, &mut hs)
