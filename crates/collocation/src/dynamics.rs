@@ -280,6 +280,30 @@ pub trait RunningCost {
     fn dependencies(&self) -> Option<Vec<usize>> {
         None
     }
+    /// Indices into the state derivative `xdot` that the integrand depends on (default none).
+    /// A cost that names some is evaluated by [`RunningCost::eval_with_rates`] with `xdot` at
+    /// node `k` taken as the difference quotient `(x_k - x_{k-1}) / h` of the interval that
+    /// ends there (the derivative the backward-Euler defect imposes; `h = T/N`, so the cost
+    /// also depends on a free duration). Only for schemes whose quadrature gives node 0 no
+    /// weight (backward Euler); the transcription reports an error otherwise.
+    fn rate_dependencies(&self) -> Vec<usize> {
+        Vec::new()
+    }
+    /// The integrand with the state derivatives `xdot` (all `n_states` entries; only those of
+    /// [`RunningCost::rate_dependencies`] are meaningful, the others are zero). The default
+    /// ignores them and calls [`RunningCost::eval_at`].
+    fn eval_with_rates<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        node: usize,
+        n_intervals: usize,
+        x: &[D],
+        xdot: &[D],
+        u: &[D],
+        p: &[D],
+    ) -> D {
+        let _ = xdot;
+        self.eval_at(node, n_intervals, x, u, p)
+    }
 }
 
 /// An endpoint (Mayer) cost `phi(x_0, x_N, p, T)`.

@@ -69,6 +69,31 @@ impl RunningCost for SparseCost {
         Some(vec![1, 3, 5])
     }
 }
+/// A running cost of the state derivatives `xdot_0`, `xdot_2` (the backward difference
+/// quotient, through both nodes and the free duration) besides `x1` and `u1`.
+struct RateCost;
+impl RunningCost for RateCost {
+    fn eval<D: DualNum<Primitive = f64> + Copy>(&self, _x: &[D], _u: &[D], _p: &[D]) -> D {
+        unreachable!("a cost with rate dependencies is evaluated by eval_with_rates")
+    }
+    fn dependencies(&self) -> Option<Vec<usize>> {
+        Some(vec![1, 4])
+    }
+    fn rate_dependencies(&self) -> Vec<usize> {
+        vec![0, 2]
+    }
+    fn eval_with_rates<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        _node: usize,
+        _n_intervals: usize,
+        x: &[D],
+        xdot: &[D],
+        u: &[D],
+        _p: &[D],
+    ) -> D {
+        xdot[0] * xdot[0] * x[1] + (xdot[2] * u[1]).sin() + xdot[2] * 0.3
+    }
+}
 struct Path;
 impl PathConstraint for Path {
     fn n_rows(&self) -> usize {
@@ -107,9 +132,13 @@ impl EndpointCost for EndCost {
     }
 }
 
-fn check<S: Transcription>(scheme: S, averaged: bool) {
+fn check<S: Transcription>(scheme: S, averaged: bool, rates: bool) {
     let n = 4;
-    let ocp = Ocp::new(Cart, scheme, n)
+    let mut ocp = Ocp::new(Cart, scheme, n);
+    if rates {
+        ocp = ocp.add_running_cost(0.9, RateCost);
+    }
+    let ocp = ocp
         .with_duration(Duration::Free {
             lower: 0.5,
             upper: 2.0,
@@ -237,12 +266,29 @@ fn check<S: Transcription>(scheme: S, averaged: bool) {
 
 #[test]
 fn backward_euler_derivatives_match_finite_differences() {
-    check(BackwardEuler, false);
+    check(BackwardEuler, false, true);
+    check(BackwardEuler, true, true);
 }
 
 #[test]
 fn midpoint_derivatives_match_finite_differences() {
-    check(Midpoint, true);
+    check(Midpoint, true, false);
+}
+
+/// A running cost of the state derivatives needs a scheme that gives node 0 no weight: the
+/// midpoint rule's trapezoidal quadrature weights it, so the transcription says why it refuses.
+#[test]
+fn a_rate_cost_under_the_midpoint_rule_is_refused_with_the_reason() {
+    let err = Ocp::new(Cart, Midpoint, 4)
+        .add_running_cost(1.0, RateCost)
+        .transcribe()
+        .err()
+        .expect("refused");
+    let text = err.to_string();
+    assert!(
+        text.contains("running cost 0 rate dependencies") && text.contains("node 0"),
+        "{text}"
+    );
 }
 
 /// The convexified Hessian is positive semidefinite (the exact one of this nonconvex problem is

@@ -546,3 +546,89 @@ fn node_dependent_running_cost_tracks_its_reference() {
         sol.objective
     );
 }
+
+/// `(d velocity / dt)^2` as a running cost of the state derivative (the backward difference
+/// quotient), not of the control.
+struct AccelerationRate;
+impl RunningCost for AccelerationRate {
+    fn eval<D: DualNum<Primitive = f64> + Copy>(&self, _x: &[D], _u: &[D], _p: &[D]) -> D {
+        unreachable!("evaluated with its rates")
+    }
+    fn dependencies(&self) -> Option<Vec<usize>> {
+        Some(Vec::new())
+    }
+    fn rate_dependencies(&self) -> Vec<usize> {
+        vec![1]
+    }
+    fn eval_with_rates<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        _node: usize,
+        _n_intervals: usize,
+        _x: &[D],
+        xdot: &[D],
+        _u: &[D],
+        _p: &[D],
+    ) -> D {
+        xdot[1] * xdot[1]
+    }
+}
+
+/// Rest to rest over a unit distance in a free time, `min int a^2 dt + T`: closed form
+/// `J(T) = 12/T^3 + T`, so `T* = 36^(1/4)` and `J* = 4 T*/3`. The cost written on the state
+/// derivative (`(d vel/dt)^2`, which backward Euler's defect makes equal to `u^2` node by node)
+/// must give the same discrete optimum as the cost written on the control, and both must be
+/// near the closed form. Exercises the rate cost's dependence on both nodes and on `T`.
+#[test]
+fn a_cost_on_state_derivatives_equals_the_same_cost_on_the_control() {
+    let n = 40;
+    let solve = |rate: bool| {
+        let mut ocp = Ocp::new(
+            Explicit(DoubleIntegrator {
+                u_max: f64::INFINITY,
+            }),
+            BackwardEuler,
+            n,
+        )
+        .with_duration(Duration::Free {
+            lower: 0.5,
+            upper: 10.0,
+        })
+        .add_endpoint_cost(1.0, Duration_)
+        .with_node_state(0, &[0.0, 0.0])
+        .with_node_state(n, &[1.0, 0.0]);
+        ocp = if rate {
+            ocp.add_running_cost(1.0, AccelerationRate)
+        } else {
+            ocp.add_running_cost(1.0, Effort)
+        };
+        let sol = ocp
+            .solve(&ipm(HessianMode::Exact), &mut NoObserver)
+            .unwrap();
+        assert!(sol.status.is_success(), "rate {rate}: {:?}", sol.status);
+        sol
+    };
+    let (on_u, on_rate) = (solve(false), solve(true));
+    let t_star = 36f64.powf(0.25);
+    assert!(
+        (on_rate.objective - on_u.objective).abs() < 1e-6 * on_u.objective,
+        "J: {} vs {}",
+        on_rate.objective,
+        on_u.objective
+    );
+    assert!(
+        (on_rate.duration - on_u.duration).abs() < 1e-5,
+        "T: {} vs {}",
+        on_rate.duration,
+        on_u.duration
+    );
+    assert!(
+        (on_rate.duration - t_star).abs() < 0.05 * t_star,
+        "T = {} against {t_star}",
+        on_rate.duration
+    );
+    assert!(
+        (on_rate.objective - 4.0 * t_star / 3.0).abs() < 0.05 * 4.0 * t_star / 3.0,
+        "J = {}",
+        on_rate.objective
+    );
+}

@@ -269,7 +269,8 @@ enum Command {
         /// The objective as goals instead of Eq. 35 alone: comma-separated
         /// `name=weight[/duration|/distance]` with names `effort` (Eq. 35; `effort^3` for
         /// another exponent), `metabolic` (Bhargava 2004, W/kg), `passive` (squared passive joint
-        /// moments, (N m/kg)^2), `activation_rate` (squared da/dt, 1/s^2); each is a mean over
+        /// moments, (N m/kg)^2), `activation_rate` (squared da/dt, 1/s^2), `acceleration`
+        /// (squared angular accelerations of trunk and joints, (rad/s^2)^2); each is a mean over
         /// the cycle, `/distance` divides it by the speed. E.g. `metabolic=1/distance`. See
         /// docs/objectives.md.
         #[arg(long)]

@@ -12,10 +12,11 @@
 //!   muscles' cost of transport (J/(kg m));
 //! * `passive`: mean over the six joints of the squared passive joint moment over the body
 //!   mass ((N m/kg)^2);
-//! * `activation_rate`: mean over the muscles of the squared activation rate `da/dt` (1/s^2).
-//!
-//! Joint accelerations (Falisse et al. 2019) are not offered: a node's cost sees only its own
-//! state and excitation, and the accelerations are rates of the state.
+//! * `activation_rate`: mean over the muscles of the squared activation rate `da/dt` (1/s^2);
+//! * `acceleration`: mean over the skeleton's rotational coordinates (all but its root
+//!   translations) of the squared angular acceleration ((rad/s^2)^2), the acceleration being
+//!   the state derivative the backward-Euler defect imposes (a running cost of the state rates,
+//!   [`collocation::RunningCost::rate_dependencies`]).
 
 use crate::predict::PredictionOcp;
 use crate::Error;
@@ -54,6 +55,8 @@ pub enum GoalKind {
     Passive,
     /// Squared activation rates (1/s^2).
     ActivationRate,
+    /// Squared angular accelerations of the rotational coordinates ((rad/s^2)^2).
+    Acceleration,
 }
 
 impl GoalKind {
@@ -64,6 +67,7 @@ impl GoalKind {
             Self::Metabolic => "metabolic",
             Self::Passive => "passive",
             Self::ActivationRate => "activation_rate",
+            Self::Acceleration => "acceleration",
         }
     }
 }
@@ -82,7 +86,8 @@ pub struct GoalSpec {
 impl GoalSpec {
     /// Parses a comma-separated list `name=weight[/duration|/distance]`, e.g.
     /// `effort=1,metabolic=0.01/distance`; `effort` may carry its exponent as
-    /// `effort^3=1`. Names: `effort`, `metabolic`, `passive`, `activation_rate`. Errors name
+    /// `effort^3=1`. Names: `effort`, `metabolic`, `passive`, `activation_rate`,
+    /// `acceleration`. Errors name
     /// the term and what is wrong.
     pub fn parse_list(text: &str) -> Result<Vec<Self>, Error> {
         let bad = |term: &str, why: &str| Error::invalid("objective", term, why);
@@ -115,23 +120,26 @@ impl GoalSpec {
                     ),
                 ),
             };
-            let kind = match (name, exponent) {
-                ("effort", e) => GoalKind::Effort {
-                    exponent: e.unwrap_or(2.0),
-                },
-                ("metabolic", None) => GoalKind::Metabolic,
-                ("passive", None) => GoalKind::Passive,
-                ("activation_rate", None) => GoalKind::ActivationRate,
-                (_, Some(_)) if ["metabolic", "passive", "activation_rate"].contains(&name) => {
-                    return Err(bad(term, "only effort takes an exponent"))
-                }
-                _ => {
-                    return Err(bad(
+            let kind =
+                match (name, exponent) {
+                    ("effort", e) => GoalKind::Effort {
+                        exponent: e.unwrap_or(2.0),
+                    },
+                    ("metabolic", None) => GoalKind::Metabolic,
+                    ("passive", None) => GoalKind::Passive,
+                    ("activation_rate", None) => GoalKind::ActivationRate,
+                    ("acceleration", None) => GoalKind::Acceleration,
+                    (_, Some(_))
+                        if ["metabolic", "passive", "activation_rate", "acceleration"]
+                            .contains(&name) =>
+                    {
+                        return Err(bad(term, "only effort takes an exponent"))
+                    }
+                    _ => return Err(bad(
                         term,
-                        "unknown goal (effort, metabolic, passive, activation_rate)",
-                    ))
-                }
-            };
+                        "unknown goal (effort, metabolic, passive, activation_rate, acceleration)",
+                    )),
+                };
             let spec = Self { kind, weight, per };
             spec.validate()?;
             if out.iter().any(|g| g.kind.name() == kind.name()) {
@@ -182,8 +190,9 @@ impl GoalSpec {
 pub trait Goal<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>: Send + Sync {
     /// Name for reports.
     fn name(&self) -> String;
-    /// The integrand at one node (state `x`, excitations `u`), in the goal's units.
-    fn integrand(&self, x: &[f64], u: &[f64]) -> f64;
+    /// The integrand at one node (state `x`, its derivative `xdot` as the transcription takes
+    /// it, excitations `u`), in the goal's units.
+    fn integrand(&self, x: &[f64], xdot: &[f64], u: &[f64]) -> f64;
     /// Adds the goal to `ocp` as a running cost with weight `weight` (the caller has folded in
     /// the normalisation and the objective scale).
     fn add_to<'a>(
@@ -235,14 +244,20 @@ where
                 model: model.clone(),
             },
         }),
+        GoalKind::Acceleration => Box::new(Term {
+            name: "acceleration",
+            cost: AccelerationGoal::new(model),
+        }),
     })
 }
 
-/// The values of `goals` on a solution's nodes `1..=N` (the transcription's quadrature).
+/// The values of `goals` on a solution's nodes `1..=N` over `duration_s` (the transcription's
+/// quadrature; the state derivative at node `k` is `(x_k - x_{k-1}) N / duration_s`).
 pub fn goal_values<S, M, P, C>(
     model: &GaitModel<S, M, P, C>,
     goals: &[GoalSpec],
     speed_m_s: f64,
+    duration_s: f64,
     states: &[Vec<f64>],
     controls: &[Vec<f64>],
 ) -> Result<Vec<GoalValue>, Error>
@@ -253,12 +268,20 @@ where
     C: ContactModel + Clone + 'static,
 {
     let n = states.len() - 1;
+    let rate = n as f64 / duration_s;
+    let xdot = |k: usize| -> Vec<f64> {
+        states[k]
+            .iter()
+            .zip(&states[k - 1])
+            .map(|(a, b)| (a - b) * rate)
+            .collect()
+    };
     goals
         .iter()
         .map(|spec| {
             let g = instantiate(spec, model)?;
             let mean = (1..=n)
-                .map(|k| g.integrand(&states[k], &controls[k]))
+                .map(|k| g.integrand(&states[k], &xdot(k), &controls[k]))
                 .sum::<f64>()
                 / n as f64;
             let value = match spec.per {
@@ -291,8 +314,8 @@ where
     fn name(&self) -> String {
         self.name.into()
     }
-    fn integrand(&self, x: &[f64], u: &[f64]) -> f64 {
-        self.cost.eval(x, u, &[])
+    fn integrand(&self, x: &[f64], xdot: &[f64], u: &[f64]) -> f64 {
+        self.cost.eval_with_rates(1, 1, x, xdot, u, &[])
     }
     fn add_to<'a>(
         &self,
@@ -420,7 +443,7 @@ where
     fn name(&self) -> String {
         "metabolic".into()
     }
-    fn integrand(&self, x: &[f64], u: &[f64]) -> f64 {
+    fn integrand(&self, x: &[f64], _xdot: &[f64], u: &[f64]) -> f64 {
         (0..self.energy.len())
             .map(|i| self.muscle_rates(i, x, u).map_or(f64::NAN, |r| r.total))
             .sum::<f64>()
@@ -516,5 +539,58 @@ where
         let mut d: Vec<usize> = (l.act()..l.act() + l.n_muscles()).collect();
         d.extend(l.n_states()..l.n_states() + l.n_muscles());
         Some(d)
+    }
+}
+
+/// Squared angular accelerations: the mean over the skeleton's rotational coordinates (all but
+/// its root translations) of `(d q'_j / dt)^2`, `d q'_j / dt` the state derivative of the speed
+/// (a running cost of the state rates: the transcription supplies the backward difference
+/// quotient of the interval ending at the node, the acceleration the defect imposes). Falisse
+/// et al. (J R Soc Interface 2019) include the joint accelerations in their gait objective.
+#[derive(Clone)]
+struct AccelerationGoal {
+    /// State indices of the rotational coordinates' speeds.
+    speeds: Vec<usize>,
+}
+
+impl AccelerationGoal {
+    fn new<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
+        model: &GaitModel<S, M, P, C>,
+    ) -> Self {
+        let l = model.layout();
+        let speeds = (0..l.n_dof)
+            .filter(|j| !l.root_translations.contains(j))
+            .map(|j| l.qd() + j)
+            .collect();
+        Self { speeds }
+    }
+}
+
+impl RunningCost for AccelerationGoal {
+    /// Without the state rates there is no acceleration: NaN (the transcription and
+    /// [`goal_values`] call [`RunningCost::eval_with_rates`]).
+    fn eval<D: DualNum<Primitive = f64> + Copy>(&self, _x: &[D], _u: &[D], _p: &[D]) -> D {
+        D::from(f64::NAN)
+    }
+    fn dependencies(&self) -> Option<Vec<usize>> {
+        Some(Vec::new())
+    }
+    fn rate_dependencies(&self) -> Vec<usize> {
+        self.speeds.clone()
+    }
+    fn eval_with_rates<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        _node: usize,
+        _n_intervals: usize,
+        _x: &[D],
+        xdot: &[D],
+        _u: &[D],
+        _p: &[D],
+    ) -> D {
+        let mut s = D::from(0.0);
+        for &i in &self.speeds {
+            s += xdot[i] * xdot[i];
+        }
+        s * (1.0 / self.speeds.len().max(1) as f64)
     }
 }

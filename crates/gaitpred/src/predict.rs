@@ -1568,6 +1568,7 @@ fn finish<
         model,
         &options.goals,
         options.speed_m_s,
+        solution.duration,
         &solution.states,
         &solution.controls,
     )?;

@@ -1,7 +1,8 @@
 //! Objectives as goals: the parser's named errors; the metabolic goal's exact first and second
 //! derivatives (through the implicit fibre velocity) against finite differences on gait
 //! states; `effort=1` as a goal is the paper's problem (the same optimum as the built-in Eq. 35
-//! path); a CI-sized prediction with the metabolic goal converges.
+//! path); a CI-sized prediction with the metabolic goal converges; the acceleration goal is the
+//! discrete motion's acceleration.
 
 use gaitpred::goals::{GoalKind, GoalSpec, MetabolicGoal, Per};
 use gaitpred::model::paper_model;
@@ -18,6 +19,9 @@ fn objective_lists_parse_or_name_the_bad_term() {
         (GoalKind::Metabolic, 0.01, Per::Distance)
     );
     assert_eq!(g[2].per, Per::Duration);
+    let a = GoalSpec::parse_list("acceleration=1e-5").unwrap();
+    assert_eq!((a[0].kind, a[0].weight), (GoalKind::Acceleration, 1e-5));
+    assert_eq!(GoalSpec::parse_list(&a[0].to_text()).unwrap(), a);
     let e3 = GoalSpec::parse_list("effort^3=0.5").unwrap();
     assert_eq!(e3[0].kind, GoalKind::Effort { exponent: 3.0 });
     assert_eq!(GoalSpec::parse_list(&e3[0].to_text()).unwrap(), e3);
@@ -29,6 +33,7 @@ fn objective_lists_parse_or_name_the_bad_term() {
         ("metabolic=1/stride", "divisor"),
         ("effort^0.5=1", "exponent"),
         ("passive^2=1", "only effort"),
+        ("acceleration^2=1", "only effort"),
         ("effort=1,,passive=1", "empty term"),
         ("effort=1,effort^3=1", "twice"),
     ] {
@@ -197,4 +202,73 @@ fn the_realistic_preset_lowers_the_metabolic_cost_of_the_papers_optimum() {
     let cot = r.goal_values[0].value;
     eprintln!("cost of transport: paper's optimum {paper_cot:.4}, preset {cot:.4} J/(kg m)");
     assert!(cot < paper_cot, "{cot} vs {paper_cot}");
+}
+
+/// The acceleration goal, a running cost of the state rates: its value as the transcription
+/// sums it (the solver's objective) equals its value recomputed from the solution's states
+/// (`goal_values`), and matches the angles' second differences where the defect holds
+/// (`(q_k - 2 q_{k-1} + q_{k-2}) / h^2`, a route that uses no speeds at all). Weighting it
+/// lowers it against the effort-only optimum from the same start.
+#[test]
+fn acceleration_goal_is_the_discrete_motions_acceleration() {
+    let model = paper_model(9.81).unwrap();
+    let base = PredictOptions {
+        nodes: 16,
+        coarse_nodes: 0,
+        gravity_m_s2: 9.81,
+        goals: GoalSpec::parse_list("effort=1,acceleration=0").unwrap(),
+        ..PredictOptions::default()
+    };
+    let a = solve_half_cycle(&model, &base, None, &mut collocation::NoObserver).unwrap();
+    assert!(a.solution.status.is_success(), "{:?}", a.solution.status);
+    let weighted = PredictOptions {
+        goals: GoalSpec::parse_list("effort=1,acceleration=1e-5").unwrap(),
+        ..base.clone()
+    };
+    let b = solve_half_cycle(&model, &weighted, None, &mut collocation::NoObserver).unwrap();
+    assert!(b.solution.status.is_success(), "{:?}", b.solution.status);
+    let sum: f64 = b.goal_values.iter().map(|g| g.weighted).sum();
+    // The solver's objective (the reported one is Eq. 35 recomputed).
+    let jb = b.solution.nlp.objective / weighted.objective_scale;
+    assert!(
+        (sum - jb).abs() < 1e-9 * jb,
+        "goal values {sum} vs objective {jb}"
+    );
+    assert!(
+        b.goal_values[1].value < a.goal_values[1].value,
+        "weighted {} vs unweighted {}",
+        b.goal_values[1].value,
+        a.goal_values[1].value
+    );
+    // Second differences of the rotational coordinates (2..9 of the paper's skeleton).
+    let s = &a.solution;
+    let n = s.states.len() - 1;
+    let h = s.duration / n as f64;
+    let nd = 9;
+    let mut mean = 0.0;
+    let mut from_speeds = 0.0;
+    for k in 2..=n {
+        for j in 2..nd {
+            let q2 = (s.states[k][j] - 2.0 * s.states[k - 1][j] + s.states[k - 2][j]) / (h * h);
+            let v1 = (s.states[k][nd + j] - s.states[k - 1][nd + j]) / h;
+            mean += q2 * q2;
+            from_speeds += v1 * v1;
+        }
+    }
+    assert!(
+        (mean - from_speeds).abs() < 1e-3 * from_speeds,
+        "second differences {mean} vs speed differences {from_speeds}"
+    );
+    let first = {
+        let k = 1;
+        (2..nd)
+            .map(|j| ((s.states[k][nd + j] - s.states[k - 1][nd + j]) / h).powi(2))
+            .sum::<f64>()
+    };
+    let goal = (first + from_speeds) / ((nd - 2) as f64 * n as f64);
+    let reported = a.goal_values[1].value;
+    assert!(
+        (goal - reported).abs() < 1e-9 * reported,
+        "{goal} vs reported {reported}"
+    );
 }

@@ -16,22 +16,26 @@ pub(crate) type D2 = HyperDualSVec64<CH, CH>;
 
 pub(crate) trait ErasedRunning: Send + Sync {
     fn deps(&self) -> Option<Vec<usize>>;
-    fn f0(&self, k: [usize; 2], x: &[f64], u: &[f64], p: &[f64]) -> f64;
-    fn f1(&self, k: [usize; 2], x: &[D1], u: &[D1], p: &[D1]) -> D1;
-    fn f2(&self, k: [usize; 2], x: &[D2], u: &[D2], p: &[D2]) -> D2;
+    fn rate_deps(&self) -> Vec<usize>;
+    fn f0(&self, k: [usize; 2], x: &[f64], v: &[f64], u: &[f64], p: &[f64]) -> f64;
+    fn f1(&self, k: [usize; 2], x: &[D1], v: &[D1], u: &[D1], p: &[D1]) -> D1;
+    fn f2(&self, k: [usize; 2], x: &[D2], v: &[D2], u: &[D2], p: &[D2]) -> D2;
 }
 impl<T: RunningCost + Send + Sync> ErasedRunning for T {
     fn deps(&self) -> Option<Vec<usize>> {
         self.dependencies()
     }
-    fn f0(&self, k: [usize; 2], x: &[f64], u: &[f64], p: &[f64]) -> f64 {
-        self.eval_at(k[0], k[1], x, u, p)
+    fn rate_deps(&self) -> Vec<usize> {
+        self.rate_dependencies()
     }
-    fn f1(&self, k: [usize; 2], x: &[D1], u: &[D1], p: &[D1]) -> D1 {
-        self.eval_at(k[0], k[1], x, u, p)
+    fn f0(&self, k: [usize; 2], x: &[f64], v: &[f64], u: &[f64], p: &[f64]) -> f64 {
+        self.eval_with_rates(k[0], k[1], x, v, u, p)
     }
-    fn f2(&self, k: [usize; 2], x: &[D2], u: &[D2], p: &[D2]) -> D2 {
-        self.eval_at(k[0], k[1], x, u, p)
+    fn f1(&self, k: [usize; 2], x: &[D1], v: &[D1], u: &[D1], p: &[D1]) -> D1 {
+        self.eval_with_rates(k[0], k[1], x, v, u, p)
+    }
+    fn f2(&self, k: [usize; 2], x: &[D2], v: &[D2], u: &[D2], p: &[D2]) -> D2 {
+        self.eval_with_rates(k[0], k[1], x, v, u, p)
     }
 }
 pub(crate) trait ErasedEndCost: Send + Sync {
@@ -121,8 +125,15 @@ impl<T: EndpointConstraint + Send + Sync> ErasedEndCon for T {
 
 /// The scalar types the transcription evaluates with (f64, first- and second-order duals).
 pub(crate) trait Ad: DualNum<Primitive = f64> + Copy {
-    /// `k`: the node and the number of intervals.
-    fn running(c: &dyn ErasedRunning, k: [usize; 2], x: &[Self], u: &[Self], p: &[Self]) -> Self;
+    /// `k`: the node and the number of intervals; `v`: the state derivatives.
+    fn running(
+        c: &dyn ErasedRunning,
+        k: [usize; 2],
+        x: &[Self],
+        v: &[Self],
+        u: &[Self],
+        p: &[Self],
+    ) -> Self;
     fn end_cost(c: &dyn ErasedEndCost, a: &[Self], b: &[Self], p: &[Self], t: Self) -> Self;
     fn path(c: &dyn ErasedPath, x: &[Self], u: &[Self], p: &[Self], o: &mut [Self]);
     fn end_con(c: &dyn ErasedEndCon, a: &[Self], b: &[Self], p: &[Self], t: Self, o: &mut [Self]);
@@ -134,10 +145,11 @@ macro_rules! impl_ad {
                 c: &dyn ErasedRunning,
                 k: [usize; 2],
                 x: &[Self],
+                v: &[Self],
                 u: &[Self],
                 p: &[Self],
             ) -> Self {
-                c.$f(k, x, u, p)
+                c.$f(k, x, v, u, p)
             }
             fn end_cost(
                 c: &dyn ErasedEndCost,

@@ -21,6 +21,8 @@ pub(crate) struct Evaluator<'a, M: Dynamics, S: Transcription> {
     pub pat: ModelPatterns,
     pub stencil: [f64; 4],
     pub elements: Vec<Element>,
+    /// The state-rate dependencies of each running cost.
+    pub rates: Vec<Vec<usize>>,
 }
 
 /// Second derivatives of one element that do not depend on the convexification: the model
@@ -95,10 +97,14 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
 
     /// The quadrature share at node `k` of the running costs `costs` (indices into
     /// `Ocp::running`, each with its weight): `w_k h L_k` with `h = T/N` (`t` is `T`);
-    /// time-averaged, divided by `T`.
+    /// time-averaged, divided by `T`. A cost with state-rate dependencies
+    /// ([`crate::RunningCost::rate_dependencies`]) gets `xdot = (x - x_prev) / h` in those
+    /// entries (the structure admits such costs only where `x_prev` exists).
+    #[allow(clippy::too_many_arguments)]
     fn running_share<D: Ad>(
         &self,
         k: usize,
+        xp: &[D],
         x: &[D],
         u: &[D],
         p: &[D],
@@ -109,7 +115,18 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
         let mut l = D::from(0.0);
         for q in costs {
             let (wt, c) = &ocp.running[q];
-            l += D::running(c.as_ref(), [k, ocp.n_intervals], x, u, p) * *wt;
+            let rates = &self.rates[q];
+            let xdot = if rates.is_empty() || xp.is_empty() {
+                Vec::new()
+            } else {
+                let hinv = t.recip() * ocp.n_intervals as f64;
+                let mut v = vec![D::from(0.0); x.len()];
+                for &i in rates {
+                    v[i] = (x[i] - xp[i]) * hinv;
+                }
+                v
+            };
+            l += D::running(c.as_ref(), [k, ocp.n_intervals], x, &xdot, u, p) * *wt;
         }
         let w = self.quad[k] / ocp.n_intervals as f64;
         if ocp.time_averaged {
@@ -139,7 +156,7 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
                 self.path_rows(x, u, p, &mut out[o..o + r]);
                 o += r;
                 let cost = if self.quad[k] != 0.0 && !ocp.running.is_empty() {
-                    self.running_share(k, x, u, p, t, 0..ocp.running.len())
+                    self.running_share(k, xp, x, u, p, t, 0..ocp.running.len())
                 } else {
                     D::from(0.0)
                 };
@@ -581,7 +598,7 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
             self.eval_element(e, z, &mut out, false);
             return weighted(&out, w);
         };
-        let [_, _, x, u, p] = self.node_inputs(k, z);
+        let [xp, _, x, u, p] = self.node_inputs(k, z);
         match term {
             NodeTerm::Path => {
                 let first = if k >= 1 { self.n } else { 0 };
@@ -590,7 +607,8 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
                 weighted(&out, &w[first..])
             }
             NodeTerm::Cost(q) => {
-                self.running_share(k, x, u, p, z[e.t_local], std::iter::once(q)) * w[w.len() - 1]
+                self.running_share(k, xp, x, u, p, z[e.t_local], std::iter::once(q))
+                    * w[w.len() - 1]
             }
             NodeTerm::All => unreachable!("only the endpoint element has an `All` block"),
         }

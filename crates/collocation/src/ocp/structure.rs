@@ -380,12 +380,15 @@ struct NodeTerms {
     path_deps: Vec<Vec<usize>>,
     /// The dependencies of each running cost.
     running_each: Vec<Vec<usize>>,
+    /// The state-rate dependencies of each running cost (indices into `xdot`).
+    rates_each: Vec<Vec<usize>>,
     path_bounds: Vec<Bounds>,
 }
 
 fn node_terms<M: Dynamics, S: Transcription>(
     ocp: &Ocp<M, S>,
     n_inputs: usize,
+    quad_first: f64,
 ) -> Result<NodeTerms, CollocationError> {
     let mut path_deps = Vec::new();
     for (q, pc) in ocp.path.iter().enumerate() {
@@ -403,6 +406,22 @@ fn node_terms<M: Dynamics, S: Transcription>(
             &format!("running cost {q}"),
         )?);
     }
+    let mut rates_each = Vec::new();
+    for (q, (_, c)) in ocp.running.iter().enumerate() {
+        let what = format!("running cost {q}");
+        let rates = deps_or_dense(Some(c.rate_deps()), ocp.model.n_states(), &what)?;
+        if !rates.is_empty() && quad_first != 0.0 {
+            return Err(CollocationError::InvalidStructure {
+                field: format!("{what} rate dependencies"),
+                reason: format!(
+                    "the {} scheme weights node 0, where no state derivative is defined; \
+                     use backward Euler",
+                    ocp.scheme.name()
+                ),
+            });
+        }
+        rates_each.push(rates);
+    }
     let path_bounds: Vec<Bounds> = ocp.path.iter().map(|p| p.bounds()).collect();
     for (q, p) in ocp.path.iter().enumerate() {
         path_bounds[q].validate(&format!("path constraint {q} bounds"), p.n_rows())?;
@@ -410,6 +429,7 @@ fn node_terms<M: Dynamics, S: Transcription>(
     Ok(NodeTerms {
         path_deps,
         running_each,
+        rates_each,
         path_bounds,
     })
 }
@@ -550,7 +570,7 @@ pub(crate) fn node_elements<M: Dynamics, S: Transcription>(
     check_len("residual_names", n, res_names.len())?;
     let prev_u = ocp.scheme.uses_previous_control();
     let stencil = ocp.scheme.stencil();
-    let terms = node_terms(ocp, n + m + np)?;
+    let terms = node_terms(ocp, n + m + np, quad[0])?;
     let mut elements = Vec::with_capacity(nn + 1);
     for k in 0..=nn {
         let (vars, blk, t_local) = node_inputs(l, k, prev_u);
@@ -617,7 +637,13 @@ pub(crate) fn node_elements<M: Dynamics, S: Transcription>(
         if quad[k] != 0.0 {
             for (q, deps) in terms.running_each.iter().enumerate() {
                 let mut set: BTreeSet<usize> = deps.iter().map(|&d| to_local(d)).collect();
-                if !ocp.time_averaged {
+                let rates = &terms.rates_each[q];
+                // xdot = (x - x_prev) N / T: both states and the duration.
+                for &i in rates {
+                    set.insert(blk[2] + i);
+                    set.insert(blk[0] + i);
+                }
+                if !ocp.time_averaged || !rates.is_empty() {
                     set.insert(t_local);
                 }
                 node_blocks.push((NodeTerm::Cost(q), set.into_iter().collect()));

@@ -149,6 +149,7 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
                 pat,
                 stencil: ocp.scheme.stencil(),
                 elements,
+                rates: ocp.running.iter().map(|(_, c)| c.rate_deps()).collect(),
             },
             n_vars,
             n_rows: rows.bounds.lower.len(),
