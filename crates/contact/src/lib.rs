@@ -124,6 +124,22 @@ pub trait ContactModel: Send + Sync {
         let _ = slot;
         self.point_force(index, position, velocity)
     }
+    /// Whether the force at point `index` of [`ContactModel::points_on`]`(slot)` is zero
+    /// together with all its derivatives at this state, so that a caller may skip
+    /// differentiating it (the gait model's exact Hessian skips a foot whose points are all
+    /// inactive). A model that returns `true` must make [`ContactModel::point_force_on`] return
+    /// constant zeros there (no dependence on the inputs at all). Default `false`: always
+    /// differentiated, which is right for every model.
+    fn point_is_inactive(
+        &self,
+        slot: usize,
+        index: usize,
+        position: [f64; 2],
+        velocity: [f64; 2],
+    ) -> bool {
+        let _ = (slot, index, position, velocity);
+        false
+    }
 }
 
 /// A contact model whose points are shared out over several bodies of a leg (e.g. a sole over
@@ -195,6 +211,16 @@ impl<C: ContactModel> ContactModel for SplitContact<C> {
     ) -> [D; 2] {
         let i = self.slots[slot][index].0;
         self.inner.point_force(i, position, velocity)
+    }
+    fn point_is_inactive(
+        &self,
+        slot: usize,
+        index: usize,
+        position: [f64; 2],
+        velocity: [f64; 2],
+    ) -> bool {
+        let i = self.slots[slot][index].0;
+        self.inner.point_is_inactive(0, i, position, velocity)
     }
 }
 
@@ -348,6 +374,10 @@ impl ContactModel for SoleContact {
             p.slip_velocity_m_s,
         )
     }
+    /// At or above the ground the force is the constant zero ([`damped_point_force`]).
+    fn point_is_inactive(&self, _: usize, _: usize, position: [f64; 2], _: [f64; 2]) -> bool {
+        position[1] >= 0.0
+    }
 }
 
 /// Parameters of the two-point heel/toe contact.
@@ -447,6 +477,10 @@ impl ContactModel for HeelToeContact {
             p.slip_velocity_m_s,
         )
     }
+    /// At or above the ground the force is the constant zero ([`damped_point_force`]).
+    fn point_is_inactive(&self, _: usize, _: usize, position: [f64; 2], _: [f64; 2]) -> bool {
+        position[1] >= 0.0
+    }
 }
 
 /// Any contact model on ground with one step in height: the ground is `y = g(x)` with
@@ -520,5 +554,18 @@ impl<C: ContactModel> ContactModel for GroundStep<C> {
         let g = self.ground_height(position[0]);
         self.inner
             .point_force_on(slot, index, [position[0], position[1] - g], velocity)
+    }
+    /// The inner model's answer at the height above the local ground (its zero force does not
+    /// depend on the inputs, so neither does the ground's height through `x`).
+    fn point_is_inactive(
+        &self,
+        slot: usize,
+        index: usize,
+        position: [f64; 2],
+        velocity: [f64; 2],
+    ) -> bool {
+        let g: f64 = self.ground_height(position[0]);
+        self.inner
+            .point_is_inactive(slot, index, [position[0], position[1] - g], velocity)
     }
 }

@@ -287,3 +287,61 @@ fn split_contact_shares_out_the_points_and_keeps_their_forces() {
     let f: [f64; 2] = stepped.point_force_on(1, 0, [1.5, 0.02], [0.0, 0.0]);
     assert!((f[1] - deep[1]).abs() < 1e-9 * deep[1] && deep[1] > 0.0);
 }
+
+/// `point_is_inactive` claims a force that is the constant zero: wherever a model (or a ground
+/// step or split sole over it) says so, the force and its dual-number derivatives in all four
+/// inputs vanish; in the ground it must not say so (there the force is positive).
+#[test]
+fn an_inactive_point_has_zero_force_and_zero_derivatives() {
+    fn run<C: ContactModel>(c: &C, ground: f64) {
+        for slot in 0..2 {
+            for k in 0..c.points_on(slot).len() {
+                for (dy, vx, vy) in [(0.0, 0.3, -0.2), (0.01, -1.0, 0.5), (0.2, 0.0, -2.0)] {
+                    let (p, v) = ([1.5, ground + dy], [vx, vy]);
+                    assert!(c.point_is_inactive(slot, k, p, v), "{} above", c.name());
+                    for dir in 0..4 {
+                        let seed = |i: usize, x: f64| {
+                            if i == dir {
+                                Dual64::from(x).derivative()
+                            } else {
+                                Dual64::from(x)
+                            }
+                        };
+                        let f = c.point_force_on(
+                            slot,
+                            k,
+                            [seed(0, p[0]), seed(1, p[1])],
+                            [seed(2, v[0]), seed(3, v[1])],
+                        );
+                        for fi in f {
+                            assert_eq!((fi.re, fi.eps), (0.0, 0.0), "{} dir {dir}", c.name());
+                        }
+                    }
+                }
+                let (p, v) = ([1.5, ground - 0.005], [0.1, -0.1]);
+                assert!(
+                    !c.point_is_inactive(slot, k, p, v),
+                    "{} in the ground",
+                    c.name()
+                );
+                assert!(c.point_force_on(slot, k, p, v)[1] > 0.0);
+            }
+        }
+    }
+    let split = |c: SoleContact| {
+        contact::SplitContact::new(c, 2, |p| if p[0] <= 0.05 { (0, p) } else { (1, p) }).unwrap()
+    };
+    run(&sole(), 0.0);
+    run(&heel_toe(), 0.0);
+    run(&split(sole()), 0.0);
+    run(
+        &contact::GroundStep::new(split(sole()), 0.03, 1.0, 0.02).unwrap(),
+        0.03,
+    );
+    run(
+        &contact::GroundStep::new(heel_toe(), -0.02, 1.4, 0.2).unwrap(),
+        contact::GroundStep::new(heel_toe(), -0.02, 1.4, 0.2)
+            .unwrap()
+            .ground_height(1.5),
+    );
+}

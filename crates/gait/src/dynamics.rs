@@ -479,6 +479,9 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
         let n = l.n_dof;
         let z = mech;
         for (body, coords) in &l.contact_body_coordinates {
+            if self.contact_inactive(*body, &z[..n], &z[n..2 * n]) {
+                continue; // every point's force is the constant zero: no second derivatives
+            }
             let cs = chunks(coords, 6);
             let lag = |w: &[HyperDualSVec64<6, 6>]| {
                 self.contact_lagrangian(*body, &w[..n], &w[n..2 * n], mu)
@@ -496,6 +499,24 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
         let n = q.len();
         let virt_rate: Vec<D> = mu[n..2 * n].iter().map(|&m| D::from(m)).collect();
         self.skeleton.virtual_power(q, v, vd, &virt_rate)
+    }
+
+    /// Whether every contact point of `body` is inactive at `(q, v)`
+    /// ([`ContactModel::point_is_inactive`]; in f64, one kinematic chain).
+    fn contact_inactive(&self, body: usize, q: &[f64], v: &[f64]) -> bool {
+        let slot = self.layout().contact_slot(body);
+        let points = self.contact.points_on(slot);
+        if points.is_empty() {
+            return true;
+        }
+        let real = self.skeleton.body_motion_of(body, q, v);
+        points.iter().enumerate().all(|(k, &local)| {
+            let r = real.offset(local);
+            let o = &real.origin.position;
+            let velocity = real.velocity().at(r);
+            self.contact
+                .point_is_inactive(slot, k, [o[0] + r[0], o[1] + r[1]], velocity)
+        })
     }
 
     /// `-sum_j mu_{n+j} (Q_contact of one body)_j = -sum_k F_k . J_k mu`: the body's contact

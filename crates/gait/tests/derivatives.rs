@@ -37,7 +37,9 @@ fn permuted_model(hide_roots: bool) -> GaitModel<Permuted<SevenSegment>> {
 
 /// `(x, x', u)` stacked: both soles pressed into the ground (so contact forces and their
 /// curvature are active) from the standing pose `q` (in the model's numbering, `vertical` the
-/// hip height coordinate), random speeds, fibre lengths, activations and rates.
+/// hip height coordinate), random speeds, fibre lengths, activations and rates; case 3 lifts
+/// both feet off the ground, case 4 one (the first knee flexed), so that the structured
+/// Hessian's skipping of inactive feet is compared too.
 fn random_point<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     model: &GaitModel<S, M, P, C>,
     q: &[f64],
@@ -52,6 +54,21 @@ fn random_point<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
         z[j] = q[j] + 0.1 * rnd(seed);
     }
     z[vertical] = q[vertical] - 0.01 - 0.005 * case as f64;
+    match case {
+        // both feet in the air: every contact point inactive
+        3 => z[vertical] = q[vertical] + 0.5,
+        // the first leg's knee flexed: that foot in the air, the other pressed in
+        4 => {
+            let knee = model
+                .skeleton
+                .coordinate_names()
+                .iter()
+                .position(|c| c.contains("knee"))
+                .expect("a knee");
+            z[knee] += 1.2;
+        }
+        _ => {}
+    }
     for j in 0..n {
         z[l.qd() + j] = rnd(seed);
         z[ns + j] = rnd(seed);
@@ -96,7 +113,7 @@ fn check_hessian<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
     let nz = 2 * ns + model.n_muscles();
     let pattern = model.hessian_sparsity().unwrap();
     let mut seed = 7u64;
-    for case in 0..3 {
+    for case in 0..5 {
         let z = random_point(model, q, vertical, case, &mut seed);
         let mu: Vec<f64> = (0..ns).map(|_| rnd(&mut seed)).collect();
         // Structured values, summed into a dense matrix.

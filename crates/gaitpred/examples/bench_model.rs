@@ -78,4 +78,15 @@ fn main() {
             model.lagrangian_hessian(&x, &xd, &u, &[], &mu, &mut hv);
         },
     );
+    // The same with the body lifted 0.5 m: no contact point on the ground (the structured
+    // Hessian skips feet whose points are all off the ground).
+    let mut lifted = x.clone();
+    lifted[1] += 0.5;
+    time(
+        "Hessian of mu^T f, structured, both feet off the ground",
+        500,
+        || {
+            model.lagrangian_hessian(&lifted, &xd, &u, &[], &mu, &mut hv);
+        },
+    );
 }

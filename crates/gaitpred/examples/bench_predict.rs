@@ -110,4 +110,15 @@ fn main() {
     println!(
         "one evaluation at the solution: constraints {t_c:.2} ms, Jacobian + gradient {t_j:.2} ms, Hessian (exact, with its Jacobian) {t_h:.2} ms"
     );
+    // The same Hessian on one thread: the parallel evaluation's gain.
+    let ocp1 = build_ocp(&model, &opts, Some(half.solution.to_guess()))
+        .expect("problem")
+        .with_threads(1);
+    let nlp1 = ocp1.transcribe().expect("transcription");
+    let t_h1 = time(&mut || {
+        bump += 1e-12;
+        xs[0] = x[0] + bump;
+        nlp1.hessian_values(&xs, 1.0, &lam, &mut hv)
+    });
+    println!("the same Hessian on one thread: {t_h1:.2} ms");
 }
