@@ -290,6 +290,19 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
         })
     }
 
+    /// The same model under gravity `gravity_m_s2` (m/s^2), if its skeleton can make one
+    /// ([`Skeleton::at_gravity`]).
+    pub fn at_gravity(&self, gravity_m_s2: f64) -> Option<Self>
+    where
+        S: Clone,
+        M: Clone,
+        P: Clone,
+        C: Clone,
+    {
+        let skeleton = self.skeleton.at_gravity(gravity_m_s2)?;
+        Self::new(skeleton, self.leg_muscles.clone(), self.contact.clone()).ok()
+    }
+
     /// The body weight (N): total mass times gravity.
     pub fn body_weight_n(&self) -> f64 {
         self.skeleton.total_mass_kg() * self.skeleton.gravity_m_s2()

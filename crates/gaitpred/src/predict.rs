@@ -105,6 +105,13 @@ pub struct PredictOptions {
     /// problem from its solution (objective continuation; the `realistic` preset). Default
     /// false.
     pub paper_first: bool,
+    /// Without a guess, at a gravity other than this one (m/s^2): solve the same problem at
+    /// this gravity first (from the built-in guess) and start from its optimum (gravity
+    /// continuation; needs [`lowlimb_dyn::Skeleton::at_gravity`], otherwise the solve starts
+    /// from the built-in guess directly). Default `None`: straight from the built-in guess.
+    /// From Earth (`Some(9.81)`) the default lunar run reaches a lower optimum, but not from
+    /// every start (docs/validation.md, gravity continuation).
+    pub gravity_continuation_m_s2: Option<f64>,
 }
 
 /// Weight of the metabolic goal in the `realistic` preset (per J/(kg m)): it only scales the
@@ -746,6 +753,7 @@ impl Default for PredictOptions {
             tracking: None,
             goals: Vec::new(),
             paper_first: false,
+            gravity_continuation_m_s2: None,
         }
     }
 }
@@ -781,6 +789,15 @@ impl PredictOptions {
         let g = self.gravity_m_s2;
         if !(g.is_finite() && g > 0.0 && g <= 30.0) {
             return Err(Error::invalid("gravity", g, "must be in (0, 30] m/s^2"));
+        }
+        if let Some(g) = self.gravity_continuation_m_s2 {
+            if !(g.is_finite() && g > 0.0 && g <= 30.0) {
+                return Err(Error::invalid(
+                    "gravity_continuation",
+                    g,
+                    "must be in (0, 30] m/s^2",
+                ));
+            }
         }
         if self.nodes < 4 || !self.nodes.is_multiple_of(2) || self.nodes > 2000 {
             return Err(Error::invalid(
@@ -1436,6 +1453,9 @@ pub fn solver(
 pub struct Stage {
     /// Intervals over the full cycle.
     pub nodes: usize,
+    /// Gravity of the stage's problem (m/s^2): the requested one, or the continuation's
+    /// ([`PredictOptions::gravity_continuation_m_s2`]).
+    pub gravity_m_s2: f64,
     /// How the stage's solve ended.
     pub status: Status,
     /// Solver iterations.
@@ -1490,6 +1510,33 @@ pub fn solve_half_cycle<
         second.stages = stages;
         second.options = opts.clone();
         return Ok(second);
+    }
+    if guess.is_none() {
+        if let Some((other, gc)) = continuation_model(model, opts) {
+            // Gravity continuation: the problem at gravity `gc` first (from the built-in
+            // guess), this one from its optimum; if that stage was stopped, from its best
+            // iterate (this problem's stage then stops at once, and the result is this
+            // problem's best iterate).
+            let there = PredictOptions {
+                gravity_m_s2: gc,
+                gravity_continuation_m_s2: None,
+                ..opts.clone()
+            };
+            let first = solve_half_cycle(&other, &there, None, observer)?;
+            let rest = PredictOptions {
+                time_limit_s: opts.time_limit_s - t0.elapsed().as_secs_f64(),
+                gravity_continuation_m_s2: None,
+                ..opts.clone()
+            };
+            let usable = first.solution.status.is_success() || stopped_by_user(&first.solution);
+            let from = usable.then(|| first.solution.to_guess());
+            let mut second = solve_half_cycle(model, &rest, from, observer)?;
+            let mut stages = first.stages;
+            stages.append(&mut second.stages);
+            second.stages = stages;
+            second.options = opts.clone();
+            return Ok(second);
+        }
     }
     let left = || opts.time_limit_s - t0.elapsed().as_secs_f64();
     let mut stages = Vec::new();
@@ -1634,12 +1681,32 @@ fn solve_stage<
     }
     stages.push(Stage {
         nodes: opts.nodes,
+        gravity_m_s2: model.skeleton.gravity_m_s2(),
         status: Status::from(&sol.status),
         iterations: sol.nlp.iterations,
         time_s: sol.nlp.timings.total_s,
         objective: sol.objective,
     });
     Ok(sol)
+}
+
+/// The model at [`PredictOptions::gravity_continuation_m_s2`] and that gravity, if the option
+/// is set, differs from the model's gravity and the skeleton can make one.
+fn continuation_model<S, M, P, C>(
+    model: &GaitModel<S, M, P, C>,
+    opts: &PredictOptions,
+) -> Option<(GaitModel<S, M, P, C>, f64)>
+where
+    S: Skeleton + Clone + 'static,
+    M: Muscle + Clone + 'static,
+    P: MusclePath + Clone + 'static,
+    C: ContactModel + Clone + 'static,
+{
+    let gc = opts.gravity_continuation_m_s2?;
+    if (gc - model.skeleton.gravity_m_s2()).abs() <= 1e-9 * gc {
+        return None;
+    }
+    Some((model.at_gravity(gc)?, gc))
 }
 
 /// Whether a solve ended on the user's time limit or an interrupt (its best iterate is then the

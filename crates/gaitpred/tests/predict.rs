@@ -361,3 +361,76 @@ fn multistart_keeps_the_best_successful_start() {
     assert_eq!(single.solution.objective, starts[0].objective);
     assert!(solve_multistart(&model, &opts, 0, &mut collocation::NoObserver).is_err());
 }
+
+/// Gravity continuation: the problem at the continuation's gravity is solved first and the
+/// requested one from its optimum, exactly as solving the two by hand (Earth from the built-in
+/// guess, then the Moon with that solution as `guess`); the stages say which gravity each
+/// solved, and the result is the Moon's problem (its vertical GRF averages the Moon's body
+/// weight). A bad continuation gravity is a named error.
+#[test]
+fn gravity_continuation_is_the_two_solves_in_a_row() {
+    let (earth, moon) = (lowlimb_dyn::EARTH_GRAVITY, lowlimb_dyn::MOON_GRAVITY);
+    let base = PredictOptions {
+        nodes: 16,
+        coarse_nodes: 0,
+        speed_m_s: 1.1,
+        ..PredictOptions::default()
+    };
+    let moon_model = paper_model(moon).unwrap();
+    let opts = PredictOptions {
+        gravity_m_s2: moon,
+        gravity_continuation_m_s2: Some(earth),
+        ..base.clone()
+    };
+    let cont = solve_half_cycle(&moon_model, &opts, None, &mut collocation::NoObserver).unwrap();
+    assert!(
+        cont.solution.status.is_success(),
+        "{:?}",
+        cont.solution.status
+    );
+    let gravities: Vec<f64> = cont.stages.iter().map(|s| s.gravity_m_s2).collect();
+    assert_eq!(gravities, vec![earth, moon]);
+    // by hand
+    let earth_model = paper_model(earth).unwrap();
+    let first = solve_half_cycle(
+        &earth_model,
+        &PredictOptions {
+            gravity_m_s2: earth,
+            ..base.clone()
+        },
+        None,
+        &mut collocation::NoObserver,
+    )
+    .unwrap();
+    let by_hand = solve_half_cycle(
+        &moon_model,
+        &PredictOptions {
+            gravity_m_s2: moon,
+            ..base.clone()
+        },
+        Some(first.solution.to_guess()),
+        &mut collocation::NoObserver,
+    )
+    .unwrap();
+    assert_eq!(cont.solution.objective, by_hand.solution.objective);
+    assert_eq!(cont.solution.duration, by_hand.solution.duration);
+    let dir = tmpdir("gravity_continuation");
+    let s = write_outputs(&moon_model, &cont, &dir, None)
+        .unwrap()
+        .summary;
+    // (on 16 nodes of a 2.6 s lunar cycle the quadrature is coarse: 5 % off; an Earth gait
+    // measured in lunar body weights would be 6 BW)
+    assert!(
+        (s.physics.mean_vertical_grf_bw - 1.0).abs() <= 0.08,
+        "mean vertical GRF {} BW",
+        s.physics.mean_vertical_grf_bw
+    );
+    let bad = PredictOptions {
+        gravity_continuation_m_s2: Some(f64::NAN),
+        ..opts
+    };
+    match solve_half_cycle(&moon_model, &bad, None, &mut collocation::NoObserver) {
+        Err(Error::InvalidOption { field, .. }) => assert_eq!(field, "gravity_continuation"),
+        other => panic!("expected InvalidOption, got {:?}", other.map(|_| ())),
+    }
+}

@@ -153,6 +153,17 @@ pub trait Skeleton: Send + Sync {
     fn body_names(&self) -> Vec<String>;
     /// Gravitational acceleration (m/s^2, acting along -y).
     fn gravity_m_s2(&self) -> f64;
+    /// The same skeleton under gravity `gravity_m_s2` (m/s^2, finite and >= 0), if it can make
+    /// one; default `None`. A prediction uses it to start from the optimum at another gravity
+    /// (`gaitpred`'s gravity continuation); without it that prediction starts from its
+    /// built-in guess directly.
+    fn at_gravity(&self, gravity_m_s2: f64) -> Option<Self>
+    where
+        Self: Sized,
+    {
+        let _ = gravity_m_s2;
+        None
+    }
     /// Mass (kg), CM in the body frame (m) and moment of inertia about the CM (kg m^2) of body `b`.
     fn body_inertia(&self, b: usize) -> (f64, [f64; 2], f64);
     /// Kinematic state of every body at `(q, q')`.
@@ -590,6 +601,9 @@ impl Skeleton for SevenSegment {
     }
     fn gravity_m_s2(&self) -> f64 {
         self.gravity
+    }
+    fn at_gravity(&self, gravity_m_s2: f64) -> Option<Self> {
+        self.clone().with_gravity(gravity_m_s2).ok()
     }
 
     fn body_inertia(&self, b: usize) -> (f64, [f64; 2], f64) {

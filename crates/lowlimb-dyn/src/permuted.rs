@@ -110,6 +110,14 @@ impl<S: Skeleton> Skeleton for Permuted<S> {
     fn gravity_m_s2(&self) -> f64 {
         self.inner.gravity_m_s2()
     }
+    fn at_gravity(&self, gravity_m_s2: f64) -> Option<Self> {
+        Some(Self {
+            inner: self.inner.at_gravity(gravity_m_s2)?,
+            order: self.order.clone(),
+            inverse: self.inverse.clone(),
+            roots: self.roots,
+        })
+    }
     fn body_inertia(&self, b: usize) -> (f64, [f64; 2], f64) {
         self.inner.body_inertia(b)
     }

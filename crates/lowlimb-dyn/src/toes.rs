@@ -272,6 +272,9 @@ impl Skeleton for FootWithToes {
     fn gravity_m_s2(&self) -> f64 {
         self.base.gravity_m_s2()
     }
+    fn at_gravity(&self, gravity_m_s2: f64) -> Option<Self> {
+        self.clone().with_gravity(gravity_m_s2).ok()
+    }
     fn body_inertia(&self, b: usize) -> (f64, [f64; 2], f64) {
         let p = self.base.body();
         let s = match b {

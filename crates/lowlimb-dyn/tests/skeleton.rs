@@ -689,3 +689,37 @@ fn toes_skeleton_conserves_energy_and_keeps_the_70kg_subject() {
     .unwrap_err();
     assert!(bad.to_string().contains("toe_mass_fraction"), "{bad}");
 }
+
+/// `at_gravity` changes gravity and nothing else: at rest the bias forces are `G(q)`, linear in
+/// `g`, so they scale by `g'/g`; the mass matrix is unchanged (every skeleton, including the
+/// permuted one and the foot with toes). A negative gravity is refused.
+#[test]
+fn at_gravity_scales_the_gravity_forces_only() {
+    fn check<S: Skeleton>(s: &S) {
+        let g = s.gravity_m_s2();
+        let other = s.at_gravity(MOON_GRAVITY).expect("built-in skeletons can");
+        assert_eq!(other.gravity_m_s2(), MOON_GRAVITY);
+        let n = s.n_dof();
+        let q: Vec<f64> = (0..n).map(|j| 0.1 + 0.07 * j as f64).collect();
+        let rest = vec![0.0; n];
+        let (mut b1, mut b2) = (vec![0.0; n], vec![0.0; n]);
+        s.bias_forces(&q, &rest, &mut b1);
+        other.bias_forces(&q, &rest, &mut b2);
+        let scale = b1.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        assert!(scale > 1.0);
+        for (a, b) in b1.iter().zip(&b2) {
+            assert!(
+                (b - a * MOON_GRAVITY / g).abs() <= 1e-12 * scale,
+                "{b} vs {a}"
+            );
+        }
+        let (mut m1, mut m2) = (vec![0.0; n * n], vec![0.0; n * n]);
+        s.mass_matrix(&q, &mut m1);
+        other.mass_matrix(&q, &mut m2);
+        assert_eq!(m1, m2);
+        assert!(s.at_gravity(-1.0).is_none());
+    }
+    check(&SevenSegment::paper_default());
+    check(&permuted(SevenSegment::paper_default()));
+    check(&lowlimb_dyn::FootWithToes::paper_default());
+}
