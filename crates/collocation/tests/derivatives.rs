@@ -52,6 +52,68 @@ impl Dynamics for Cart {
         ])
     }
 }
+/// [`Cart`] with its residual Jacobian supplied (by dual numbers, entry by entry of its
+/// sparsity): the transcription then takes the defect's derivatives from the model and only
+/// the node part (path rows, costs) by its own dual passes, term by term.
+struct CartWithJacobian;
+impl Dynamics for CartWithJacobian {
+    fn n_states(&self) -> usize {
+        Cart.n_states()
+    }
+    fn n_controls(&self) -> usize {
+        Cart.n_controls()
+    }
+    fn n_parameters(&self) -> usize {
+        Cart.n_parameters()
+    }
+    fn state_names(&self) -> Vec<String> {
+        Cart.state_names()
+    }
+    fn control_names(&self) -> Vec<String> {
+        Cart.control_names()
+    }
+    fn residual<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        x: &[D],
+        xd: &[D],
+        u: &[D],
+        p: &[D],
+        out: &mut [D],
+    ) {
+        Cart.residual(x, xd, u, p, out)
+    }
+    fn sparsity(&self) -> Option<Vec<(usize, usize)>> {
+        Cart.sparsity()
+    }
+    fn residual_jacobian(
+        &self,
+        x: &[f64],
+        xdot: &[f64],
+        u: &[f64],
+        p: &[f64],
+        values: &mut [f64],
+    ) -> bool {
+        use num_dual::Dual64;
+        let z: Vec<f64> = x.iter().chain(xdot).chain(u).chain(p).copied().collect();
+        for (v, &(r, c)) in values.iter_mut().zip(&Cart.sparsity().unwrap()) {
+            let zd: Vec<Dual64> = z
+                .iter()
+                .enumerate()
+                .map(|(i, &w)| {
+                    if i == c {
+                        Dual64::from(w).derivative()
+                    } else {
+                        Dual64::from(w)
+                    }
+                })
+                .collect();
+            let mut out = vec![Dual64::from(0.0); 3];
+            Cart.residual(&zd[0..3], &zd[3..6], &zd[6..8], &zd[8..9], &mut out);
+            *v = out[r].eps;
+        }
+        true
+    }
+}
 struct Cost;
 impl RunningCost for Cost {
     fn eval<D: DualNum<Primitive = f64> + Copy>(&self, x: &[D], u: &[D], p: &[D]) -> D {
@@ -133,8 +195,12 @@ impl EndpointCost for EndCost {
 }
 
 fn check<S: Transcription>(scheme: S, averaged: bool, rates: bool) {
+    check_model(Cart, scheme, averaged, rates);
+}
+
+fn check_model<M: Dynamics, S: Transcription>(model: M, scheme: S, averaged: bool, rates: bool) {
     let n = 4;
-    let mut ocp = Ocp::new(Cart, scheme, n);
+    let mut ocp = Ocp::new(model, scheme, n);
     if rates {
         ocp = ocp.add_running_cost(0.9, RateCost);
     }
@@ -268,11 +334,14 @@ fn check<S: Transcription>(scheme: S, averaged: bool, rates: bool) {
 fn backward_euler_derivatives_match_finite_differences() {
     check(BackwardEuler, false, true);
     check(BackwardEuler, true, true);
+    check_model(CartWithJacobian, BackwardEuler, false, true);
+    check_model(CartWithJacobian, BackwardEuler, true, true);
 }
 
 #[test]
 fn midpoint_derivatives_match_finite_differences() {
     check(Midpoint, true, false);
+    check_model(CartWithJacobian, Midpoint, true, false);
 }
 
 /// A running cost of the state derivatives needs a scheme that gives node 0 no weight: the

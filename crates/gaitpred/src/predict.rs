@@ -1504,12 +1504,7 @@ pub fn solve_half_cycle<
             .status
             .is_success()
             .then(|| first.solution.to_guess());
-        let mut second = solve_half_cycle(model, &rest, from, observer)?;
-        let mut stages = first.stages;
-        stages.append(&mut second.stages);
-        second.stages = stages;
-        second.options = opts.clone();
-        return Ok(second);
+        return then_solve(model, opts, &rest, first, from, observer);
     }
     if guess.is_none() {
         if let Some((other, gc)) = continuation_model(model, opts) {
@@ -1530,12 +1525,7 @@ pub fn solve_half_cycle<
             };
             let usable = first.solution.status.is_success() || stopped_by_user(&first.solution);
             let from = usable.then(|| first.solution.to_guess());
-            let mut second = solve_half_cycle(model, &rest, from, observer)?;
-            let mut stages = first.stages;
-            stages.append(&mut second.stages);
-            second.stages = stages;
-            second.options = opts.clone();
-            return Ok(second);
+            return then_solve(model, opts, &rest, first, from, observer);
         }
     }
     let left = || opts.time_limit_s - t0.elapsed().as_secs_f64();
@@ -1688,6 +1678,31 @@ fn solve_stage<
         objective: sol.objective,
     });
     Ok(sol)
+}
+
+/// The second solve of a continuation (objective or gravity): the problem `rest` from `from`
+/// (the first solve's result, or the built-in guess if `None`), reported with the options
+/// `opts` the user gave and the stages of both solves.
+fn then_solve<S, M, P, C>(
+    model: &GaitModel<S, M, P, C>,
+    opts: &PredictOptions,
+    rest: &PredictOptions,
+    first: HalfCycle,
+    from: Option<Guess>,
+    observer: &mut dyn Observer,
+) -> Result<HalfCycle, Error>
+where
+    S: Skeleton + Clone + 'static,
+    M: Muscle + Clone + 'static,
+    P: MusclePath + Clone + 'static,
+    C: ContactModel + Clone + 'static,
+{
+    let mut second = solve_half_cycle(model, rest, from, observer)?;
+    let mut stages = first.stages;
+    stages.append(&mut second.stages);
+    second.stages = stages;
+    second.options = opts.clone();
+    Ok(second)
 }
 
 /// The model at [`PredictOptions::gravity_continuation_m_s2`] and that gravity, if the option

@@ -209,9 +209,9 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
     /// element's global nonzeros `e.jac_range`) of element `e` at the user's point `x`.
     ///
     /// A node's defect rows come from [`Dynamics::residual_jacobian`] through the stencil's
-    /// chain rule when the model provides it, the path rows and the cost from dual-number
-    /// passes over the inputs they depend on; otherwise the whole element is differentiated by
-    /// dual-number passes over all its inputs.
+    /// chain rule when the model provides it, the path rows and each cost from dual-number
+    /// passes over the inputs they depend on ([`Self::node_derivatives`]); otherwise the whole
+    /// element is differentiated by dual-number passes over all its inputs.
     pub fn element_derivatives(&self, e: &Element, x: &[f64], grad: &mut [f64], jac: &mut [f64]) {
         let (n, m, np) = (self.n, self.m, self.np);
         let j0 = e.jac_range.0;
@@ -253,14 +253,12 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
                 }
             }
         }
-        // Dual-number passes: over all inputs, or (with the model's Jacobian) over those of the
-        // path rows and the cost only.
-        let seeds: Vec<usize> = if model_jacobian {
-            e.node_active.clone()
-        } else {
-            (0..e.vars.len()).collect()
-        };
-        let first_row = if model_jacobian { n } else { 0 };
+        if model_jacobian {
+            self.node_derivatives(e, &xl, grad, jac);
+            return;
+        }
+        // Without the model's Jacobian: dual-number passes over all inputs.
+        let seeds: Vec<usize> = (0..e.vars.len()).collect();
         let no = e.rows.len() + 1;
         let mut out = vec![D1::from(0.0); no];
         let mut z: Vec<D1> = xl.iter().map(|&v| D1::from(v)).collect();
@@ -275,15 +273,67 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
                 z[q] = z[q].derivative(d);
                 slot[q] = d;
             }
-            self.eval_element(e, &z, &mut out, !model_jacobian);
+            self.eval_element(e, &z, &mut out, true);
             if let Some(d) = out[no - 1].eps.0.as_ref() {
                 for &q in &seeds[c0..c1] {
                     grad[q] += d[slot[q]];
                 }
             }
             for &(r, lc, k) in &e.jac {
-                if r >= first_row && slot[lc] != usize::MAX {
+                if slot[lc] != usize::MAX {
                     jac[k - j0] = out[r].eps.0.as_ref().map_or(0.0, |d| d[slot[lc]]);
+                }
+            }
+        }
+    }
+
+    /// The node part's gradient and Jacobian of node element `e` (`k >= 1`, the defect's from
+    /// the model) at local inputs `xl`: first-order dual passes term by term, as the node
+    /// Hessian ([`Element::node_blocks`]): the path rows over their inputs, each running cost
+    /// over its own (a cost of a few inputs is one pass evaluating that cost alone, not a
+    /// pass per chunk of all the node's cost inputs evaluating every cost).
+    fn node_derivatives(&self, e: &Element, xl: &[f64], grad: &mut [f64], jac: &mut [f64]) {
+        let j0 = e.jac_range.0;
+        let k = e.node.expect("a node element");
+        let first_row = self.n;
+        let mut z: Vec<D1> = xl.iter().map(|&v| D1::from(v)).collect();
+        let mut slot = vec![usize::MAX; e.vars.len()];
+        let mut out = vec![D1::from(0.0); e.rows.len() - first_row];
+        for (term, inputs) in &e.node_blocks {
+            for c0 in (0..inputs.len()).step_by(CH) {
+                let c1 = (c0 + CH).min(inputs.len());
+                for (q, zq) in z.iter_mut().enumerate() {
+                    *zq = D1::from(xl[q]);
+                    slot[q] = usize::MAX;
+                }
+                for (d, &q) in inputs[c0..c1].iter().enumerate() {
+                    z[q] = z[q].derivative(d);
+                    slot[q] = d;
+                }
+                let [xp, _, x, u, p] = self.node_inputs(k, &z);
+                match *term {
+                    NodeTerm::Path => {
+                        self.path_rows(x, u, p, &mut out);
+                        for &(r, lc, nz) in &e.jac {
+                            if r >= first_row && slot[lc] != usize::MAX {
+                                jac[nz - j0] = out[r - first_row]
+                                    .eps
+                                    .0
+                                    .as_ref()
+                                    .map_or(0.0, |d| d[slot[lc]]);
+                            }
+                        }
+                    }
+                    NodeTerm::Cost(q) => {
+                        let c =
+                            self.running_share(k, xp, x, u, p, z[e.t_local], std::iter::once(q));
+                        if let Some(d) = c.eps.0.as_ref() {
+                            for &i in &inputs[c0..c1] {
+                                grad[i] += d[slot[i]];
+                            }
+                        }
+                    }
+                    NodeTerm::All => unreachable!("only the endpoint element has an `All` block"),
                 }
             }
         }
