@@ -136,7 +136,7 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
         }
     }
 
-    pub fn eval_element<D: Ad>(&self, e: &Element, z: &[D], out: &mut [D], defect: bool) {
+    pub fn eval_element<D: Ad>(&self, e: &Element, z: &[D], out: &mut [D]) {
         let (n, np) = (self.n, self.np);
         let ocp = self.ocp;
         let t = z[z.len() - 1];
@@ -145,11 +145,9 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
                 let [xp, up, x, u, p] = self.node_inputs(k, z);
                 let mut o = 0;
                 if k >= 1 {
-                    if defect {
-                        let h = t * (1.0 / ocp.n_intervals as f64);
-                        ocp.scheme
-                            .defect(&ocp.model, xp, up, x, u, p, h, &mut out[0..n]);
-                    }
+                    let h = t * (1.0 / ocp.n_intervals as f64);
+                    ocp.scheme
+                        .defect(&ocp.model, xp, up, x, u, p, h, &mut out[0..n]);
                     o = n;
                 }
                 let r = out.len() - 1 - o;
@@ -216,7 +214,6 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
         let (n, m, np) = (self.n, self.m, self.np);
         let j0 = e.jac_range.0;
         let xl: Vec<f64> = e.vars.iter().map(|&v| x[v]).collect();
-        let mut model_jacobian = false;
         if matches!(e.node, Some(k) if k >= 1) {
             let z = self.model_point(e, &xl);
             let mut vals = vec![0.0; self.pat.res_sp.len()];
@@ -228,7 +225,6 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
                 .model
                 .residual_jacobian(zx, zv, zu, &zp[..np], &mut vals)
             {
-                model_jacobian = true;
                 let t = xl[e.t_local];
                 let smap = StencilMap {
                     stencil: self.stencil,
@@ -251,11 +247,9 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
                         }
                     }
                 }
+                self.node_derivatives(e, &xl, grad, jac);
+                return;
             }
-        }
-        if model_jacobian {
-            self.node_derivatives(e, &xl, grad, jac);
-            return;
         }
         // Without the model's Jacobian: dual-number passes over all inputs.
         let seeds: Vec<usize> = (0..e.vars.len()).collect();
@@ -263,19 +257,11 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
         let mut out = vec![D1::from(0.0); no];
         let mut z: Vec<D1> = xl.iter().map(|&v| D1::from(v)).collect();
         let mut slot = vec![usize::MAX; e.vars.len()];
-        for c0 in (0..seeds.len()).step_by(CH) {
-            let c1 = (c0 + CH).min(seeds.len());
-            for (q, zq) in z.iter_mut().enumerate() {
-                *zq = D1::from(xl[q]);
-                slot[q] = usize::MAX;
-            }
-            for (d, &q) in seeds[c0..c1].iter().enumerate() {
-                z[q] = z[q].derivative(d);
-                slot[q] = d;
-            }
-            self.eval_element(e, &z, &mut out, true);
+        for chunk in seeds.chunks(CH) {
+            seed_chunk(&mut z, &mut slot, &xl, chunk);
+            self.eval_element(e, &z, &mut out);
             if let Some(d) = out[no - 1].eps.0.as_ref() {
-                for &q in &seeds[c0..c1] {
+                for &q in chunk {
                     grad[q] += d[slot[q]];
                 }
             }
@@ -300,16 +286,8 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
         let mut slot = vec![usize::MAX; e.vars.len()];
         let mut out = vec![D1::from(0.0); e.rows.len() - first_row];
         for (term, inputs) in &e.node_blocks {
-            for c0 in (0..inputs.len()).step_by(CH) {
-                let c1 = (c0 + CH).min(inputs.len());
-                for (q, zq) in z.iter_mut().enumerate() {
-                    *zq = D1::from(xl[q]);
-                    slot[q] = usize::MAX;
-                }
-                for (d, &q) in inputs[c0..c1].iter().enumerate() {
-                    z[q] = z[q].derivative(d);
-                    slot[q] = d;
-                }
+            for chunk in inputs.chunks(CH) {
+                seed_chunk(&mut z, &mut slot, xl, chunk);
                 let [xp, _, x, u, p] = self.node_inputs(k, &z);
                 match *term {
                     NodeTerm::Path => {
@@ -328,7 +306,7 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
                         let c =
                             self.running_share(k, xp, x, u, p, z[e.t_local], std::iter::once(q));
                         if let Some(d) = c.eps.0.as_ref() {
-                            for &i in &inputs[c0..c1] {
+                            for &i in chunk {
                                 grad[i] += d[slot[i]];
                             }
                         }
@@ -645,7 +623,7 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
         };
         let Some(k) = e.node else {
             let mut out = vec![D::from(0.0); w.len()];
-            self.eval_element(e, z, &mut out, false);
+            self.eval_element(e, z, &mut out);
             return weighted(&out, w);
         };
         let [xp, _, x, u, p] = self.node_inputs(k, z);
@@ -708,6 +686,19 @@ impl<M: Dynamics, S: Transcription> Evaluator<'_, M, S> {
             }
         }
         hn
+    }
+}
+
+/// Resets `z` to the point `xl` and seeds one first-order direction per input of `chunk`
+/// (at most [`CH`]); `slot[q]` is the direction of input `q`, `usize::MAX` for the others.
+fn seed_chunk(z: &mut [D1], slot: &mut [usize], xl: &[f64], chunk: &[usize]) {
+    for (q, zq) in z.iter_mut().enumerate() {
+        *zq = D1::from(xl[q]);
+        slot[q] = usize::MAX;
+    }
+    for (d, &q) in chunk.iter().enumerate() {
+        z[q] = z[q].derivative(d);
+        slot[q] = d;
     }
 }
 

@@ -399,17 +399,15 @@ fn node_terms<M: Dynamics, S: Transcription>(
         )?);
     }
     let mut running_each = Vec::new();
-    for (q, (_, c)) in ocp.running.iter().enumerate() {
-        running_each.push(deps_or_dense(
-            c.deps(),
-            n_inputs,
-            &format!("running cost {q}"),
-        )?);
-    }
     let mut rates_each = Vec::new();
     for (q, (_, c)) in ocp.running.iter().enumerate() {
         let what = format!("running cost {q}");
-        let rates = deps_or_dense(Some(c.rate_deps()), ocp.model.n_states(), &what)?;
+        running_each.push(deps_or_dense(c.deps(), n_inputs, &what)?);
+        let rates = deps_or_dense(
+            Some(c.rate_deps()),
+            ocp.model.n_states(),
+            &format!("{what} rate"),
+        )?;
         if !rates.is_empty() && quad_first != 0.0 {
             return Err(CollocationError::InvalidStructure {
                 field: format!("{what} rate dependencies"),
@@ -557,14 +555,15 @@ fn defect_hessian_pattern(
     (defect_state_jac, defect_scatter)
 }
 
-/// The node elements `k = 0..=N`: local inputs, rows, Jacobian and Hessian patterns.
+/// The node elements `k = 0..=N`: local inputs, rows, Jacobian and Hessian patterns; and the
+/// validated state-rate dependencies of each running cost (for the evaluator).
 pub(crate) fn node_elements<M: Dynamics, S: Transcription>(
     ocp: &Ocp<M, S>,
     l: Layout,
     pat: &ModelPatterns,
     quad: &[f64],
     rows: &mut Rows,
-) -> Result<Vec<Element>, CollocationError> {
+) -> Result<(Vec<Element>, Vec<Vec<usize>>), CollocationError> {
     let (n, m, np, nn) = (l.n, l.m, l.np, l.nn);
     let res_names = ocp.model.residual_names();
     check_len("residual_names", n, res_names.len())?;
@@ -689,7 +688,7 @@ pub(crate) fn node_elements<M: Dynamics, S: Transcription>(
             defect_scatter,
         });
     }
-    Ok(elements)
+    Ok((elements, terms.rates_each))
 }
 
 /// The index of [`Element::hess_index`] for entries `hess` of an element with `ni` inputs.

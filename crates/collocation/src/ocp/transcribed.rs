@@ -126,7 +126,7 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
             names: Vec::new(),
             jac_structure: Vec::new(),
         };
-        let mut elements = structure::node_elements(ocp, layout, &pat, &quad, &mut rows)?;
+        let (mut elements, rates) = structure::node_elements(ocp, layout, &pat, &quad, &mut rows)?;
         let linear_rows = structure::linear_rows(ocp, layout, &mut rows)?;
         if let Some(e) = structure::endpoint_element(ocp, layout, &mut rows)? {
             elements.push(e);
@@ -149,7 +149,7 @@ impl<'a, M: Dynamics, S: Transcription> TranscribedOcp<'a, M, S> {
                 pat,
                 stencil: ocp.scheme.stencil(),
                 elements,
-                rates: ocp.running.iter().map(|(_, c)| c.rate_deps()).collect(),
+                rates,
             },
             n_vars,
             n_rows: rows.bounds.lower.len(),
@@ -320,7 +320,7 @@ impl<M: Dynamics, S: Transcription> Nlp for TranscribedOcp<'_, M, S> {
         for e in &self.ev.elements {
             let z: Vec<f64> = e.vars.iter().map(|&v| x[v]).collect();
             let mut out = vec![0.0; e.rows.len() + 1];
-            self.ev.eval_element(e, &z, &mut out, true);
+            self.ev.eval_element(e, &z, &mut out);
             f += out[e.rows.len()];
         }
         f
@@ -333,7 +333,7 @@ impl<M: Dynamics, S: Transcription> Nlp for TranscribedOcp<'_, M, S> {
         for e in &self.ev.elements {
             let z: Vec<f64> = e.vars.iter().map(|&v| x[v]).collect();
             let mut out = vec![0.0; e.rows.len() + 1];
-            self.ev.eval_element(e, &z, &mut out, true);
+            self.ev.eval_element(e, &z, &mut out);
             for (q, &r) in e.rows.iter().enumerate() {
                 c[r] = out[q];
             }
@@ -398,7 +398,7 @@ impl<M: Dynamics, S: Transcription> Nlp for TranscribedOcp<'_, M, S> {
                         z[q] = z[q].derivative(q - c0);
                     }
                 }
-                self.ev.eval_element(e, &z, &mut o, true);
+                self.ev.eval_element(e, &z, &mut o);
                 let mut s = D1::from(0.0);
                 for (oq, &wq) in o.iter().zip(&w) {
                     if wq != 0.0 {
