@@ -241,6 +241,12 @@ fn friction<D: Scalar>(fy: D, vx: D, mu: f64, vc: f64) -> D {
     -(fy * mu * (vx / (2.0 * vc)).tanh())
 }
 
+/// Where [`damped_point_force`] is the constant zero: at or above the ground (`y >= 0`), which is
+/// also where the built-in models' points are inactive ([`ContactModel::point_is_inactive`]).
+fn off_the_ground(y: f64) -> bool {
+    y >= 0.0
+}
+
 /// The force law shared by both models: with penetration `d = -y > 0`, normal force
 /// `elastic(d) * max(0, 1 - b y')` (damping resists compression, never pulls) and the friction of
 /// Eq. 30; no force at or above the ground.
@@ -253,7 +259,7 @@ fn damped_point_force<D: Scalar>(
     vc: f64,
 ) -> [D; 2] {
     let y = position[1];
-    if y.re() >= 0.0 {
+    if off_the_ground(y.re()) {
         return [D::from(0.0); 2];
     }
     let damping = smooth_positive(-(velocity[1] * damping_s_per_m) + 1.0, 0.01);
@@ -376,7 +382,7 @@ impl ContactModel for SoleContact {
     }
     /// At or above the ground the force is the constant zero ([`damped_point_force`]).
     fn point_is_inactive(&self, _: usize, _: usize, position: [f64; 2], _: [f64; 2]) -> bool {
-        position[1] >= 0.0
+        off_the_ground(position[1])
     }
 }
 
@@ -479,7 +485,7 @@ impl ContactModel for HeelToeContact {
     }
     /// At or above the ground the force is the constant zero ([`damped_point_force`]).
     fn point_is_inactive(&self, _: usize, _: usize, position: [f64; 2], _: [f64; 2]) -> bool {
-        position[1] >= 0.0
+        off_the_ground(position[1])
     }
 }
 

@@ -9,7 +9,7 @@
 use crate::model::{GaitModel, Layout};
 use collocation::Dynamics;
 use contact::ContactModel;
-use lowlimb_dyn::Skeleton;
+use lowlimb_dyn::{BodyState, Skeleton};
 use musculo_core::{Muscle, MusclePath, Scalar};
 use num_dual::{DualNum, DualSVec64, HyperDualSVec64};
 
@@ -511,11 +511,8 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
         }
         let real = self.skeleton.body_motion_of(body, q, v);
         points.iter().enumerate().all(|(k, &local)| {
-            let r = real.offset(local);
-            let o = &real.origin.position;
-            let velocity = real.velocity().at(r);
-            self.contact
-                .point_is_inactive(slot, k, [o[0] + r[0], o[1] + r[1]], velocity)
+            let (_, position, velocity) = point_motion(&real, local);
+            self.contact.point_is_inactive(slot, k, position, velocity)
         })
     }
 
@@ -531,10 +528,7 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
         let slot = self.layout().contact_slot(body);
         for (k, &local) in self.contact.points_on(slot).iter().enumerate() {
             // one `q`: both motions share the point's offset
-            let r = real.offset(local);
-            let o = &real.origin.position;
-            let position = [o[0] + r[0], o[1] + r[1]];
-            let velocity = real.velocity().at(r);
+            let (r, position, velocity) = point_motion(&real, local);
             let w = virt.at(r);
             let f = self.contact.point_force_on(slot, k, position, velocity);
             l -= f[0] * w[0] + f[1] * w[1];
@@ -565,4 +559,13 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
         }
         s
     }
+}
+
+/// The world-frame offset from the body's origin, position and velocity of the body-fixed
+/// point `local` (m) of a body in motion (planar rigid-body kinematics).
+fn point_motion<D: Scalar>(real: &BodyState<D>, local: [f64; 2]) -> ([D; 2], [D; 2], [D; 2]) {
+    let r = real.offset(local);
+    let o = &real.origin.position;
+    let position = [o[0] + r[0], o[1] + r[1]];
+    (r, position, real.velocity().at(r))
 }

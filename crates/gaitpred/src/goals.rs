@@ -60,6 +60,14 @@ pub enum GoalKind {
 }
 
 impl GoalKind {
+    /// The goals without a parameter (all but `effort`), in the order the help lists them.
+    pub const PLAIN: [GoalKind; 4] = [
+        Self::Metabolic,
+        Self::Passive,
+        Self::ActivationRate,
+        Self::Acceleration,
+    ];
+
     /// The name on the command line.
     pub fn name(&self) -> &'static str {
         match self {
@@ -120,26 +128,22 @@ impl GoalSpec {
                     ),
                 ),
             };
-            let kind =
-                match (name, exponent) {
-                    ("effort", e) => GoalKind::Effort {
-                        exponent: e.unwrap_or(2.0),
-                    },
-                    ("metabolic", None) => GoalKind::Metabolic,
-                    ("passive", None) => GoalKind::Passive,
-                    ("activation_rate", None) => GoalKind::ActivationRate,
-                    ("acceleration", None) => GoalKind::Acceleration,
-                    (_, Some(_))
-                        if ["metabolic", "passive", "activation_rate", "acceleration"]
-                            .contains(&name) =>
-                    {
-                        return Err(bad(term, "only effort takes an exponent"))
-                    }
-                    _ => return Err(bad(
-                        term,
-                        "unknown goal (effort, metabolic, passive, activation_rate, acceleration)",
-                    )),
-                };
+            let kind = if name == "effort" {
+                GoalKind::Effort {
+                    exponent: exponent.unwrap_or(2.0),
+                }
+            } else if let Some(&k) = GoalKind::PLAIN.iter().find(|k| k.name() == name) {
+                if exponent.is_some() {
+                    return Err(bad(term, "only effort takes an exponent"));
+                }
+                k
+            } else {
+                let names: Vec<&str> = GoalKind::PLAIN.iter().map(GoalKind::name).collect();
+                return Err(bad(
+                    term,
+                    &format!("unknown goal (effort, {})", names.join(", ")),
+                ));
+            };
             let spec = Self { kind, weight, per };
             spec.validate()?;
             if out.iter().any(|g| g.kind.name() == kind.name()) {

@@ -677,16 +677,8 @@ impl Skeleton for SevenSegment {
             return trunk_motion_and_velocity(q, qd, rates);
         }
         let o = 3 + 3 * ((b - 1) / 3);
-        let hip = fixed_origin(q, qd, false);
-        let leg = leg_chain(&self.body, &hip, [o, o + 1, o + 2], q, qd);
-        let v = leg_velocities(
-            &self.body,
-            &leg,
-            [rates[0], rates[1]],
-            rates,
-            [o, o + 1, o + 2],
-        );
-        let [thigh, shank, foot] = leg;
+        let ([thigh, shank, foot], v) =
+            leg_motion_and_velocities(&self.body, [o, o + 1, o + 2], q, qd, rates);
         match (b - 1) % 3 {
             0 => (thigh, v[0]),
             1 => (shank, v[1]),
@@ -772,6 +764,22 @@ pub(crate) fn leg_chain<D: Scalar>(
     let ankle = shank.point([0.0, -b.shank.length_m]);
     let foot = body(ankle, &[(2, 1.0), (ih, 1.0), (ik, -1.0), (ia, 1.0)], q, qd);
     [thigh, shank, foot]
+}
+
+/// [`leg_chain`] from the hip at `(q, qd)` and, on its offsets, the bodies' velocities for the
+/// rates `rates` ([`leg_velocities`], the hip moving with `rates[0..2]`): what
+/// [`Skeleton::body_motion_and_velocity_of`] needs for a leg body.
+pub(crate) fn leg_motion_and_velocities<D: Scalar>(
+    b: &BodyParams,
+    coords: [usize; 3],
+    q: &[D],
+    qd: &[D],
+    rates: &[D],
+) -> ([BodyState<D>; 3], [BodyVelocity<D>; 3]) {
+    let hip = fixed_origin(q, qd, false);
+    let leg = leg_chain(b, &hip, coords, q, qd);
+    let v = leg_velocities(b, &leg, [rates[0], rates[1]], rates, coords);
+    (leg, v)
 }
 
 /// The trunk's motion (origin at the hip, angle coordinate 2) at `(q, qd)` and its velocity for

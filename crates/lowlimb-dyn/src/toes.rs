@@ -20,8 +20,8 @@
 use crate::error::{non_negative, positive, SkeletonError};
 use crate::kinematics::{BodyState, BodyVelocity};
 use crate::{
-    body, fixed_origin, leg_chain, leg_velocities, trunk_motion_and_velocity, trunk_velocity, Leg,
-    Scalar, SegmentParams, SevenSegment, Skeleton,
+    body, fixed_origin, leg_chain, leg_motion_and_velocities, leg_velocities,
+    trunk_motion_and_velocity, trunk_velocity, Leg, Scalar, SegmentParams, SevenSegment, Skeleton,
 };
 
 /// Number of generalised coordinates of [`FootWithToes`].
@@ -324,11 +324,8 @@ impl Skeleton for FootWithToes {
             return trunk_motion_and_velocity(q, qd, rates);
         }
         let o = 3 + 4 * ((b - 1) / 4);
-        let hip = fixed_origin(q, qd, false);
-        let leg = leg_chain(self.base.body(), &hip, [o, o + 1, o + 2], q, qd);
-        let hip_v = [rates[0], rates[1]];
-        let v = leg_velocities(self.base.body(), &leg, hip_v, rates, [o, o + 1, o + 2]);
-        let [thigh, shank, hindfoot] = leg;
+        let ([thigh, shank, hindfoot], v) =
+            leg_motion_and_velocities(self.base.body(), [o, o + 1, o + 2], q, qd, rates);
         match (b - 1) % 4 {
             0 => (thigh, v[0]),
             1 => (shank, v[1]),
