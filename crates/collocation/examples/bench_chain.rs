@@ -159,12 +159,12 @@ fn main() {
         tm.kkt_dim, tm.kkt_nnz, tm.factor_nnz
     );
     println!(
-        "total {:.2} s; per iteration {:.1} ms = evaluation {:.1} + assembly {:.1} + factorisation {:.1} ({} factorisations, {:.1} ms each) + solve {:.1} ms",
+        "total {:.2} s; per iteration {:.1} ms = evaluation {:.1} + assembly {:.1} + factorisation {:.1} ({} factorisations in {} rounds, {:.1} ms per round) + solve {:.1} ms",
         total, total / it * 1e3, tm.evaluation_s / it * 1e3, tm.kkt_assembly_s / it * 1e3, tm.factorization_s / it * 1e3,
-        tm.n_factorizations, tm.factorization_s / tm.n_factorizations.max(1) as f64 * 1e3, tm.solve_s / it * 1e3
+        tm.n_factorizations, tm.n_factorization_rounds, tm.factorization_s / tm.n_factorization_rounds.max(1) as f64 * 1e3, tm.solve_s / it * 1e3
     );
     println!(
-        "per-iteration time / one factorisation = {:.2}",
-        (total / it) / (tm.factorization_s / tm.n_factorizations.max(1) as f64)
+        "per-iteration time / one round of factorisations = {:.2}",
+        (total / it) / (tm.factorization_s / tm.n_factorization_rounds.max(1) as f64)
     );
 }

@@ -52,7 +52,10 @@ pub struct LowerPattern {
 /// The solver calls [`analyse`](Self::analyse) once per problem, then, every iteration,
 /// [`factorize`](Self::factorize) (possibly several times with other diagonal shifts) and
 /// [`solve_in_place`](Self::solve_in_place) with the last factorisation.
-pub trait SymmetricFactorization {
+///
+/// It is `Send` because the solver may factorise several inertia-correction trials at once,
+/// each in its own instance on its own thread ([`crate::IpmSettings::trial_threads`]).
+pub trait SymmetricFactorization: Send {
     /// Symbolic analysis of the pattern (ordering, elimination tree, storage).
     fn analyse(&mut self, pattern: &LowerPattern) -> Result<(), String>;
     /// Numeric factorisation of `values` (in the pattern's order). Returns the inertia of the

@@ -224,6 +224,10 @@ pub struct SolveTimings {
     pub solve_s: f64,
     /// Number of numeric factorisations.
     pub n_factorizations: usize,
+    /// Rounds of numeric factorisations: trials factorised at once on several threads
+    /// ([`crate::IpmSettings::trial_threads`]) count as one round. `factorization_s` is their
+    /// wall time, so `factorization_s / n_factorization_rounds` is the time of one round.
+    pub n_factorization_rounds: usize,
     /// Dimension of the KKT matrix.
     pub kkt_dim: usize,
     /// Nonzeros of the lower triangle of the KKT matrix.

@@ -139,3 +139,80 @@ fn a_dense_factorisation_plugged_in_finds_the_same_swing_up() {
         assert!((a - b).abs() < 1e-5, "{a} vs {b}");
     }
 }
+
+#[test]
+fn trials_factorised_at_once_give_the_same_iterates_to_the_bit() {
+    // The swing-up's inertia correction needs shifts in streaks. Factorising the next trials
+    // of the sequence at once (each in its own instance, on its own thread) must pick the same
+    // trial as trying them one after another: same iterates, shifts and multipliers to the
+    // bit, in fewer rounds of factorisations.
+    let n = 30;
+    let pi = std::f64::consts::PI;
+    let ocp = Ocp::new(Explicit(Pendulum), BackwardEuler, n)
+        .with_control_bounds(Bounds::uniform(1, -5.0, 5.0))
+        .with_duration(Duration::Fixed(5.0))
+        .add_running_cost(1.0, Effort)
+        .with_node_state(0, &[0.0, 0.0])
+        .with_node_state(n, &[pi, 0.0])
+        .with_guess(Guess::constant(&[0.0, 0.0], &[0.0], 5.0, &[], n));
+    let solve = |trial_threads: usize, calls: &Arc<AtomicUsize>| {
+        let settings = IpmSettings {
+            trial_threads,
+            ..IpmSettings::default()
+        };
+        let solver = InteriorPoint::new(settings)
+            .unwrap()
+            .with_factorization(dense(calls));
+        ocp.solve(&solver, &mut NoObserver).unwrap()
+    };
+    let (one_calls, three_calls) = (Arc::new(AtomicUsize::new(0)), Arc::new(AtomicUsize::new(0)));
+    let one = solve(1, &one_calls);
+    let three = solve(3, &three_calls);
+    assert_eq!(one.status, SolveStatus::Converged, "{:?}", one.status);
+    let shifted = one
+        .nlp
+        .history
+        .iter()
+        .filter(|r| r.regularization > 0.0)
+        .count();
+    assert!(
+        shifted >= 3,
+        "only {shifted} shifted iterations: not a test of the trials"
+    );
+    assert_eq!(one.nlp.iterations, three.nlp.iterations);
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&one.nlp.x), bits(&three.nlp.x));
+    assert_eq!(bits(&one.nlp.lambda), bits(&three.nlp.lambda));
+    assert_eq!(bits(&one.nlp.z_lower), bits(&three.nlp.z_lower));
+    let shifts = |s: &OcpSolution| {
+        s.nlp
+            .history
+            .iter()
+            .map(|r| r.regularization.to_bits())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(shifts(&one), shifts(&three));
+    // One after another: one factorisation per round. At once: every factorisation still went
+    // through the plugged-in solver, in fewer rounds than the sequential solve's count.
+    let (t1, t3) = (&one.nlp.timings, &three.nlp.timings);
+    assert_eq!(t1.n_factorization_rounds, t1.n_factorizations);
+    assert_eq!(one_calls.load(Ordering::Relaxed), t1.n_factorizations);
+    assert_eq!(three_calls.load(Ordering::Relaxed), t3.n_factorizations);
+    assert!(
+        t3.n_factorization_rounds < t1.n_factorizations,
+        "{} rounds at once against {} factorisations one after another",
+        t3.n_factorization_rounds,
+        t1.n_factorizations
+    );
+}
+
+#[test]
+fn zero_trial_threads_is_refused_naming_the_setting() {
+    let err = InteriorPoint::new(IpmSettings {
+        trial_threads: 0,
+        ..IpmSettings::default()
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("trial_threads"), "{err}");
+}

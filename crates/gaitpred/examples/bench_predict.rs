@@ -60,7 +60,7 @@ fn main() {
     let tm = &half.solution.nlp.timings;
     let it = half.solution.nlp.iterations.max(1) as f64;
     println!(
-        "final stage: {} iterations, {:.1} s = {:.1} ms/iteration: evaluation {:.1} + KKT assembly {:.1} + factorisation {:.1} ({} factorisations, {:.2} ms each) + solves {:.1} ms",
+        "final stage: {} iterations, {:.1} s = {:.1} ms/iteration: evaluation {:.1} + KKT assembly {:.1} + factorisation {:.1} ({} factorisations in {} rounds, {:.2} ms per round) + solves {:.1} ms",
         half.solution.nlp.iterations,
         tm.total_s,
         1e3 * tm.total_s / it,
@@ -68,7 +68,8 @@ fn main() {
         1e3 * tm.kkt_assembly_s / it,
         1e3 * tm.factorization_s / it,
         tm.n_factorizations,
-        1e3 * tm.factorization_s / tm.n_factorizations.max(1) as f64,
+        tm.n_factorization_rounds,
+        1e3 * tm.factorization_s / tm.n_factorization_rounds.max(1) as f64,
         1e3 * tm.solve_s / it
     );
     println!(

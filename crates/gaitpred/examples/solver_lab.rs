@@ -94,6 +94,7 @@ fn main() {
             env("MU0", 0.01)
         },
         print: env("PRINT", 1) == 1,
+        trial_threads: env("TRIAL_THREADS", IpmSettings::default().trial_threads),
         hessian: match if o.nodes == nodes {
             env("HESS", 0)
         } else {
@@ -155,12 +156,13 @@ fn main() {
     let tm = &sol.nlp.timings;
     let it = sol.nlp.iterations.max(1) as f64;
     eprintln!(
-        "fine stage per iteration: eval {:.1} ms, assembly {:.1}, factorisation {:.1} ({:.2} per iteration, {:.1} ms each), solves {:.1}",
+        "fine stage per iteration: eval {:.1} ms, assembly {:.1}, factorisation {:.1} ({:.2} per iteration in {:.2} rounds, {:.1} ms per round), solves {:.1}",
         1e3 * tm.evaluation_s / it,
         1e3 * tm.kkt_assembly_s / it,
         1e3 * tm.factorization_s / it,
         tm.n_factorizations as f64 / it,
-        1e3 * tm.factorization_s / tm.n_factorizations.max(1) as f64,
+        tm.n_factorization_rounds as f64 / it,
+        1e3 * tm.factorization_s / tm.n_factorization_rounds.max(1) as f64,
         1e3 * tm.solve_s / it
     );
     if std::env::var("KNEE_MIN_DEG").is_ok() {

@@ -1445,7 +1445,13 @@ pub fn solver(
         Start::Refine => (opts.tolerance / 10.0, 1e-9),
         Start::Continuation => (1e-3, 1e-3),
     };
+    let defaults = IpmSettings::default();
     Ok(InteriorPoint::new(IpmSettings {
+        // The solve's thread budget also bounds the inertia-correction trials factorised at
+        // once (the iterates do not depend on it).
+        trial_threads: opts.threads.map_or(defaults.trial_threads, |t| {
+            t.min(defaults.trial_threads).max(1)
+        }),
         tol: opts.tolerance,
         constr_viol_tol: opts.constraint_tolerance,
         acceptable_tol: 10.0 * opts.tolerance,
@@ -1456,7 +1462,7 @@ pub fn solver(
         mu_init,
         bound_push: push,
         bound_frac: push,
-        ..IpmSettings::default()
+        ..defaults
     })?)
 }
 

@@ -1,9 +1,10 @@
 //! The main loop of the interior-point method (WB Algorithm A) and its steps.
 
+use std::collections::VecDeque;
 use std::time::Instant;
 
 use crate::error::CollocationError;
-use crate::kkt::Factorization;
+use crate::kkt::{Factorization, Inertia};
 use crate::nlp::{IterationRecord, Nlp, NlpSolution, Observer, SolveStatus};
 
 use super::filter::{Acceptance, Filter, Reference};
@@ -122,6 +123,9 @@ impl<'a> Ipm<'a> {
             st.kkt_dual_regularization,
             st.max_refinement_steps,
             factorization.make(),
+            (1..st.trial_threads)
+                .map(|_| factorization.make())
+                .collect(),
         )?;
         Ok(Self {
             st,
@@ -540,11 +544,52 @@ impl<'a> Ipm<'a> {
             } else {
                 0.0
             };
+            // Trials factorised ahead (`trial_threads`): their shifts, `delta_c`, inertia and
+            // slot in the linear system, in the order of the trial sequence.
+            let mut ahead: VecDeque<(f64, f64, Inertia, usize)> = VecDeque::new();
+            let mut first_trial = true;
             loop {
                 // One trial; a singular matrix is retried once with delta_c.
                 let sol = loop {
-                    let inertia =
-                        self.assemble_factor(jac, primal_diag, delta_w, constraint_diag, delta_c);
+                    let inertia = match ahead.pop_front() {
+                        Some((d, c, inertia, slot)) if d == delta_w && c == delta_c => {
+                            self.lin.use_trial(slot);
+                            inertia
+                        }
+                        _ => {
+                            ahead.clear();
+                            // A shift is likely: after a shifted direction, or once this
+                            // iteration's first trial failed.
+                            let batch = if first_trial && !self.shifted_last {
+                                1
+                            } else {
+                                self.lin.trial_capacity()
+                            };
+                            let mut shifts = vec![delta_w];
+                            while shifts.len() < batch {
+                                match self.next_shift(
+                                    *shifts.last().unwrap(),
+                                    may_convexify,
+                                    convexify_above,
+                                ) {
+                                    Some(d) => shifts.push(d),
+                                    None => break,
+                                }
+                            }
+                            let mut inertias = self.factor_trials(
+                                jac,
+                                primal_diag,
+                                &shifts,
+                                constraint_diag,
+                                delta_c,
+                            );
+                            for (k, (&d, &i)) in shifts.iter().zip(&inertias).enumerate().skip(1) {
+                                ahead.push_back((d, delta_c, i, k));
+                            }
+                            inertias.swap_remove(0)
+                        }
+                    };
+                    first_trial = false;
                     let mut singular = inertia.zero > 0;
                     let inertia_free = self.st.inertia_free_tol > 0.0;
                     if self.lin.inertia_ok(inertia) || (inertia_free && !singular) {
@@ -577,28 +622,47 @@ impl<'a> Ipm<'a> {
                     });
                 }
                 // IC-3 to IC-5: the next shift.
-                delta_w = if delta_w == 0.0 {
-                    if self.delta_w_last == 0.0 {
-                        DELTA_W0
-                    } else {
-                        DELTA_W_MIN.max(KAPPA_W_MINUS * self.delta_w_last)
-                    }
-                } else if self.delta_w_last == 0.0 {
-                    delta_w * KAPPA_W_PLUS_BAR
-                } else {
-                    delta_w * KAPPA_W_PLUS
-                };
-                if may_convexify && !self.hess.convexified && delta_w > convexify_above {
+                let next = self.shift_after(delta_w);
+                if may_convexify && !self.hess.convexified && next > convexify_above {
                     break;
                 }
-                if delta_w > DELTA_W_MAX {
+                if next > DELTA_W_MAX {
                     return None; // IC-6
                 }
+                delta_w = next;
             }
             // Shifts this large: the convexified Hessian instead, from no shift again.
             if !self.hess.convexify(&mut self.sc) {
                 return None;
             }
+        }
+    }
+
+    /// IC-3 to IC-5: the shift that follows a trial with `delta_w` whose inertia was wrong.
+    fn shift_after(&self, delta_w: f64) -> f64 {
+        if delta_w == 0.0 {
+            if self.delta_w_last == 0.0 {
+                DELTA_W0
+            } else {
+                DELTA_W_MIN.max(KAPPA_W_MINUS * self.delta_w_last)
+            }
+        } else if self.delta_w_last == 0.0 {
+            delta_w * KAPPA_W_PLUS_BAR
+        } else {
+            delta_w * KAPPA_W_PLUS
+        }
+    }
+
+    /// The next trial's shift after `delta_w`, or `None` when the trials end here: a shift
+    /// above `convexify_above` (the convexified Hessian comes next, if `may_convexify`) or
+    /// above `DELTA_W_MAX` (IC-6).
+    fn next_shift(&self, delta_w: f64, may_convexify: bool, convexify_above: f64) -> Option<f64> {
+        let next = self.shift_after(delta_w);
+        if (may_convexify && !self.hess.convexified && next > convexify_above) || next > DELTA_W_MAX
+        {
+            None
+        } else {
+            Some(next)
         }
     }
 
@@ -612,6 +676,39 @@ impl<'a> Ipm<'a> {
         let curv: f64 = (0..nw).map(|i| d[i] * kd[i]).sum();
         let dd: f64 = d[..nw].iter().map(|v| v * v).sum();
         curv >= self.st.inertia_free_tol * dd
+    }
+
+    /// Assembles and factorises the trials with the shifts `shifts` at once
+    /// ([`LinearSystem::factorize_trials`]); the first becomes the current matrix.
+    fn factor_trials(
+        &mut self,
+        jac: &[f64],
+        primal_diag: &[f64],
+        shifts: &[f64],
+        constraint_diag: Option<&[f64]>,
+        delta_c: f64,
+    ) -> Vec<Inertia> {
+        if shifts.len() == 1 {
+            return vec![self.assemble_factor(
+                jac,
+                primal_diag,
+                shifts[0],
+                constraint_diag,
+                delta_c,
+            )];
+        }
+        let trials: Vec<Assembly> = shifts
+            .iter()
+            .map(|&delta_w| Assembly {
+                hess_scale: 1.0,
+                jac,
+                primal_diag,
+                delta_w,
+                constraint_diag,
+                delta_c,
+            })
+            .collect();
+        self.lin.factorize_trials(&self.hess, &trials)
     }
 
     fn assemble_factor(

@@ -23,6 +23,9 @@ const REFINEMENT_TARGET: f64 = 1e-10;
 
 pub(crate) struct LinearSystem {
     kkt: SymmetricKkt,
+    /// Further matrices with the same pattern, for trials factorised at once with `kkt`
+    /// ([`LinearSystem::factorize_trials`]).
+    spares: Vec<SymmetricKkt>,
     nw: usize,
     m: usize,
     /// KKT slot of each Hessian structure entry (`usize::MAX` for fixed variables).
@@ -55,6 +58,7 @@ impl LinearSystem {
         floor: f64,
         max_refinement: usize,
         factor: Box<dyn SymmetricFactorization>,
+        spare_factors: Vec<Box<dyn SymmetricFactorization>>,
     ) -> Result<Self, CollocationError> {
         let (nw, m) = (sc.nw, sc.m);
         let hess_entries = hess.entries();
@@ -63,12 +67,19 @@ impl LinearSystem {
         for t in 0..sc.jac_rows.len() {
             entries.push((nw + sc.jac_rows[t], sc.jac_cols[t]));
         }
-        let (kkt, slots) = SymmetricKkt::new(nw + m, &entries, factor).map_err(|reason| {
-            CollocationError::InvalidStructure {
-                field: "kkt".into(),
-                reason,
-            }
-        })?;
+        let structure_error = |reason| CollocationError::InvalidStructure {
+            field: "kkt".into(),
+            reason,
+        };
+        let (kkt, slots) = SymmetricKkt::new(nw + m, &entries, factor).map_err(structure_error)?;
+        let spares = spare_factors
+            .into_iter()
+            .map(|f| {
+                Ok(SymmetricKkt::new(nw + m, &entries, f)
+                    .map_err(structure_error)?
+                    .0)
+            })
+            .collect::<Result<Vec<_>, CollocationError>>()?;
         let mut hess_slots = vec![usize::MAX; hess.buf.len()];
         for (q, e) in hess_entries.iter().enumerate() {
             hess_slots[e.0] = slots[q];
@@ -83,6 +94,7 @@ impl LinearSystem {
         };
         Ok(Self {
             kkt,
+            spares,
             nw,
             m,
             hess_slots,
@@ -97,7 +109,16 @@ impl LinearSystem {
     /// Writes the matrix values.
     pub fn assemble(&mut self, hess: &Hessian, a: &Assembly) {
         let t = Instant::now();
-        let v = &mut self.kkt.values;
+        self.write_values(None, hess, a);
+        self.timings.kkt_assembly_s += t.elapsed().as_secs_f64();
+    }
+
+    /// Writes the values of `a` into the current matrix (`spare: None`) or a spare one.
+    fn write_values(&mut self, spare: Option<usize>, hess: &Hessian, a: &Assembly) {
+        let v = match spare {
+            None => &mut self.kkt.values,
+            Some(k) => &mut self.spares[k].values,
+        };
         v.iter_mut().for_each(|x| *x = 0.0);
         if a.hess_scale != 0.0 {
             for (t, &slot) in self.hess_slots.iter().enumerate() {
@@ -116,7 +137,6 @@ impl LinearSystem {
             let d = a.constraint_diag.map_or(0.0, |d| d[j]);
             v[self.diag_slots[self.nw + j]] -= d + a.delta_c + self.floor;
         }
-        self.timings.kkt_assembly_s += t.elapsed().as_secs_f64();
     }
 
     pub fn factorize(&mut self) -> Inertia {
@@ -124,7 +144,51 @@ impl LinearSystem {
         let i = self.kkt.factorize();
         self.timings.factorization_s += t.elapsed().as_secs_f64();
         self.timings.n_factorizations += 1;
+        self.timings.n_factorization_rounds += 1;
         i
+    }
+
+    /// How many trials [`factorize_trials`](Self::factorize_trials) can factorise at once.
+    pub fn trial_capacity(&self) -> usize {
+        1 + self.spares.len()
+    }
+
+    /// Assembles and factorises the matrices of `trials` (at most
+    /// [`trial_capacity`](Self::trial_capacity)) at once, each on its own thread: the first
+    /// into the current matrix, trial `k > 0` into a spare one until [`use_trial`](Self::use_trial)
+    /// makes it current. Returns their inertias. Each trial's factorisation is the one a lone
+    /// [`factorize`](Self::factorize) of the same values gives, to the bit.
+    pub fn factorize_trials(&mut self, hess: &Hessian, trials: &[Assembly]) -> Vec<Inertia> {
+        debug_assert!(!trials.is_empty() && trials.len() <= self.trial_capacity());
+        let t = Instant::now();
+        for (k, a) in trials.iter().enumerate() {
+            self.write_values(k.checked_sub(1), hess, a);
+        }
+        self.timings.kkt_assembly_s += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let n = trials.len();
+        let (kkt, spares) = (&mut self.kkt, &mut self.spares[..n - 1]);
+        let inertias = std::thread::scope(|s| {
+            let others: Vec<_> = spares
+                .iter_mut()
+                .map(|k| s.spawn(move || k.factorize()))
+                .collect();
+            let mut all = vec![kkt.factorize()];
+            for h in others {
+                all.push(h.join().expect("a factorisation thread panicked"));
+            }
+            all
+        });
+        self.timings.factorization_s += t.elapsed().as_secs_f64();
+        self.timings.n_factorizations += n;
+        self.timings.n_factorization_rounds += 1;
+        inertias
+    }
+
+    /// Makes trial `k > 0` of the last [`factorize_trials`](Self::factorize_trials) the current
+    /// matrix (the current one takes its place among the spares).
+    pub fn use_trial(&mut self, k: usize) {
+        std::mem::swap(&mut self.kkt, &mut self.spares[k - 1]);
     }
 
     /// `K x` with the current matrix.

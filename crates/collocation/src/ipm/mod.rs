@@ -90,6 +90,14 @@ pub struct IpmSettings {
     /// factorisation per iteration in stretches of negative curvature; the unshifted matrix is
     /// tried again after an unshifted step). Default false (IPOPT's rule).
     pub shift_from_last: bool,
+    /// Inertia-correction trials factorised at once, each on its own thread (at least 1). When
+    /// a shift `delta_w` is likely to be needed (the last direction needed one, or this
+    /// iteration's first trial had the wrong inertia), the next `trial_threads` matrices of the
+    /// trial sequence are factorised together and the first one with the right inertia is
+    /// used, so the iterates are the same to the bit as with 1; only the wall time changes.
+    /// Default: the machine's available parallelism, at most 3 (the usual streak of negative
+    /// curvature needs no shift, a third of the last one, then eight times that).
+    pub trial_threads: usize,
     /// Gradient-based scaling of the objective and constraint rows (WB Section 3.8). Default true.
     pub gradient_scaling: bool,
     /// Largest scaled gradient entry `g_max` (WB Section 3.8). Default `100`.
@@ -117,6 +125,11 @@ pub struct IpmSettings {
     pub print: bool,
 }
 
+/// The default [`IpmSettings::trial_threads`]: the available parallelism, at most 3.
+fn default_trial_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get().min(3))
+}
+
 impl Default for IpmSettings {
     fn default() -> Self {
         Self {
@@ -133,6 +146,7 @@ impl Default for IpmSettings {
             hessian: HessianMode::Exact,
             inertia_free_tol: 0.0,
             shift_from_last: false,
+            trial_threads: default_trial_threads(),
             gradient_scaling: true,
             scaling_max_gradient: 100.0,
             variable_scaling: false,
@@ -211,6 +225,13 @@ impl IpmSettings {
                     "must be positive and finite",
                 ));
             }
+        }
+        if self.trial_threads == 0 {
+            return Err(bad(
+                "trial_threads",
+                self.trial_threads as f64,
+                "must be at least 1",
+            ));
         }
         if self.bound_frac > 0.5 {
             return Err(bad("bound_frac", self.bound_frac, "must be at most 0.5"));
