@@ -161,6 +161,11 @@ impl SymmetricFactorization for FaerLblt {
 
     fn factorize(&mut self, values: &[f64]) -> Inertia {
         let st = self.state.as_mut().expect("analyse before factorize");
+        // faer writes the sub-diagonal of `B` where it finds 2x2 pivots and leaves the other
+        // entries as they were, and `inertia` reads every nonzero entry as a 2x2 pivot: without
+        // this, entries left from an earlier factorisation miscount the inertia (and make the
+        // result depend on the factorisation's history).
+        st.subdiag.iter_mut().for_each(|v| *v = 0.0);
         let a = SparseColMatRef::new(st.symbolic_a.as_ref(), values);
         let _ = st.symbolic.factorize_numeric_intranode_lblt(
             &mut st.l_values,
@@ -401,5 +406,36 @@ mod tests {
         for i in 0..3 {
             assert!((b[i] - x_true[i]).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn the_inertia_does_not_depend_on_earlier_factorisations() {
+        // [0 1; 1 0] needs a 2x2 pivot (eigenvalues +-1); then diag(0.5, 0.5) in the same
+        // pattern and the same instance has two 1x1 pivots and two positive eigenvalues. A
+        // sub-diagonal entry left from the first factorisation must not be read as a 2x2
+        // pivot of the second (det 0.25 - 1 < 0 would give one negative eigenvalue).
+        let entries = [(0, 0), (1, 0), (1, 1)];
+        let (mut k, slots) = SymmetricKkt::new(2, &entries, Factorization::faer().make()).unwrap();
+        let set = |k: &mut SymmetricKkt, vals: [f64; 3]| {
+            k.values.iter_mut().for_each(|v| *v = 0.0);
+            for (s, v) in slots.iter().zip(vals) {
+                k.values[*s] += v;
+            }
+        };
+        set(&mut k, [0.0, 1.0, 0.0]);
+        let saddle = k.factorize();
+        assert_eq!((saddle.positive, saddle.negative, saddle.zero), (1, 1, 0));
+        set(&mut k, [0.5, 0.0, 0.5]);
+        let definite = k.factorize();
+        assert_eq!(
+            (definite.positive, definite.negative, definite.zero),
+            (2, 0, 0)
+        );
+        let mut b = [1.0, -2.0];
+        k.solve_in_place(&mut b);
+        assert!(
+            (b[0] - 2.0).abs() < 1e-14 && (b[1] + 4.0).abs() < 1e-14,
+            "{b:?}"
+        );
     }
 }

@@ -196,7 +196,10 @@ pub struct IterationRecord {
     pub regularization: f64,
     /// Number of line-search trials.
     pub line_search_trials: usize,
-    /// KKT factorisations since the previous record (inertia correction trials included).
+    /// KKT factorisations since the previous record (inertia correction trials included), as
+    /// one after another: trials factorised ahead at once and not used
+    /// ([`crate::IpmSettings::trial_threads`]) are not counted, so the records do not depend
+    /// on the number of threads; [`SolveTimings::n_factorizations`] counts them.
     pub factorizations: usize,
     /// Whether this was a feasibility-restoration iteration.
     pub restoration: bool,

@@ -192,6 +192,15 @@ fn trials_factorised_at_once_give_the_same_iterates_to_the_bit() {
             .collect::<Vec<_>>()
     };
     assert_eq!(shifts(&one), shifts(&three));
+    // The records count the trials examined, as one after another.
+    let counts = |s: &OcpSolution| {
+        s.nlp
+            .history
+            .iter()
+            .map(|r| r.factorizations)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(counts(&one), counts(&three));
     // One after another: one factorisation per round. At once: every factorisation still went
     // through the plugged-in solver, in fewer rounds than the sequential solve's count.
     let (t1, t3) = (&one.nlp.timings, &three.nlp.timings);

@@ -1503,6 +1503,23 @@ pub fn solve_half_cycle<
     guess: Option<Guess>,
     observer: &mut dyn Observer,
 ) -> Result<HalfCycle, Error> {
+    solve_half_cycle_as(model, opts, guess, None, observer)
+}
+
+/// [`solve_half_cycle`], with the kind of start from `guess` given (`None`: [`start_from`]
+/// decides by the guess's feasibility).
+fn solve_half_cycle_as<
+    S: Skeleton + Clone + 'static,
+    M: Muscle + Clone + 'static,
+    P: MusclePath + Clone + 'static,
+    C: ContactModel + Clone + 'static,
+>(
+    model: &GaitModel<S, M, P, C>,
+    opts: &PredictOptions,
+    guess: Option<Guess>,
+    start_kind: Option<Start>,
+    observer: &mut dyn Observer,
+) -> Result<HalfCycle, Error> {
     opts.validate()?;
     let t0 = std::time::Instant::now();
     if opts.paper_first && !opts.goals.is_empty() && guess.is_none() {
@@ -1526,7 +1543,18 @@ pub fn solve_half_cycle<
             .status
             .is_success()
             .then(|| first.solution.to_guess());
-        return then_solve(model, opts, &rest, first, from, observer);
+        // The paper's optimum satisfies the goals' constraints but is not their optimum: a
+        // continuation start (barrier parameter 1e-3), not a refinement at a tenth of the
+        // tolerance, which assumes a nearly optimal guess (docs/prediction.md, decision 16).
+        return then_solve(
+            model,
+            opts,
+            &rest,
+            first,
+            from,
+            Some(Start::Continuation),
+            observer,
+        );
     }
     if guess.is_none() {
         if let Some((other, gc)) = continuation_model(model, opts) {
@@ -1547,13 +1575,16 @@ pub fn solve_half_cycle<
             };
             let usable = first.solution.status.is_success() || stopped_by_user(&first.solution);
             let from = usable.then(|| first.solution.to_guess());
-            return then_solve(model, opts, &rest, first, from, observer);
+            return then_solve(model, opts, &rest, first, from, None, observer);
         }
     }
     let left = || opts.time_limit_s - t0.elapsed().as_secs_f64();
     let mut stages = Vec::new();
     let mut start = match &guess {
-        Some(g) => start_from(model, opts, g)?,
+        Some(g) => match start_kind {
+            Some(kind) => kind,
+            None => start_from(model, opts, g)?,
+        },
         None => Start::Cold,
     };
     let mut guess = guess;
@@ -1714,6 +1745,7 @@ fn then_solve<S, M, P, C>(
     rest: &PredictOptions,
     first: HalfCycle,
     from: Option<Guess>,
+    start_kind: Option<Start>,
     observer: &mut dyn Observer,
 ) -> Result<HalfCycle, Error>
 where
@@ -1722,7 +1754,7 @@ where
     P: MusclePath + Clone + 'static,
     C: ContactModel + Clone + 'static,
 {
-    let mut second = solve_half_cycle(model, rest, from, observer)?;
+    let mut second = solve_half_cycle_as(model, rest, from, start_kind, observer)?;
     let mut stages = first.stages;
     stages.append(&mut second.stages);
     second.stages = stages;

@@ -396,7 +396,9 @@ fn multistart_with_goals_keeps_the_lowest_minimised_objective() {
     use gaitpred::goals::GoalSpec;
     use gaitpred::predict::solve_multistart;
     let (model, opts) = small_earth_problem();
+    // 18 nodes: there the four starts' two orders differ (found by trying the small cases).
     let opts = PredictOptions {
+        nodes: 18,
         goals: GoalSpec::parse_list("effort^4=1").unwrap(),
         ..opts
     };

@@ -383,9 +383,10 @@ impl<'a> Ipm<'a> {
         self.history.push(rec);
     }
 
-    /// Factorisations since the last call.
+    /// Factorisations examined since the last call (as one after another: trials factorised
+    /// ahead and not used do not count).
     pub(super) fn new_factorizations(&mut self) -> usize {
-        let n = self.lin.timings.n_factorizations;
+        let n = self.lin.examined;
         let d = n - self.factorizations_recorded;
         self.factorizations_recorded = n;
         d

@@ -36,6 +36,10 @@ pub(crate) struct LinearSystem {
     floor: f64,
     max_refinement: usize,
     pub timings: SolveTimings,
+    /// Factorisations whose result the solver examined: those it would have done one after
+    /// another (trials factorised ahead and never used are not counted), so the iteration
+    /// records do not depend on the number of trial threads.
+    pub examined: usize,
 }
 
 /// What goes into one assembly.
@@ -103,6 +107,7 @@ impl LinearSystem {
             floor,
             max_refinement,
             timings,
+            examined: 0,
         })
     }
 
@@ -145,6 +150,7 @@ impl LinearSystem {
         self.timings.factorization_s += t.elapsed().as_secs_f64();
         self.timings.n_factorizations += 1;
         self.timings.n_factorization_rounds += 1;
+        self.examined += 1;
         i
     }
 
@@ -182,12 +188,14 @@ impl LinearSystem {
         self.timings.factorization_s += t.elapsed().as_secs_f64();
         self.timings.n_factorizations += n;
         self.timings.n_factorization_rounds += 1;
+        self.examined += 1;
         inertias
     }
 
     /// Makes trial `k > 0` of the last [`factorize_trials`](Self::factorize_trials) the current
     /// matrix (the current one takes its place among the spares).
     pub fn use_trial(&mut self, k: usize) {
+        self.examined += 1;
         std::mem::swap(&mut self.kkt, &mut self.spares[k - 1]);
     }
 
