@@ -103,18 +103,23 @@ impl RunningCost for Effort {
     }
 }
 
-#[test]
-fn a_dense_factorisation_plugged_in_finds_the_same_swing_up() {
-    // A swing-up with torque limits: nonconvex, so the inertia correction is exercised.
+/// A pendulum swing-up in 5 s with torque limits: nonconvex.
+fn swing_up() -> Ocp<Explicit<Pendulum>, BackwardEuler> {
     let n = 30;
     let pi = std::f64::consts::PI;
-    let ocp = Ocp::new(Explicit(Pendulum), BackwardEuler, n)
+    Ocp::new(Explicit(Pendulum), BackwardEuler, n)
         .with_control_bounds(Bounds::uniform(1, -5.0, 5.0))
         .with_duration(Duration::Fixed(5.0))
         .add_running_cost(1.0, Effort)
         .with_node_state(0, &[0.0, 0.0])
         .with_node_state(n, &[pi, 0.0])
-        .with_guess(Guess::constant(&[0.0, 0.0], &[0.0], 5.0, &[], n));
+        .with_guess(Guess::constant(&[0.0, 0.0], &[0.0], 5.0, &[], n))
+}
+
+#[test]
+fn a_dense_factorisation_plugged_in_finds_the_same_swing_up() {
+    // A swing-up with torque limits: nonconvex, so the inertia correction is exercised.
+    let ocp = swing_up();
     let faer = ocp
         .solve(&InteriorPoint::default(), &mut NoObserver)
         .unwrap();
@@ -146,15 +151,7 @@ fn trials_factorised_at_once_give_the_same_iterates_to_the_bit() {
     // of the sequence at once (each in its own instance, on its own thread) must pick the same
     // trial as trying them one after another: same iterates, shifts and multipliers to the
     // bit, in fewer rounds of factorisations.
-    let n = 30;
-    let pi = std::f64::consts::PI;
-    let ocp = Ocp::new(Explicit(Pendulum), BackwardEuler, n)
-        .with_control_bounds(Bounds::uniform(1, -5.0, 5.0))
-        .with_duration(Duration::Fixed(5.0))
-        .add_running_cost(1.0, Effort)
-        .with_node_state(0, &[0.0, 0.0])
-        .with_node_state(n, &[pi, 0.0])
-        .with_guess(Guess::constant(&[0.0, 0.0], &[0.0], 5.0, &[], n));
+    let ocp = swing_up();
     let solve = |trial_threads: usize, calls: &Arc<AtomicUsize>| {
         let settings = IpmSettings {
             trial_threads,

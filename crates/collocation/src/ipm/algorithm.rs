@@ -689,15 +689,6 @@ impl<'a> Ipm<'a> {
         constraint_diag: Option<&[f64]>,
         delta_c: f64,
     ) -> Vec<Inertia> {
-        if shifts.len() == 1 {
-            return vec![self.assemble_factor(
-                jac,
-                primal_diag,
-                shifts[0],
-                constraint_diag,
-                delta_c,
-            )];
-        }
         let trials: Vec<Assembly> = shifts
             .iter()
             .map(|&delta_w| Assembly {
@@ -710,28 +701,6 @@ impl<'a> Ipm<'a> {
             })
             .collect();
         self.lin.factorize_trials(&self.hess, &trials)
-    }
-
-    fn assemble_factor(
-        &mut self,
-        jac: &[f64],
-        primal_diag: &[f64],
-        delta_w: f64,
-        constraint_diag: Option<&[f64]>,
-        delta_c: f64,
-    ) -> crate::kkt::Inertia {
-        self.lin.assemble(
-            &self.hess,
-            &Assembly {
-                hess_scale: 1.0,
-                jac,
-                primal_diag,
-                delta_w,
-                constraint_diag,
-                delta_c,
-            },
-        );
-        self.lin.factorize()
     }
 
     /// Bookkeeping of singular matrices: after `DEGENERATE_ITERATIONS` iterations in a row,

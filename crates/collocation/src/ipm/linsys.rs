@@ -166,6 +166,10 @@ impl LinearSystem {
     /// [`factorize`](Self::factorize) of the same values gives, to the bit.
     pub fn factorize_trials(&mut self, hess: &Hessian, trials: &[Assembly]) -> Vec<Inertia> {
         debug_assert!(!trials.is_empty() && trials.len() <= self.trial_capacity());
+        if trials.len() == 1 {
+            self.assemble(hess, &trials[0]);
+            return vec![self.factorize()];
+        }
         let t = Instant::now();
         for (k, a) in trials.iter().enumerate() {
             self.write_values(k.checked_sub(1), hess, a);
