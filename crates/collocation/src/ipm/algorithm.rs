@@ -101,6 +101,16 @@ pub(crate) struct Ipm<'a> {
     best: Option<Best>,
 }
 
+/// What the inertia correction tries after a trial whose inertia was wrong.
+enum NextTrial {
+    /// The same matrix with this shift `delta_w`.
+    Shift(f64),
+    /// The convexified Hessian, from no shift.
+    Convexify,
+    /// Nothing: the shift would exceed `DELTA_W_MAX` (WB IC-6).
+    Fail,
+}
+
 /// The outcome of one attempt to factorise and solve the primal-dual system.
 pub(super) struct Solved {
     pub sol: Vec<f64>,
@@ -568,13 +578,10 @@ impl<'a> Ipm<'a> {
                             };
                             let mut shifts = vec![delta_w];
                             while shifts.len() < batch {
-                                match self.next_shift(
-                                    *shifts.last().unwrap(),
-                                    may_convexify,
-                                    convexify_above,
-                                ) {
-                                    Some(d) => shifts.push(d),
-                                    None => break,
+                                let last = *shifts.last().unwrap();
+                                match self.next_trial(last, may_convexify, convexify_above) {
+                                    NextTrial::Shift(d) => shifts.push(d),
+                                    NextTrial::Convexify | NextTrial::Fail => break,
                                 }
                             }
                             let mut inertias = self.factor_trials(
@@ -622,15 +629,11 @@ impl<'a> Ipm<'a> {
                         convexified,
                     });
                 }
-                // IC-3 to IC-5: the next shift.
-                let next = self.shift_after(delta_w);
-                if may_convexify && !self.hess.convexified && next > convexify_above {
-                    break;
+                match self.next_trial(delta_w, may_convexify, convexify_above) {
+                    NextTrial::Shift(d) => delta_w = d,
+                    NextTrial::Convexify => break,
+                    NextTrial::Fail => return None,
                 }
-                if next > DELTA_W_MAX {
-                    return None; // IC-6
-                }
-                delta_w = next;
             }
             // Shifts this large: the convexified Hessian instead, from no shift again.
             if !self.hess.convexify(&mut self.sc) {
@@ -639,9 +642,12 @@ impl<'a> Ipm<'a> {
         }
     }
 
-    /// IC-3 to IC-5: the shift that follows a trial with `delta_w` whose inertia was wrong.
-    fn shift_after(&self, delta_w: f64) -> f64 {
-        if delta_w == 0.0 {
+    /// What follows a trial with the shift `delta_w` whose inertia was wrong: the next shift
+    /// (IC-3 to IC-5: from no shift to `delta_w^0` or a third of the last shift, then growing by
+    /// 100 the first time or 8), the convexified Hessian instead of a shift above
+    /// `convexify_above` (if `may_convexify`), or failure above `DELTA_W_MAX` (IC-6).
+    fn next_trial(&self, delta_w: f64, may_convexify: bool, convexify_above: f64) -> NextTrial {
+        let next = if delta_w == 0.0 {
             if self.delta_w_last == 0.0 {
                 DELTA_W0
             } else {
@@ -651,19 +657,13 @@ impl<'a> Ipm<'a> {
             delta_w * KAPPA_W_PLUS_BAR
         } else {
             delta_w * KAPPA_W_PLUS
-        }
-    }
-
-    /// The next trial's shift after `delta_w`, or `None` when the trials end here: a shift
-    /// above `convexify_above` (the convexified Hessian comes next, if `may_convexify`) or
-    /// above `DELTA_W_MAX` (IC-6).
-    fn next_shift(&self, delta_w: f64, may_convexify: bool, convexify_above: f64) -> Option<f64> {
-        let next = self.shift_after(delta_w);
-        if (may_convexify && !self.hess.convexified && next > convexify_above) || next > DELTA_W_MAX
-        {
-            None
+        };
+        if may_convexify && !self.hess.convexified && next > convexify_above {
+            NextTrial::Convexify
+        } else if next > DELTA_W_MAX {
+            NextTrial::Fail
         } else {
-            Some(next)
+            NextTrial::Shift(next)
         }
     }
 
