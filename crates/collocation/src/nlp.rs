@@ -231,6 +231,11 @@ pub struct SolveTimings {
     /// ([`crate::IpmSettings::trial_threads`]) count as one round. `factorization_s` is their
     /// wall time, so `factorization_s / n_factorization_rounds` is the time of one round.
     pub n_factorization_rounds: usize,
+    /// Linear systems solved with a factorisation (each with iterative refinement).
+    pub n_linear_solves: usize,
+    /// Triangular solve pairs (forward and backward substitution with the factor): one per
+    /// linear system plus one per refinement step.
+    pub n_triangular_solves: usize,
     /// Dimension of the KKT matrix.
     pub kkt_dim: usize,
     /// Nonzeros of the lower triangle of the KKT matrix.

@@ -106,12 +106,20 @@ fn main() {
             2 => collocation::HessianMode::Convexified,
             _ => collocation::HessianMode::Exact,
         },
-        bound_push: env("PUSH", 1e-2),
+        bound_push: if o.nodes == nodes {
+            env("PUSH_F", env("PUSH", 1e-2))
+        } else {
+            env("PUSH", 1e-2)
+        },
         kkt_dual_regularization: env("FLOOR", 1e-9),
         inertia_free_tol: env("IFREE", 0.0),
         shift_from_last: env("SFL", 0) == 1,
         variable_scaling: env("VSCALE", 0) == 1,
-        bound_frac: env("PUSH", 1e-2),
+        bound_frac: if o.nodes == nodes {
+            env("PUSH_F", env("PUSH", 1e-2))
+        } else {
+            env("PUSH", 1e-2)
+        },
         ..IpmSettings::default()
     };
     let t0 = std::time::Instant::now();
@@ -156,14 +164,16 @@ fn main() {
     let tm = &sol.nlp.timings;
     let it = sol.nlp.iterations.max(1) as f64;
     eprintln!(
-        "fine stage per iteration: eval {:.1} ms, assembly {:.1}, factorisation {:.1} ({:.2} per iteration in {:.2} rounds, {:.1} ms per round), solves {:.1}",
+        "fine stage per iteration: eval {:.1} ms, assembly {:.1}, factorisation {:.1} ({:.2} per iteration in {:.2} rounds, {:.1} ms per round), solves {:.1} ({:.2} linear systems, {:.2} triangular solves per iteration)",
         1e3 * tm.evaluation_s / it,
         1e3 * tm.kkt_assembly_s / it,
         1e3 * tm.factorization_s / it,
         tm.n_factorizations as f64 / it,
         tm.n_factorization_rounds as f64 / it,
         1e3 * tm.factorization_s / tm.n_factorization_rounds.max(1) as f64,
-        1e3 * tm.solve_s / it
+        1e3 * tm.solve_s / it,
+        tm.n_linear_solves as f64 / it,
+        tm.n_triangular_solves as f64 / it
     );
     if std::env::var("KNEE_MIN_DEG").is_ok() {
         let half = gaitpred::predict::HalfCycle {

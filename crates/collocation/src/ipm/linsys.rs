@@ -224,6 +224,8 @@ impl LinearSystem {
         let dim = self.kkt.dim();
         let mut x = rhs.to_vec();
         self.kkt.solve_in_place(&mut x);
+        self.timings.n_linear_solves += 1;
+        self.timings.n_triangular_solves += 1;
         let bn = inf_norm(rhs);
         let mut best = x.clone();
         let mut best_ratio = f64::INFINITY;
@@ -249,6 +251,7 @@ impl LinearSystem {
                 break;
             }
             self.kkt.solve_in_place(&mut res);
+            self.timings.n_triangular_solves += 1;
             for i in 0..dim {
                 x[i] += res[i];
             }
