@@ -274,15 +274,17 @@ enum Command {
         /// `name=weight[/duration|/distance]` with names `effort` (Eq. 35; `effort^3` for
         /// another exponent), `metabolic` (Bhargava 2004, W/kg), `passive` (squared passive joint
         /// moments, (N m/kg)^2), `activation_rate` (squared da/dt, 1/s^2), `acceleration`
-        /// (squared angular accelerations of trunk and joints, (rad/s^2)^2); each is a mean over
-        /// the cycle, `/distance` divides it by the speed. E.g. `metabolic=1/distance`. See
+        /// (squared angular accelerations of trunk and joints, (rad/s^2)^2), `impact` (the legs'
+        /// summed ground reaction force above 1.5 body weights, smoothed, BW); each is a mean
+        /// over the cycle, `/distance` divides it by the speed. E.g. `metabolic=1/distance`. See
         /// docs/objectives.md.
         #[arg(long)]
         objective: Option<String>,
         /// A named setup: `paper` (the default: Eq. 35 with the paper's model) or `realistic`
-        /// (the muscles' metabolic cost of transport, Bhargava 2004, solved from the paper's
-        /// optimum; the combination the study in docs/objectives.md found closest to measured
-        /// walking). Not with --objective.
+        /// (the foot with toes and the muscles' metabolic cost of transport, Bhargava 2004,
+        /// solved from the paper's optimum with the impact limit --max-grf 1.5; the combination
+        /// the study in docs/objectives.md found closest to measured walking). Not with
+        /// --objective.
         #[arg(long, value_enum, default_value_t = PresetArg::Paper)]
         preset: PresetArg,
         /// The foot: `paper` (one segment, the paper's) or `toes` (hindfoot and toes with a
@@ -290,6 +292,12 @@ enum Command {
         /// `toes` with --preset realistic.
         #[arg(long, value_enum)]
         foot: Option<FootArg>,
+        /// The impact limit: at every node the feet's summed vertical ground reaction force is
+        /// at most BW body weights (a path constraint; the foot-ground impact criterion of
+        /// Veerkamp et al. 2021 with SCONE's threshold). Default: none, or 1.5 with --preset
+        /// realistic. Must be above 1. See docs/objectives.md.
+        #[arg(long, value_name = "BW")]
+        max_grf: Option<f64>,
         /// An experiment file (TOML) with any of these options (keys: the long names with `_`
         /// for `-`); options on the command line take precedence. Every result directory gets
         /// `config.toml` with the effective options, so `--config DIR/config.toml` repeats a
@@ -639,6 +647,7 @@ fn run(cli: Cli) -> CliResult {
             objective,
             preset,
             foot,
+            max_grf,
             config: _,
         } => {
             let foot = foot.unwrap_or(match preset {
@@ -702,6 +711,10 @@ fn run(cli: Cli) -> CliResult {
                     }
                 },
                 paper_first: preset == PresetArg::Realistic,
+                max_vertical_grf_bw: max_grf.or(match preset {
+                    PresetArg::Realistic => Some(gaitpred::predict::REALISTIC_MAX_VERTICAL_GRF_BW),
+                    PresetArg::Paper => None,
+                }),
                 ..PredictOptions::default()
             };
             opts.validate().map_err(|e| e.to_string())?;
@@ -762,6 +775,7 @@ fn run(cli: Cli) -> CliResult {
                     objective: objective.clone(),
                     preset: Some(preset.name().into()),
                     foot: Some(foot.name().into()),
+                    max_grf: opts.max_vertical_grf_bw,
                 };
                 effective
             };
@@ -1606,6 +1620,7 @@ fn config_args(c: &config::PredictConfig) -> Vec<(&'static str, String)> {
     num("objective", c.objective.clone());
     num("preset", c.preset.clone());
     num("foot", c.foot.clone());
+    num("max_grf", c.max_grf.map(|x| x.to_string()));
     num(
         "track_grf_weight",
         c.track_grf_weight.map(|x| x.to_string()),

@@ -25,6 +25,8 @@ fn bad_options_are_named_errors_with_status_1() {
         (vec!["predict", "--guess", "/nonexistent/dir"], "guess"),
         (vec!["simulate", "/nonexistent/dir"], "cannot read"),
         (vec!["predict", "--objective", "metabolism=1"], "metabolism"),
+        (vec!["predict", "--max-grf", "0.9"], "max-grf"),
+        (vec!["predict", "--max-grf", "NaN"], "max-grf"),
         (
             vec!["predict", "--objective", "effort=1", "--exponent", "3"],
             "exponent",

@@ -36,6 +36,7 @@ fn main() {
             Vec::new()
         },
         paper_first: realistic,
+        max_vertical_grf_bw: realistic.then_some(gaitpred::predict::REALISTIC_MAX_VERTICAL_GRF_BW),
         ..PredictOptions::default()
     };
     let t = Instant::now();

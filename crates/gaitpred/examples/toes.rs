@@ -20,12 +20,19 @@ fn main() {
     );
     let speed: f64 = args.get(2).map_or(1.1, |s| s.parse().expect("speed"));
     let nodes: usize = args.get(3).map_or(100, |s| s.parse().expect("nodes"));
-    let (goals, paper_first) = match args.get(4).map(String::as_str) {
-        None => (Vec::new(), false),
-        Some("realistic") => (realistic_goals(), true),
+    let (goals, paper_first, max_grf) = match args.get(4).map(String::as_str) {
+        None => (Vec::new(), false, None),
+        Some("realistic") => (
+            realistic_goals(),
+            true,
+            Some(gaitpred::predict::REALISTIC_MAX_VERTICAL_GRF_BW),
+        ),
         Some(text) => (
             GoalSpec::parse_list(text).expect("objective"),
             std::env::var("PAPER_FIRST").is_ok_and(|v| v == "1"),
+            std::env::var("MAX_GRF")
+                .ok()
+                .map(|v| v.parse().expect("MAX_GRF: a number")),
         ),
     };
     let mut model = gait::model::toes_model(lowlimb_dyn::EARTH_GRAVITY).expect("model");
@@ -47,6 +54,7 @@ fn main() {
         nodes,
         goals,
         paper_first,
+        max_vertical_grf_bw: max_grf,
         coarse_nodes: std::env::var("COARSE").map_or(PredictOptions::default().coarse_nodes, |v| {
             v.parse().expect("COARSE")
         }),

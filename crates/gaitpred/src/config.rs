@@ -74,6 +74,8 @@ pub struct PredictConfig {
     pub preset: Option<String>,
     /// The foot: `paper` or `toes`.
     pub foot: Option<String>,
+    /// The impact limit (body weights of summed vertical ground reaction force).
+    pub max_grf: Option<f64>,
 }
 
 /// A gravity given by name or value.
@@ -127,6 +129,7 @@ pub fn predict_keys() -> Vec<String> {
         objective: Some(String::new()),
         preset: Some(String::new()),
         foot: Some(String::new()),
+        max_grf: Some(0.0),
     };
     let v = toml::Table::try_from(&full).expect("a config serialises");
     v.keys().cloned().collect()

@@ -16,7 +16,10 @@
 //! * `acceleration`: mean over the skeleton's rotational coordinates (all but its root
 //!   translations) of the squared angular acceleration ((rad/s^2)^2), the acceleration being
 //!   the state derivative the backward-Euler defect imposes (a running cost of the state rates,
-//!   [`collocation::RunningCost::rate_dependencies`]).
+//!   [`collocation::RunningCost::rate_dependencies`]);
+//! * `impact`: the legs' summed ground reaction force above [`IMPACT_THRESHOLD_BW`] body
+//!   weights, a smoothed hinge (body weights; SCONE's `ReactionForceMeasure`, Veerkamp et al.
+//!   2021's foot-ground impact criterion).
 
 use crate::predict::PredictionOcp;
 use crate::Error;
@@ -57,15 +60,19 @@ pub enum GoalKind {
     ActivationRate,
     /// Squared angular accelerations of the rotational coordinates ((rad/s^2)^2).
     Acceleration,
+    /// Foot-ground impact: the legs' summed ground reaction force above 1.5 body weights
+    /// (body weights; [`ImpactGoal`]).
+    Impact,
 }
 
 impl GoalKind {
     /// The goals without a parameter (all but `effort`), in the order the help lists them.
-    pub const PLAIN: [GoalKind; 4] = [
+    pub const PLAIN: [GoalKind; 5] = [
         Self::Metabolic,
         Self::Passive,
         Self::ActivationRate,
         Self::Acceleration,
+        Self::Impact,
     ];
 
     /// The name on the command line.
@@ -76,6 +83,7 @@ impl GoalKind {
             Self::Passive => "passive",
             Self::ActivationRate => "activation_rate",
             Self::Acceleration => "acceleration",
+            Self::Impact => "impact",
         }
     }
 }
@@ -95,7 +103,7 @@ impl GoalSpec {
     /// Parses a comma-separated list `name=weight[/duration|/distance]`, e.g.
     /// `effort=1,metabolic=0.01/distance`; `effort` may carry its exponent as
     /// `effort^3=1`. Names: `effort`, `metabolic`, `passive`, `activation_rate`,
-    /// `acceleration`. Errors name
+    /// `acceleration`, `impact`. Errors name
     /// the term and what is wrong.
     pub fn parse_list(text: &str) -> Result<Vec<Self>, Error> {
         let bad = |term: &str, why: &str| Error::invalid("objective", term, why);
@@ -251,6 +259,10 @@ where
         GoalKind::Acceleration => Box::new(Term {
             name: "acceleration",
             cost: AccelerationGoal::new(model),
+        }),
+        GoalKind::Impact => Box::new(Term {
+            name: "impact",
+            cost: ImpactGoal::new(model),
         }),
     })
 }
@@ -596,5 +608,88 @@ impl RunningCost for AccelerationGoal {
             s += xdot[i] * xdot[i];
         }
         s * (1.0 / self.speeds.len().max(1) as f64)
+    }
+}
+
+/// Threshold of the [`GoalKind::Impact`] goal: the summed ground reaction force of both legs
+/// in body weights above which it penalises (SCONE's gait scenarios, `ReactionForceMeasure
+/// { max = 1.5 }`; Veerkamp et al. 2021's foot-ground impact criterion).
+pub const IMPACT_THRESHOLD_BW: f64 = 1.5;
+
+/// Width of the smoothed hinge of the [`GoalKind::Impact`] goal (body weights): the penalty is
+/// `z^3/e^2 - z^4/(2 e^3)` for `0 <= z <= e` and `z - e/2` above (`z` the load above the
+/// threshold), twice continuously differentiable, exactly zero at or below the threshold.
+pub const IMPACT_BAND_BW: f64 = 0.05;
+
+/// The foot-ground impact goal: the smoothed excess of the legs' summed ground reaction force
+/// over [`IMPACT_THRESHOLD_BW`], in body weights (SCONE's `ReactionForceMeasure` with an
+/// absolute penalty; Veerkamp et al., J Biomech 2021).
+#[derive(Clone)]
+pub struct ImpactGoal<S, M, P, C> {
+    model: GaitModel<S, M, P, C>,
+    body_weight_n: f64,
+    band_bw: f64,
+}
+
+impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> ImpactGoal<S, M, P, C>
+where
+    S: Clone,
+    M: Clone,
+    P: Clone,
+    C: Clone,
+{
+    /// The goal on `model`.
+    pub fn new(model: &GaitModel<S, M, P, C>) -> Self {
+        Self {
+            model: model.clone(),
+            body_weight_n: model.body_weight_n(),
+            band_bw: IMPACT_BAND_BW,
+        }
+    }
+
+    /// The legs' summed vertical ground reaction force over the body weight at `(q, q')`.
+    pub fn load_bw<D: DualNum<Primitive = f64> + Copy>(&self, q: &[D], qd: &[D]) -> D {
+        let mut s = D::from(0.0);
+        for f in self.model.foot_forces(q, qd) {
+            s += f.total[1];
+        }
+        s * (1.0 / self.body_weight_n)
+    }
+}
+
+/// The [`GoalKind::Impact`] goal's penalty of a load `load_bw` (body weights): the smoothed
+/// hinge above [`IMPACT_THRESHOLD_BW`] with band [`IMPACT_BAND_BW`].
+pub fn impact_penalty<D: DualNum<Primitive = f64> + Copy>(load_bw: D, band_bw: f64) -> D {
+    let e = band_bw;
+    let z = load_bw - IMPACT_THRESHOLD_BW;
+    if z.re() <= 0.0 {
+        D::from(0.0)
+    } else if z.re() < e {
+        z * z * z * (1.0 / (e * e)) - z * z * z * z * (1.0 / (2.0 * e * e * e))
+    } else {
+        z - 0.5 * e
+    }
+}
+
+impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> RunningCost for ImpactGoal<S, M, P, C>
+where
+    S: Clone,
+    M: Clone,
+    P: Clone,
+    C: Clone,
+{
+    fn eval<D: DualNum<Primitive = f64> + Copy>(&self, x: &[D], _u: &[D], _p: &[D]) -> D {
+        let n = self.model.layout().n_dof;
+        // The load in f64 first: below the threshold the penalty and all its derivatives are
+        // exactly zero, and most nodes are there.
+        let q: Vec<f64> = x[..n].iter().map(|v| v.re()).collect();
+        let qd: Vec<f64> = x[n..2 * n].iter().map(|v| v.re()).collect();
+        if self.load_bw(&q, &qd) <= IMPACT_THRESHOLD_BW {
+            return D::from(0.0);
+        }
+        impact_penalty(self.load_bw(&x[..n], &x[n..2 * n]), self.band_bw)
+    }
+    fn dependencies(&self) -> Option<Vec<usize>> {
+        Some((0..2 * self.model.layout().n_dof).collect())
     }
 }

@@ -105,6 +105,12 @@ pub struct PredictOptions {
     /// problem from its solution (objective continuation; the `realistic` preset). Default
     /// false.
     pub paper_first: bool,
+    /// The impact limit (body weights): at every node the feet's summed vertical ground
+    /// reaction force is at most this (a path constraint; `gaitpred predict --max-grf`; the
+    /// `realistic` preset's 1.5, [`REALISTIC_MAX_VERTICAL_GRF_BW`]). With
+    /// [`PredictOptions::paper_first`] the paper's first stage is solved without it (it is the
+    /// paper's problem). Default `None`: no limit.
+    pub max_vertical_grf_bw: Option<f64>,
     /// Without a guess, at a gravity other than this one (m/s^2): solve the same problem at
     /// this gravity first (from the built-in guess) and start from its optimum (gravity
     /// continuation; needs [`lowlimb_dyn::Skeleton::at_gravity`], otherwise the solve starts
@@ -123,9 +129,16 @@ pub struct PredictOptions {
 /// times 0.005 is about 0.009), which the solver's settings are tuned for.
 pub const REALISTIC_METABOLIC_WEIGHT: f64 = 0.005;
 
+/// The impact limit of the `realistic` preset ([`PredictOptions::max_vertical_grf_bw`]): the
+/// feet's summed vertical ground reaction force at most 1.5 body weights at every node, the
+/// threshold of SCONE's gait scenarios (`ReactionForceMeasure { max = 1.5 }`) and of the
+/// `impact` goal ([`crate::goals::IMPACT_THRESHOLD_BW`]). Not fitted to measured data.
+pub const REALISTIC_MAX_VERTICAL_GRF_BW: f64 = crate::goals::IMPACT_THRESHOLD_BW;
+
 /// The objective of the `realistic` preset (`gaitpred predict --preset realistic`): the muscles'
 /// metabolic cost of transport (Bhargava 2004, per distance), solved from the paper's optimum
-/// ([`PredictOptions::paper_first`]); docs/objectives.md gives the study behind the choice.
+/// ([`PredictOptions::paper_first`]) under the impact limit
+/// [`REALISTIC_MAX_VERTICAL_GRF_BW`]; docs/objectives.md gives the study behind the choice.
 pub fn realistic_goals() -> Vec<crate::goals::GoalSpec> {
     vec![crate::goals::GoalSpec {
         kind: crate::goals::GoalKind::Metabolic,
@@ -653,8 +666,8 @@ pub const WALK_MIN_SUPPORT_BW: f64 = 0.05;
 pub const RUN_MAX_SUPPORT_BW: f64 = 0.005;
 
 /// The total vertical ground reaction force of both feet over the body weight at a node,
-/// bounded to `[lower, upper]`: the walk constraint (a path constraint at every node) and the
-/// run constraint (an endpoint constraint at node 0).
+/// bounded to `[lower, upper]`: the walk constraint and the impact limit (path constraints at
+/// every node) and the run constraint (an endpoint constraint at node 0).
 #[derive(Clone)]
 pub struct Support<S, M, P, C> {
     model: GaitModel<S, M, P, C>,
@@ -682,7 +695,11 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> PathConstraint
         1
     }
     fn row_names(&self) -> Vec<String> {
-        vec![format!("walk: total vertical GRF >= {} BW", self.lower)]
+        vec![if self.lower.is_finite() {
+            format!("walk: total vertical GRF >= {} BW", self.lower)
+        } else {
+            format!("impact: total vertical GRF <= {} BW", self.upper)
+        }]
     }
     fn bounds(&self) -> collocation::Bounds {
         collocation::Bounds {
@@ -757,6 +774,7 @@ impl Default for PredictOptions {
             tracking: None,
             goals: Vec::new(),
             paper_first: false,
+            max_vertical_grf_bw: None,
             gravity_continuation_m_s2: None,
             threads: None,
         }
@@ -797,6 +815,15 @@ impl PredictOptions {
         }
         if self.threads == Some(0) {
             return Err(Error::invalid("threads", 0, "must be at least 1"));
+        }
+        if let Some(m) = self.max_vertical_grf_bw {
+            if !(m.is_finite() && m > 1.0) {
+                return Err(Error::invalid(
+                    "max-grf",
+                    m,
+                    "must be above 1 body weight (the cycle's mean vertical force is 1 BW)",
+                ));
+            }
         }
         if let Some(g) = self.gravity_continuation_m_s2 {
             if !(g.is_finite() && g > 0.0 && g <= 30.0) {
@@ -1410,6 +1437,15 @@ pub fn build_ocp<
             upper: RUN_MAX_SUPPORT_BW,
         }),
     };
+    // the impact limit (decision 17 of docs/prediction.md)
+    let ocp = match opts.max_vertical_grf_bw {
+        Some(m) => ocp.add_path_constraint(Support {
+            model: model.clone(),
+            lower: f64::NEG_INFINITY,
+            upper: m,
+        }),
+        None => ocp,
+    };
     Ok(if opts.anchor_phase {
         ocp.add_endpoint_constraint(PhaseAnchor::new(layout))
     } else {
@@ -1527,6 +1563,7 @@ fn solve_half_cycle_as<
         let paper = PredictOptions {
             goals: Vec::new(),
             paper_first: false,
+            max_vertical_grf_bw: None,
             ..opts.clone()
         };
         let first = solve_half_cycle(model, &paper, None, observer)?;

@@ -624,6 +624,9 @@ pub struct Settings {
     pub guess_seed: Option<u64>,
     /// Gait constraint: `any`, `walk` or `run`.
     pub gait_constraint: crate::predict::GaitConstraint,
+    /// The impact limit: largest summed vertical ground reaction force at any node (body
+    /// weights), `null` if none.
+    pub max_vertical_grf_bw: Option<f64>,
     /// Fixed full cycle duration (s), `null` if free.
     pub cycle_duration_s: Option<f64>,
     /// Left/right symmetry: `half` (imposed) or `none`.
@@ -660,6 +663,7 @@ impl Settings {
             mu_init: o.mu_init,
             guess_seed: o.guess_seed,
             gait_constraint: o.gait,
+            max_vertical_grf_bw: o.max_vertical_grf_bw,
             cycle_duration_s: o.cycle_duration_s,
             symmetry: o.symmetry,
             objective: if o.goals.is_empty() {

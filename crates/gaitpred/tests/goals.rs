@@ -173,35 +173,81 @@ fn a_metabolic_prediction_converges() {
 }
 
 /// The `realistic` preset (24 nodes, Earth, 1.1 m/s): the paper's problem is solved first and
-/// the metabolic problem from its optimum; the result converges and its metabolic cost of
-/// transport is below that of the paper's optimum (evaluated there by a weight-0 goal), which
-/// is what minimising it from that start must give.
+/// the metabolic problem from its optimum under the impact limit. The paper's optimum exceeds
+/// the limit (its heel strike), so the limit is active; the preset's result converges, keeps
+/// the summed vertical ground reaction force of every node at or below 1.5 body weights
+/// (recomputed from its states by the contact model), and flexes the stance knee.
 #[test]
-fn the_realistic_preset_lowers_the_metabolic_cost_of_the_papers_optimum() {
-    let model = paper_model(9.81).unwrap();
+fn the_realistic_preset_limits_the_impact_and_flexes_the_stance_knee() {
+    use gaitpred::goals::ImpactGoal;
+    use gaitpred::predict::REALISTIC_MAX_VERTICAL_GRF_BW as LIMIT;
     let base = PredictOptions {
         nodes: 24,
         gravity_m_s2: 9.81,
         ..PredictOptions::default()
     };
-    let paper = PredictOptions {
-        goals: GoalSpec::parse_list("effort=1,metabolic=0/distance").unwrap(),
-        ..base.clone()
-    };
-    let p = solve_half_cycle(&model, &paper, None, &mut collocation::NoObserver).unwrap();
+    let paper_model = paper_model(9.81).unwrap();
+    let p = solve_half_cycle(&paper_model, &base, None, &mut collocation::NoObserver).unwrap();
     assert!(p.solution.status.is_success());
-    let paper_cot = p.goal_values[1].value;
+    let impact = ImpactGoal::new(&paper_model);
+    let n = paper_model.layout().n_dof;
+    let peak = |g: &ImpactGoal<_, _, _, _>, states: &[Vec<f64>]| {
+        states
+            .iter()
+            .map(|x| g.load_bw(&x[..n], &x[n..2 * n]))
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    let paper_peak = peak(&impact, &p.solution.states);
+    assert!(paper_peak > LIMIT + 0.1, "paper's optimum: {paper_peak} BW");
+    let model = gait::model::toes_model(9.81).unwrap();
     let preset = PredictOptions {
         goals: gaitpred::predict::realistic_goals(),
         paper_first: true,
+        max_vertical_grf_bw: Some(LIMIT),
         ..base
     };
     let r = solve_half_cycle(&model, &preset, None, &mut collocation::NoObserver).unwrap();
     assert!(r.solution.status.is_success(), "{:?}", r.solution.status);
     assert!(r.stages.len() >= 2, "{:?}", r.stages);
-    let cot = r.goal_values[0].value;
-    eprintln!("cost of transport: paper's optimum {paper_cot:.4}, preset {cot:.4} J/(kg m)");
-    assert!(cot < paper_cot, "{cot} vs {paper_cot}");
+    let toes_impact = ImpactGoal::new(&model);
+    let nt = model.layout().n_dof;
+    let preset_peak = r
+        .solution
+        .states
+        .iter()
+        .map(|x| toes_impact.load_bw(&x[..nt], &x[nt..2 * nt]))
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!(preset_peak <= LIMIT + 1e-4, "preset: {preset_peak} BW");
+    // stance knee flexion: the largest knee flexion of a leg while it carries at least 0.8 BW
+    fn stance_knee_deg<S, M, P, C>(model: &gait::GaitModel<S, M, P, C>, states: &[Vec<f64>]) -> f64
+    where
+        S: lowlimb_dyn::Skeleton,
+        M: musculo_core::Muscle,
+        P: musculo_core::MusclePath,
+        C: contact::ContactModel,
+    {
+        let n = model.layout().n_dof;
+        let bw = model.body_weight_n();
+        let mut best = f64::NEG_INFINITY;
+        for x in states {
+            let f = model.foot_forces(&x[..n], &x[n..2 * n]);
+            for (leg, ff) in model.layout().legs.iter().zip(&f) {
+                if ff.total[1] >= 0.8 * bw {
+                    best = best.max(x[leg.knee].to_degrees());
+                }
+            }
+        }
+        best
+    }
+    let paper_knee = stance_knee_deg(&paper_model, &p.solution.states);
+    let flexion = stance_knee_deg(&model, &r.solution.states);
+    eprintln!(
+        "peak summed vertical GRF: paper's optimum {paper_peak:.2} BW, preset {preset_peak:.2} BW; \
+         stance knee flexion: paper's optimum {paper_knee:.1} deg, preset {flexion:.1} deg; \
+         cost of transport {:.4} J/(kg m)",
+        r.goal_values[0].value
+    );
+    assert!(flexion > 5.0, "stance knee flexion {flexion} deg");
 }
 
 /// The acceleration goal, a running cost of the state rates: its value as the transcription
@@ -271,4 +317,149 @@ fn acceleration_goal_is_the_discrete_motions_acceleration() {
         (goal - reported).abs() < 1e-9 * reported,
         "{goal} vs reported {reported}"
     );
+}
+
+/// The impact goal's hinge (`IMPACT_THRESHOLD_BW`, band `IMPACT_BAND_BW`): zero at and below
+/// the threshold, `e/2` at the end of the band, the excess minus `e/2` beyond, and twice
+/// continuously differentiable at both knots (value, slope and curvature from each side).
+#[test]
+fn impact_hinge_is_zero_below_the_threshold_and_twice_smooth() {
+    use gaitpred::goals::{impact_penalty, IMPACT_BAND_BW as E, IMPACT_THRESHOLD_BW as T};
+    assert_eq!(impact_penalty(T - 0.3, E), 0.0);
+    assert_eq!(impact_penalty(T, E), 0.0);
+    assert!((impact_penalty(T + E, E) - E / 2.0).abs() < 1e-15);
+    assert!((impact_penalty(T + 1.0, E) - (1.0 - E / 2.0)).abs() < 1e-12);
+    let h = |z: f64| {
+        let d = impact_penalty(HyperDual64::from(z).derivative1().derivative2(), E);
+        [d.re, d.eps1, d.eps1eps2]
+    };
+    for knot in [T, T + E] {
+        let (lo, hi) = (h(knot - 1e-9), h(knot + 1e-9));
+        assert!(
+            (lo[0] - hi[0]).abs() < 1e-8,
+            "value at {knot}: {lo:?} {hi:?}"
+        );
+        assert!(
+            (lo[1] - hi[1]).abs() < 1e-6,
+            "slope at {knot}: {lo:?} {hi:?}"
+        );
+        assert!(
+            (lo[2] - hi[2]).abs() < 1e-5,
+            "curvature at {knot}: {lo:?} {hi:?}"
+        );
+    }
+    // slope 1 and no curvature beyond the band, a positive curvature inside it
+    assert_eq!(h(T + 0.5)[1..], [1.0, 0.0]);
+    assert!(h(T + E / 2.0)[2] > 0.0);
+}
+
+/// The impact goal on gait states pushed into the ground: the load is the feet's summed
+/// vertical ground reaction force over the body weight (`GaitModel::foot_forces`), zero with the
+/// body lifted off the ground, and its exact first and second derivatives (through the sole's
+/// 20 contact points and the skeleton's kinematics) agree with central differences, inside
+/// the hinge's band and beyond it.
+#[test]
+fn impact_goal_derivatives_match_finite_differences_on_loaded_states() {
+    use collocation::RunningCost;
+    use gaitpred::goals::{ImpactGoal, IMPACT_BAND_BW, IMPACT_THRESHOLD_BW};
+    let model = paper_model(9.81).unwrap();
+    let goal = ImpactGoal::new(&model);
+    let opts = PredictOptions {
+        nodes: 24,
+        gravity_m_s2: 9.81,
+        ..PredictOptions::default()
+    };
+    let guess = builtin_guess(&model, &opts).unwrap();
+    let l = model.layout().clone();
+    let n = l.n_dof;
+    let y = l.vertical().unwrap();
+    let no_u = vec![0.0; l.n_muscles()];
+    let cost = |x: &[f64]| goal.eval(x, &no_u, &[]);
+    // double support near the start of the guess's cycle
+    let base = guess.states[1].clone();
+    let load = |x: &[f64]| goal.load_bw(&x[..n], &x[n..2 * n]);
+    let mut lifted = base.clone();
+    lifted[y] += 0.5;
+    assert!(load(&lifted) < 1e-3, "lifted load {}", load(&lifted));
+    assert_eq!(cost(&lifted), 0.0);
+    // the load by its own route: the sum of the 20 contact points' vertical forces
+    let legs = model.foot_forces(&base[..n], &base[n..2 * n]);
+    let by_hand: f64 = legs
+        .iter()
+        .flat_map(|f| f.points.iter().map(|(_, force)| force[1]))
+        .sum::<f64>()
+        / model.body_weight_n();
+    assert!(by_hand > 0.05, "load of the guess's node 1: {by_hand}");
+    assert!(
+        (load(&base) - by_hand).abs() < 1e-12,
+        "{} vs {by_hand}",
+        load(&base)
+    );
+    for target in [IMPACT_THRESHOLD_BW + 0.5 * IMPACT_BAND_BW, 2.3] {
+        // lower the body (bisection on the root height) until the load is `target`
+        let (mut lo, mut hi) = (-0.2, 0.5);
+        let mut x = base.clone();
+        for _ in 0..100 {
+            let mid = 0.5 * (lo + hi);
+            x[y] = base[y] + mid;
+            if load(&x) > target {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        assert!((load(&x) - target).abs() < 1e-6, "load {}", load(&x));
+        // a velocity so that damping and friction take part
+        for j in 0..n {
+            x[n + j] += 0.05 * (j as f64 - 4.0);
+        }
+        let f0 = cost(&x);
+        assert!(f0 > 0.0, "penalty at load {target}: {f0}");
+        for j in 0..2 * n {
+            let xd: Vec<Dual64> = x
+                .iter()
+                .enumerate()
+                .map(|(c, &v)| {
+                    if c == j {
+                        Dual64::from(v).derivative()
+                    } else {
+                        Dual64::from(v)
+                    }
+                })
+                .collect();
+            let ud: Vec<Dual64> = no_u.iter().map(|&v| Dual64::from(v)).collect();
+            let exact = goal.eval(&xd, &ud, &[]).eps;
+            let hs = 1e-7;
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[j] += hs;
+            xm[j] -= hs;
+            let fd = (cost(&xp) - cost(&xm)) / (2.0 * hs);
+            assert!(
+                (exact - fd).abs() < 1e-5 * (1.0 + exact.abs()),
+                "load {target}, input {j}: {exact} vs {fd}"
+            );
+            let xh: Vec<HyperDual64> = x
+                .iter()
+                .enumerate()
+                .map(|(c, &v)| {
+                    if c == j {
+                        HyperDual64::from(v).derivative1().derivative2()
+                    } else {
+                        HyperDual64::from(v)
+                    }
+                })
+                .collect();
+            let uh: Vec<HyperDual64> = no_u.iter().map(|&v| HyperDual64::from(v)).collect();
+            let second = goal.eval(&xh, &uh, &[]).eps1eps2;
+            let h2 = 1e-5;
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[j] += h2;
+            xm[j] -= h2;
+            let fd2 = (cost(&xp) - 2.0 * f0 + cost(&xm)) / (h2 * h2);
+            assert!(
+                (second - fd2).abs() < 2e-3 * (1.0 + second.abs()),
+                "load {target}, input {j}: second {second} vs {fd2}"
+            );
+        }
+    }
 }
