@@ -275,7 +275,7 @@ enum Command {
         /// another exponent), `metabolic` (Bhargava 2004, W/kg), `passive` (squared passive joint
         /// moments, (N m/kg)^2), `activation_rate` (squared da/dt, 1/s^2), `acceleration`
         /// (squared angular accelerations of trunk and joints, (rad/s^2)^2), `impact` (the legs'
-        /// summed ground reaction force above 1.5 body weights, smoothed, BW); each is a mean
+        /// summed vertical ground reaction force above 1.5 body weights, smoothed, BW); each is a mean
         /// over the cycle, `/distance` divides it by the speed. E.g. `metabolic=1/distance`. See
         /// docs/objectives.md.
         #[arg(long)]

@@ -17,7 +17,7 @@
 //!   translations) of the squared angular acceleration ((rad/s^2)^2), the acceleration being
 //!   the state derivative the backward-Euler defect imposes (a running cost of the state rates,
 //!   [`collocation::RunningCost::rate_dependencies`]);
-//! * `impact`: the legs' summed ground reaction force above [`IMPACT_THRESHOLD_BW`] body
+//! * `impact`: the feet's summed vertical ground reaction force above [`IMPACT_THRESHOLD_BW`] body
 //!   weights, a smoothed hinge (body weights; SCONE's `ReactionForceMeasure`, Veerkamp et al.
 //!   2021's foot-ground impact criterion).
 
@@ -60,7 +60,7 @@ pub enum GoalKind {
     ActivationRate,
     /// Squared angular accelerations of the rotational coordinates ((rad/s^2)^2).
     Acceleration,
-    /// Foot-ground impact: the legs' summed ground reaction force above 1.5 body weights
+    /// Foot-ground impact: the feet's summed vertical ground reaction force above 1.5 body weights
     /// (body weights; [`ImpactGoal`]).
     Impact,
 }
@@ -611,7 +611,7 @@ impl RunningCost for AccelerationGoal {
     }
 }
 
-/// Threshold of the [`GoalKind::Impact`] goal: the summed ground reaction force of both legs
+/// Threshold of the [`GoalKind::Impact`] goal: the summed vertical ground reaction force of both feet
 /// in body weights above which it penalises (SCONE's gait scenarios, `ReactionForceMeasure
 /// { max = 1.5 }`; Veerkamp et al. 2021's foot-ground impact criterion).
 pub const IMPACT_THRESHOLD_BW: f64 = 1.5;
@@ -621,14 +621,13 @@ pub const IMPACT_THRESHOLD_BW: f64 = 1.5;
 /// threshold), twice continuously differentiable, exactly zero at or below the threshold.
 pub const IMPACT_BAND_BW: f64 = 0.05;
 
-/// The foot-ground impact goal: the smoothed excess of the legs' summed ground reaction force
+/// The foot-ground impact goal: the smoothed excess of the feet's summed vertical ground reaction force
 /// over [`IMPACT_THRESHOLD_BW`], in body weights (SCONE's `ReactionForceMeasure` with an
 /// absolute penalty; Veerkamp et al., J Biomech 2021).
 #[derive(Clone)]
 pub struct ImpactGoal<S, M, P, C> {
     model: GaitModel<S, M, P, C>,
     body_weight_n: f64,
-    band_bw: f64,
 }
 
 impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> ImpactGoal<S, M, P, C>
@@ -643,7 +642,6 @@ where
         Self {
             model: model.clone(),
             body_weight_n: model.body_weight_n(),
-            band_bw: IMPACT_BAND_BW,
         }
     }
 
@@ -658,7 +656,7 @@ where
 }
 
 /// The [`GoalKind::Impact`] goal's penalty of a load `load_bw` (body weights): the smoothed
-/// hinge above [`IMPACT_THRESHOLD_BW`] with band [`IMPACT_BAND_BW`].
+/// hinge above [`IMPACT_THRESHOLD_BW`] with band `band_bw` (the goal's is [`IMPACT_BAND_BW`]).
 pub fn impact_penalty<D: DualNum<Primitive = f64> + Copy>(load_bw: D, band_bw: f64) -> D {
     let e = band_bw;
     let z = load_bw - IMPACT_THRESHOLD_BW;
@@ -687,7 +685,7 @@ where
         if self.load_bw(&q, &qd) <= IMPACT_THRESHOLD_BW {
             return D::from(0.0);
         }
-        impact_penalty(self.load_bw(&x[..n], &x[n..2 * n]), self.band_bw)
+        impact_penalty(self.load_bw(&x[..n], &x[n..2 * n]), IMPACT_BAND_BW)
     }
     fn dependencies(&self) -> Option<Vec<usize>> {
         Some((0..2 * self.model.layout().n_dof).collect())
