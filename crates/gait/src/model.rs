@@ -403,6 +403,16 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
             .collect()
     }
 
+    /// The feet's summed vertical ground reaction force over the body weight at `(q, q')`
+    /// (body weights; the sum of [`GaitModel::foot_forces`]' vertical totals).
+    pub fn vertical_grf_bw<D: Scalar>(&self, q: &[D], qd: &[D]) -> D {
+        let mut s = D::from(0.0);
+        for f in self.foot_forces(q, qd) {
+            s += f.total[1];
+        }
+        s * (1.0 / self.body_weight_n())
+    }
+
     /// Generalised contact forces `sum_k J_k^T f_k` (paper Eq. 22, `E'(q) F_ext`), added to `out`.
     pub fn add_contact_generalised_forces<D: Scalar>(&self, q: &[D], qd: &[D], out: &mut [D]) {
         let st = self.skeleton.body_states(q, qd);

@@ -82,45 +82,45 @@ fn main() {
         anchor_phase: env("ANCHOR", 0) == 1,
         ..PredictOptions::default()
     };
-    let settings = |o: &PredictOptions| IpmSettings {
-        tol: env("TOL", 1e-3),
-        constr_viol_tol: env("CTOL", 1e-3),
-        acceptable_tol: 10.0 * env("TOL", 1e-3),
-        acceptable_constr_viol_tol: 10.0 * env("CTOL", 1e-3),
-        max_iter: env("MAXIT", 3000),
-        mu_init: if o.nodes == nodes {
-            env("MU0_F", env("MU0", 0.01))
+    let settings = |o: &PredictOptions| {
+        // bound push and fraction: PUSH, or PUSH_F in the fine stage
+        let push = if o.nodes == nodes {
+            env("PUSH_F", env("PUSH", 1e-2))
         } else {
-            env("MU0", 0.01)
-        },
-        print: env("PRINT", 1) == 1,
-        trial_threads: env("TRIAL_THREADS", IpmSettings::default().trial_threads),
-        hessian: match if o.nodes == nodes {
-            env("HESS", 0)
-        } else {
-            env("HESS_C", env("HESS", 0))
-        } {
-            1 => collocation::HessianMode::ExactConvexifiedFallback {
-                above_delta_w: env("DWCVX", 1.0),
+            env("PUSH", 1e-2)
+        };
+        IpmSettings {
+            tol: env("TOL", 1e-3),
+            constr_viol_tol: env("CTOL", 1e-3),
+            acceptable_tol: 10.0 * env("TOL", 1e-3),
+            acceptable_constr_viol_tol: 10.0 * env("CTOL", 1e-3),
+            max_iter: env("MAXIT", 3000),
+            mu_init: if o.nodes == nodes {
+                env("MU0_F", env("MU0", 0.01))
+            } else {
+                env("MU0", 0.01)
             },
-            2 => collocation::HessianMode::Convexified,
-            _ => collocation::HessianMode::Exact,
-        },
-        bound_push: if o.nodes == nodes {
-            env("PUSH_F", env("PUSH", 1e-2))
-        } else {
-            env("PUSH", 1e-2)
-        },
-        kkt_dual_regularization: env("FLOOR", 1e-9),
-        inertia_free_tol: env("IFREE", 0.0),
-        shift_from_last: env("SFL", 0) == 1,
-        variable_scaling: env("VSCALE", 0) == 1,
-        bound_frac: if o.nodes == nodes {
-            env("PUSH_F", env("PUSH", 1e-2))
-        } else {
-            env("PUSH", 1e-2)
-        },
-        ..IpmSettings::default()
+            print: env("PRINT", 1) == 1,
+            trial_threads: env("TRIAL_THREADS", IpmSettings::default().trial_threads),
+            hessian: match if o.nodes == nodes {
+                env("HESS", 0)
+            } else {
+                env("HESS_C", env("HESS", 0))
+            } {
+                1 => collocation::HessianMode::ExactConvexifiedFallback {
+                    above_delta_w: env("DWCVX", 1.0),
+                },
+                2 => collocation::HessianMode::Convexified,
+                _ => collocation::HessianMode::Exact,
+            },
+            bound_push: push,
+            kkt_dual_regularization: env("FLOOR", 1e-9),
+            inertia_free_tol: env("IFREE", 0.0),
+            shift_from_last: env("SFL", 0) == 1,
+            variable_scaling: env("VSCALE", 0) == 1,
+            bound_frac: push,
+            ..IpmSettings::default()
+        }
     };
     let t0 = std::time::Instant::now();
     let mut guess = None;

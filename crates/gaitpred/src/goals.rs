@@ -627,7 +627,6 @@ pub const IMPACT_BAND_BW: f64 = 0.05;
 #[derive(Clone)]
 pub struct ImpactGoal<S, M, P, C> {
     model: GaitModel<S, M, P, C>,
-    body_weight_n: f64,
 }
 
 impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> ImpactGoal<S, M, P, C>
@@ -641,21 +640,12 @@ where
     pub fn new(model: &GaitModel<S, M, P, C>) -> Self {
         Self {
             model: model.clone(),
-            body_weight_n: model.body_weight_n(),
         }
-    }
-
-    /// The legs' summed vertical ground reaction force over the body weight at `(q, q')`.
-    pub fn load_bw<D: DualNum<Primitive = f64> + Copy>(&self, q: &[D], qd: &[D]) -> D {
-        let mut s = D::from(0.0);
-        for f in self.model.foot_forces(q, qd) {
-            s += f.total[1];
-        }
-        s * (1.0 / self.body_weight_n)
     }
 }
 
-/// The [`GoalKind::Impact`] goal's penalty of a load `load_bw` (body weights): the smoothed
+/// The [`GoalKind::Impact`] goal's penalty of a load `load_bw` (body weights; the goal's load
+/// is [`GaitModel::vertical_grf_bw`]): the smoothed
 /// hinge above [`IMPACT_THRESHOLD_BW`] with band `band_bw` (the goal's is [`IMPACT_BAND_BW`]).
 pub fn impact_penalty<D: DualNum<Primitive = f64> + Copy>(load_bw: D, band_bw: f64) -> D {
     let e = band_bw;
@@ -682,10 +672,13 @@ where
         // exactly zero, and most nodes are there.
         let q: Vec<f64> = x[..n].iter().map(|v| v.re()).collect();
         let qd: Vec<f64> = x[n..2 * n].iter().map(|v| v.re()).collect();
-        if self.load_bw(&q, &qd) <= IMPACT_THRESHOLD_BW {
+        if self.model.vertical_grf_bw(&q, &qd) <= IMPACT_THRESHOLD_BW {
             return D::from(0.0);
         }
-        impact_penalty(self.load_bw(&x[..n], &x[n..2 * n]), IMPACT_BAND_BW)
+        impact_penalty(
+            self.model.vertical_grf_bw(&x[..n], &x[n..2 * n]),
+            IMPACT_BAND_BW,
+        )
     }
     fn dependencies(&self) -> Option<Vec<usize>> {
         Some((0..2 * self.model.layout().n_dof).collect())

@@ -678,13 +678,7 @@ pub struct Support<S, M, P, C> {
 impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> Support<S, M, P, C> {
     fn total_bw<D: DualNum<Primitive = f64> + Copy>(&self, x: &[D]) -> D {
         let n = self.model.layout().n_dof;
-        let bw = self.model.body_weight_n();
-        let f = self.model.foot_forces(&x[..n], &x[n..2 * n]);
-        let mut s = D::from(0.0);
-        for leg in &f {
-            s += leg.total[1];
-        }
-        s * (1.0 / bw)
+        self.model.vertical_grf_bw(&x[..n], &x[n..2 * n])
     }
 }
 

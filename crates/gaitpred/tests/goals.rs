@@ -9,6 +9,73 @@ use gaitpred::model::paper_model;
 use gaitpred::predict::{builtin_guess, solve_half_cycle, PredictOptions};
 use num_dual::{Dual64, HyperDual64};
 
+/// The largest summed vertical ground reaction force (body weights) over `states`.
+fn peak_vertical_grf_bw<S, M, P, C>(model: &gait::GaitModel<S, M, P, C>, states: &[Vec<f64>]) -> f64
+where
+    S: lowlimb_dyn::Skeleton,
+    M: musculo_core::Muscle,
+    P: musculo_core::MusclePath,
+    C: contact::ContactModel,
+{
+    let n = model.layout().n_dof;
+    states
+        .iter()
+        .map(|x| model.vertical_grf_bw(&x[..n], &x[n..2 * n]))
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// Stance knee flexion: the largest knee flexion (deg) of a leg while it carries at least
+/// 0.8 BW, over `states`.
+fn stance_knee_deg<S, M, P, C>(model: &gait::GaitModel<S, M, P, C>, states: &[Vec<f64>]) -> f64
+where
+    S: lowlimb_dyn::Skeleton,
+    M: musculo_core::Muscle,
+    P: musculo_core::MusclePath,
+    C: contact::ContactModel,
+{
+    let n = model.layout().n_dof;
+    let bw = model.body_weight_n();
+    let mut best = f64::NEG_INFINITY;
+    for x in states {
+        let f = model.foot_forces(&x[..n], &x[n..2 * n]);
+        for (leg, ff) in model.layout().legs.iter().zip(&f) {
+            if ff.total[1] >= 0.8 * bw {
+                best = best.max(x[leg.knee].to_degrees());
+            }
+        }
+    }
+    best
+}
+
+/// `x` as duals with the derivative seeded in entry `j`.
+fn seed_dual(x: &[f64], j: usize) -> Vec<Dual64> {
+    x.iter()
+        .enumerate()
+        .map(|(c, &v)| {
+            if c == j {
+                Dual64::from(v).derivative()
+            } else {
+                Dual64::from(v)
+            }
+        })
+        .collect()
+}
+
+/// `x` as hyper-duals with both derivatives seeded in entry `j` (the second derivative along
+/// it).
+fn seed_hyper(x: &[f64], j: usize) -> Vec<HyperDual64> {
+    x.iter()
+        .enumerate()
+        .map(|(c, &v)| {
+            if c == j {
+                HyperDual64::from(v).derivative1().derivative2()
+            } else {
+                HyperDual64::from(v)
+            }
+        })
+        .collect()
+}
+
 #[test]
 fn objective_lists_parse_or_name_the_bad_term() {
     let g = GoalSpec::parse_list("effort=1, metabolic=0.01/distance,passive=2/duration").unwrap();
@@ -65,17 +132,7 @@ fn metabolic_goal_derivatives_match_finite_differences_on_gait_states() {
                 .collect();
             let f = |x: &[f64], u: &[f64]| goal.muscle_rates(i, x, u).unwrap().total;
             for &j in &deps {
-                let xd: Vec<Dual64> = x
-                    .iter()
-                    .enumerate()
-                    .map(|(c, &v)| {
-                        if c == j {
-                            Dual64::from(v).derivative()
-                        } else {
-                            Dual64::from(v)
-                        }
-                    })
-                    .collect();
+                let xd = seed_dual(&x, j);
                 let ud: Vec<Dual64> = u.iter().map(|&v| Dual64::from(v)).collect();
                 let exact = goal.muscle_rates(i, &xd, &ud).unwrap().total.eps;
                 let h = 1e-6;
@@ -88,17 +145,7 @@ fn metabolic_goal_derivatives_match_finite_differences_on_gait_states() {
                     "node {k} muscle {i} input {j}: {exact} vs {fd}"
                 );
                 // second derivative along the same input
-                let xh: Vec<HyperDual64> = x
-                    .iter()
-                    .enumerate()
-                    .map(|(c, &v)| {
-                        if c == j {
-                            HyperDual64::from(v).derivative1().derivative2()
-                        } else {
-                            HyperDual64::from(v)
-                        }
-                    })
-                    .collect();
+                let xh = seed_hyper(&x, j);
                 let uh: Vec<HyperDual64> = u.iter().map(|&v| HyperDual64::from(v)).collect();
                 let second = goal.muscle_rates(i, &xh, &uh).unwrap().total.eps1eps2;
                 let h2 = 1e-5;
@@ -179,7 +226,6 @@ fn a_metabolic_prediction_converges() {
 /// (recomputed from its states by the contact model), and flexes the stance knee.
 #[test]
 fn the_realistic_preset_limits_the_impact_and_flexes_the_stance_knee() {
-    use gaitpred::goals::ImpactGoal;
     use gaitpred::predict::REALISTIC_MAX_VERTICAL_GRF_BW as LIMIT;
     let base = PredictOptions {
         nodes: 24,
@@ -189,15 +235,7 @@ fn the_realistic_preset_limits_the_impact_and_flexes_the_stance_knee() {
     let paper_model = paper_model(9.81).unwrap();
     let p = solve_half_cycle(&paper_model, &base, None, &mut collocation::NoObserver).unwrap();
     assert!(p.solution.status.is_success());
-    let impact = ImpactGoal::new(&paper_model);
-    let n = paper_model.layout().n_dof;
-    let peak = |g: &ImpactGoal<_, _, _, _>, states: &[Vec<f64>]| {
-        states
-            .iter()
-            .map(|x| g.load_bw(&x[..n], &x[n..2 * n]))
-            .fold(f64::NEG_INFINITY, f64::max)
-    };
-    let paper_peak = peak(&impact, &p.solution.states);
+    let paper_peak = peak_vertical_grf_bw(&paper_model, &p.solution.states);
     assert!(paper_peak > LIMIT + 0.1, "paper's optimum: {paper_peak} BW");
     let model = gait::model::toes_model(9.81).unwrap();
     let preset = PredictOptions {
@@ -209,36 +247,8 @@ fn the_realistic_preset_limits_the_impact_and_flexes_the_stance_knee() {
     let r = solve_half_cycle(&model, &preset, None, &mut collocation::NoObserver).unwrap();
     assert!(r.solution.status.is_success(), "{:?}", r.solution.status);
     assert!(r.stages.len() >= 2, "{:?}", r.stages);
-    let toes_impact = ImpactGoal::new(&model);
-    let nt = model.layout().n_dof;
-    let preset_peak = r
-        .solution
-        .states
-        .iter()
-        .map(|x| toes_impact.load_bw(&x[..nt], &x[nt..2 * nt]))
-        .fold(f64::NEG_INFINITY, f64::max);
+    let preset_peak = peak_vertical_grf_bw(&model, &r.solution.states);
     assert!(preset_peak <= LIMIT + 1e-4, "preset: {preset_peak} BW");
-    // stance knee flexion: the largest knee flexion of a leg while it carries at least 0.8 BW
-    fn stance_knee_deg<S, M, P, C>(model: &gait::GaitModel<S, M, P, C>, states: &[Vec<f64>]) -> f64
-    where
-        S: lowlimb_dyn::Skeleton,
-        M: musculo_core::Muscle,
-        P: musculo_core::MusclePath,
-        C: contact::ContactModel,
-    {
-        let n = model.layout().n_dof;
-        let bw = model.body_weight_n();
-        let mut best = f64::NEG_INFINITY;
-        for x in states {
-            let f = model.foot_forces(&x[..n], &x[n..2 * n]);
-            for (leg, ff) in model.layout().legs.iter().zip(&f) {
-                if ff.total[1] >= 0.8 * bw {
-                    best = best.max(x[leg.knee].to_degrees());
-                }
-            }
-        }
-        best
-    }
     let paper_knee = stance_knee_deg(&paper_model, &p.solution.states);
     let flexion = stance_knee_deg(&model, &r.solution.states);
     eprintln!(
@@ -377,7 +387,7 @@ fn impact_goal_derivatives_match_finite_differences_on_loaded_states() {
     let cost = |x: &[f64]| goal.eval(x, &no_u, &[]);
     // double support near the start of the guess's cycle
     let base = guess.states[1].clone();
-    let load = |x: &[f64]| goal.load_bw(&x[..n], &x[n..2 * n]);
+    let load = |x: &[f64]| model.vertical_grf_bw(&x[..n], &x[n..2 * n]);
     let mut lifted = base.clone();
     lifted[y] += 0.5;
     assert!(load(&lifted) < 1e-3, "lifted load {}", load(&lifted));
@@ -416,17 +426,7 @@ fn impact_goal_derivatives_match_finite_differences_on_loaded_states() {
         let f0 = cost(&x);
         assert!(f0 > 0.0, "penalty at load {target}: {f0}");
         for j in 0..2 * n {
-            let xd: Vec<Dual64> = x
-                .iter()
-                .enumerate()
-                .map(|(c, &v)| {
-                    if c == j {
-                        Dual64::from(v).derivative()
-                    } else {
-                        Dual64::from(v)
-                    }
-                })
-                .collect();
+            let xd = seed_dual(&x, j);
             let ud: Vec<Dual64> = no_u.iter().map(|&v| Dual64::from(v)).collect();
             let exact = goal.eval(&xd, &ud, &[]).eps;
             let hs = 1e-7;
@@ -438,17 +438,7 @@ fn impact_goal_derivatives_match_finite_differences_on_loaded_states() {
                 (exact - fd).abs() < 1e-5 * (1.0 + exact.abs()),
                 "load {target}, input {j}: {exact} vs {fd}"
             );
-            let xh: Vec<HyperDual64> = x
-                .iter()
-                .enumerate()
-                .map(|(c, &v)| {
-                    if c == j {
-                        HyperDual64::from(v).derivative1().derivative2()
-                    } else {
-                        HyperDual64::from(v)
-                    }
-                })
-                .collect();
+            let xh = seed_hyper(&x, j);
             let uh: Vec<HyperDual64> = no_u.iter().map(|&v| HyperDual64::from(v)).collect();
             let second = goal.eval(&xh, &uh, &[]).eps1eps2;
             let h2 = 1e-5;
