@@ -86,7 +86,9 @@ pub use dynamics::*;
 pub use error::CollocationError;
 pub use integrate::{integrate, BdfOrder, Integration, IntegratorSettings, StopReason};
 pub use ipm::{HessianMode, InteriorPoint, IpmSettings};
-pub use kkt::{Factorization, FaerLblt, Inertia, LowerPattern, SymmetricFactorization};
+pub use kkt::{
+    Factorization, FaerLblt, Inertia, KktOrdering, LowerPattern, SymmetricFactorization,
+};
 pub use lqr::{
     backward_euler_step, closed_loop_monodromy, finite_horizon_lqr, periodic_lqr,
     residual_jacobians, spectral_radius, Lqr, PeriodicLqrSettings, ResidualJacobians,

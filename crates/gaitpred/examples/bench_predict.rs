@@ -6,7 +6,8 @@
 //!
 //! Run: `cargo run --release -p gaitpred --example bench_predict [gravity] [nodes] [realistic]`
 //! (`realistic`: the `--preset realistic` objective, the metabolic cost of transport solved from
-//! the paper's optimum; the split is then that of the metabolic solve).
+//! the paper's optimum; the split is then that of the metabolic solve). Any argument `paired`
+//! orders the KKT matrix by `KktOrdering::PairedAmd` instead of plain AMD.
 use collocation::{Nlp, NoObserver};
 use gaitpred::model::paper_model;
 use gaitpred::predict::{
@@ -21,8 +22,10 @@ fn main() {
         Some("mars") => lowlimb_dyn::MARS_GRAVITY,
         Some(s) => s.parse().expect("gravity: earth, moon, mars or a number"),
     };
+    let paired = std::env::args().any(|a| a == "paired");
     let nodes: usize = std::env::args()
         .nth(2)
+        .filter(|a| a != "paired")
         .map_or(100, |s| s.parse().expect("nodes"));
     let model = paper_model(g).expect("model");
     let realistic = std::env::args().nth(3).as_deref() == Some("realistic");
@@ -36,6 +39,11 @@ fn main() {
             Vec::new()
         },
         paper_first: realistic,
+        kkt_ordering: if paired {
+            collocation::KktOrdering::PairedAmd
+        } else {
+            collocation::KktOrdering::Amd
+        },
         max_vertical_grf_bw: realistic.then_some(gaitpred::predict::REALISTIC_MAX_VERTICAL_GRF_BW),
         ..PredictOptions::default()
     };

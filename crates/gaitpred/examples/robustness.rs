@@ -4,7 +4,8 @@
 //! options. Prints one markdown row per start.
 //!
 //! Run: `cargo run --release -p gaitpred --example robustness [earth|moon] [coarse nodes]`
-//! (the coarse stage's nodes, default `PredictOptions::default().coarse_nodes`; 0: none).
+//! (the coarse stage's nodes, default `PredictOptions::default().coarse_nodes`; 0: none);
+//! a further argument `paired` orders the KKT matrix by `KktOrdering::PairedAmd`.
 use gaitpred::model::paper_model;
 use gaitpred::predict::{solve_half_cycle, PredictOptions};
 use gaitpred::results::{derive, full_cycle, summarize};
@@ -17,6 +18,7 @@ fn main() {
     let model = paper_model(g).expect("model");
     let coarse = std::env::args()
         .nth(2)
+        .filter(|a| a != "paired")
         .map_or(PredictOptions::default().coarse_nodes, |s| {
             s.parse().expect("coarse nodes: a number")
         });
@@ -28,6 +30,11 @@ fn main() {
             gravity_m_s2: g,
             guess_seed: seed,
             coarse_nodes: coarse,
+            kkt_ordering: if std::env::args().any(|a| a == "paired") {
+                collocation::KktOrdering::PairedAmd
+            } else {
+                collocation::KktOrdering::Amd
+            },
             ..PredictOptions::default()
         };
         let t = std::time::Instant::now();

@@ -18,9 +18,9 @@
 
 use crate::Error;
 use collocation::{
-    BackwardEuler, Duration, EndpointConstraint, Guess, HessianMode, InteriorPoint, IpmSettings,
-    IterationRecord, LinearEndpointConstraint, NlpSolution, Observer, Ocp, OcpSolution,
-    PathConstraint, RunningCost, SolveStatus,
+    BackwardEuler, Duration, EndpointConstraint, Factorization, Guess, HessianMode, InteriorPoint,
+    IpmSettings, IterationRecord, KktOrdering, LinearEndpointConstraint, NlpSolution, Observer,
+    Ocp, OcpSolution, PathConstraint, RunningCost, SolveStatus,
 };
 use contact::ContactModel;
 use gait::model::{GaitModel, Layout};
@@ -65,6 +65,10 @@ pub struct PredictOptions {
     pub duration_bounds_s: (f64, f64),
     /// Second derivatives for the solver. Default [`HessianMode::ExactConvexifiedFallback`].
     pub hessian: HessianMode,
+    /// Ordering of the KKT matrix for its factorisation. Default [`KktOrdering::Amd`];
+    /// [`KktOrdering::PairedAmd`] halves the triangular solves but changes the solver's path
+    /// (docs/performance.md, "Constraint rows paired with their variables").
+    pub kkt_ordering: KktOrdering,
     /// Factor on the objective inside the solver (the reported objective is Eq. 35 itself).
     /// Eq. 35 is of order 1e-2 while the dynamics rows are of order 1..1e3; scaling it up keeps
     /// the optimality test meaningful. Default 1000.
@@ -755,6 +759,7 @@ impl Default for PredictOptions {
             max_iterations: 3000,
             duration_bounds_s: (0.4, 4.0),
             hessian: HessianMode::FALLBACK,
+            kkt_ordering: KktOrdering::Amd,
             objective_scale: 1000.0,
             anchor_phase: false,
             coarse_nodes: 24,
@@ -1493,7 +1498,8 @@ pub fn solver(
         bound_push: push,
         bound_frac: push,
         ..defaults
-    })?)
+    })?
+    .with_factorization(Factorization::faer_with_ordering(opts.kkt_ordering)))
 }
 
 /// A solve stage: node count, status, iterations, wall-clock time (s).

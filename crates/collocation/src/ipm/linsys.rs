@@ -75,11 +75,12 @@ impl LinearSystem {
             field: "kkt".into(),
             reason,
         };
-        let (kkt, slots) = SymmetricKkt::new(nw + m, &entries, factor).map_err(structure_error)?;
+        let (kkt, slots) = SymmetricKkt::new_saddle_point(nw + m, nw, &entries, factor)
+            .map_err(structure_error)?;
         let spares = spare_factors
             .into_iter()
             .map(|f| {
-                Ok(SymmetricKkt::new(nw + m, &entries, f)
+                Ok(SymmetricKkt::new_saddle_point(nw + m, nw, &entries, f)
                     .map_err(structure_error)?
                     .0)
             })
