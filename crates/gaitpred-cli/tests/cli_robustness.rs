@@ -954,4 +954,5 @@ fn compare_reads_results_back_to_their_own_summary_and_names_bad_input() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("trajectory.csv"), "{}", stderr(&o));
     assert!(!bad.exists());
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -4,6 +4,17 @@ use collocation::{InteriorPoint, IpmSettings, NoObserver, Ocp};
 use gaitpred::model::paper_model;
 use gaitpred::predict::{build_ocp, PredictOptions};
 
+/// `KKT=paired`: the KKT matrix ordered by `KktOrdering::PairedAmd`.
+fn factorization() -> collocation::Factorization {
+    collocation::Factorization::faer_with_ordering(
+        if std::env::var("KKT").as_deref() == Ok("paired") {
+            collocation::KktOrdering::PairedAmd
+        } else {
+            collocation::KktOrdering::Amd
+        },
+    )
+}
+
 fn env<T: std::str::FromStr>(k: &str, d: T) -> T {
     std::env::var(k)
         .ok()
@@ -137,7 +148,9 @@ fn main() {
         };
         let ocp: Ocp<_, _> = knee_bounds(&model, build_ocp(&model, &o, None).unwrap())
             .with_threads(env("THREADS", 2));
-        let s = InteriorPoint::new(settings(&o)).unwrap();
+        let s = InteriorPoint::new(settings(&o))
+            .unwrap()
+            .with_factorization(factorization());
         let sol = ocp.solve(&s, &mut NoObserver).unwrap();
         println!(
             "coarse {coarse}: {:?} {} it, {:.1} s, J = {:.6e}",
@@ -150,7 +163,9 @@ fn main() {
     }
     let ocp = knee_bounds(&model, build_ocp(&model, &opts, guess).unwrap())
         .with_threads(env("THREADS", 2));
-    let s = InteriorPoint::new(settings(&opts)).unwrap();
+    let s = InteriorPoint::new(settings(&opts))
+        .unwrap()
+        .with_factorization(factorization());
     let mut counts = FactorCount::default();
     let sol = ocp.solve(&s, &mut counts).unwrap();
     eprintln!(

@@ -6,11 +6,22 @@ use gaitpred::compare::{comparison_csv, read_run, read_runs};
 use gaitpred::results::Reference;
 use std::path::PathBuf;
 
+fn scratch_path(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("gaitpred-compare-{name}-{}", std::process::id()))
+}
+
+/// A fresh, empty directory for one test; [`clean`] removes it at the end.
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("gaitpred-compare-{name}-{}", std::process::id()));
+    let d = scratch_path(name);
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
+}
+
+fn clean(names: &[&str]) {
+    for name in names {
+        let _ = std::fs::remove_dir_all(scratch_path(name));
+    }
 }
 
 /// A trajectory.csv of Winter's mean curves (plus `shift` on the hip), with an unrelated column
@@ -108,6 +119,7 @@ fn winter_compared_with_itself_agrees_and_has_its_published_peaks() {
         .collect();
     assert_eq!(row.len() + 1, head.len());
     assert_eq!(row[hip_rms - 1], "5.0000");
+    clean(&["self", "shifted"]);
 }
 
 #[test]
@@ -159,4 +171,5 @@ fn bad_result_directories_are_named() {
     );
     let e = read_runs(&[], &[]).unwrap_err().to_string();
     assert!(e.contains("at least one"), "{e}");
+    clean(&["none", "nocol", "nan", "json"]);
 }

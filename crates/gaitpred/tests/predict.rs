@@ -555,6 +555,7 @@ fn gravity_continuation_is_the_two_solves_in_a_row() {
         "mean vertical GRF {} BW",
         s.physics.mean_vertical_grf_bw
     );
+    let _ = std::fs::remove_dir_all(&dir);
     let bad = PredictOptions {
         gravity_continuation_m_s2: Some(f64::NAN),
         ..opts

@@ -109,10 +109,21 @@ fn tracking_winter_follows_the_data_and_warm_starts_a_prediction() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+fn scratch_file(name: &str) -> std::path::PathBuf {
+    std::env::temp_dir().join(format!("gaitpred-trackcsv-{}-{name}", std::process::id()))
+}
+
+/// Writes a scratch file; [`clean`] removes it at the end of the test.
 fn write(name: &str, text: &str) -> std::path::PathBuf {
-    let p = std::env::temp_dir().join(format!("gaitpred-trackcsv-{}-{name}", std::process::id()));
+    let p = scratch_file(name);
     std::fs::write(&p, text).unwrap();
     p
+}
+
+fn clean(names: &[&str]) {
+    for name in names {
+        let _ = std::fs::remove_file(scratch_file(name));
+    }
 }
 
 /// The measured-data reader: percent or time, both sides or one side mirrored on request,
@@ -213,6 +224,15 @@ fn measured_joint_angle_files_are_read_or_named_errors() {
     }
     let e = Tracking::from_csv(&write("both.csv", &text), -1.0, false).unwrap_err();
     assert!(e.to_string().contains("track-weight"), "{e}");
+    clean(&[
+        "both.csv",
+        "right.csv",
+        "timed.csv",
+        "bad.csv",
+        "back.csv",
+        "none.csv",
+        "partial.csv",
+    ]);
 }
 
 /// OpenSim storage files (degrees or radians), ground forces in newtons, and the first
@@ -264,4 +284,5 @@ fn storage_files_newtons_and_partial_cycles_are_read() {
     let g = t.grf_bw.as_ref().unwrap();
     // 7 * 50 N at 50 % over 700 N = 0.5 BW; fore-aft 70 N = 0.1 BW
     assert!((g[5][0] - 0.5).abs() < 1e-12 && (g[5][1] - 0.1).abs() < 1e-12);
+    clean(&["right.mot", "rad.mot", "newton.csv"]);
 }
