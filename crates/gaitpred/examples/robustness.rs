@@ -5,7 +5,8 @@
 //!
 //! Run: `cargo run --release -p gaitpred --example robustness [earth|moon] [coarse nodes]`
 //! (the coarse stage's nodes, default `PredictOptions::default().coarse_nodes`; 0: none);
-//! a further argument `paired` orders the KKT matrix by `KktOrdering::PairedAmd`.
+//! a further argument `paired` orders the KKT matrix by `KktOrdering::PairedAmd`, `exact`
+//! uses the exact Hessian without the convexified fallback (`HessianMode::Exact`).
 use gaitpred::model::paper_model;
 use gaitpred::predict::{solve_half_cycle, PredictOptions};
 use gaitpred::results::{derive, full_cycle, summarize};
@@ -18,7 +19,7 @@ fn main() {
     let model = paper_model(g).expect("model");
     let coarse = std::env::args()
         .nth(2)
-        .filter(|a| a != "paired")
+        .filter(|a| a != "paired" && a != "exact")
         .map_or(PredictOptions::default().coarse_nodes, |s| {
             s.parse().expect("coarse nodes: a number")
         });
@@ -34,6 +35,11 @@ fn main() {
                 collocation::KktOrdering::PairedAmd
             } else {
                 collocation::KktOrdering::Amd
+            },
+            hessian: if std::env::args().any(|a| a == "exact") {
+                collocation::HessianMode::Exact
+            } else {
+                PredictOptions::default().hessian
             },
             ..PredictOptions::default()
         };
