@@ -380,7 +380,7 @@ impl ContactModel for SoleContact {
             p.slip_velocity_m_s,
         )
     }
-    /// At or above the ground the force is the constant zero ([`damped_point_force`]).
+    /// At or above the ground the force is the constant zero (`damped_point_force`).
     fn point_is_inactive(&self, _: usize, _: usize, position: [f64; 2], _: [f64; 2]) -> bool {
         off_the_ground(position[1])
     }
@@ -483,7 +483,7 @@ impl ContactModel for HeelToeContact {
             p.slip_velocity_m_s,
         )
     }
-    /// At or above the ground the force is the constant zero ([`damped_point_force`]).
+    /// At or above the ground the force is the constant zero (`damped_point_force`).
     fn point_is_inactive(&self, _: usize, _: usize, position: [f64; 2], _: [f64; 2]) -> bool {
         off_the_ground(position[1])
     }

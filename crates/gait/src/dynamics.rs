@@ -273,7 +273,7 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> Dynamics for GaitMo
         }
         true
     }
-    /// The mechanical blocks ([`mech_pairs`]), then per muscle the 6 x 6 triangle of its inputs
+    /// The mechanical blocks (`mech_pairs`), then per muscle the 6 x 6 triangle of its inputs
     /// (fibre length, its rate, activation, the three leg angles), then per activation row the
     /// 3 x 3 triangle of activation, its rate and excitation; entries repeat across blocks and
     /// sum.

@@ -5,12 +5,12 @@
 //! Equation numbers in comments refer to that paper ("WB Eq. n").
 //!
 //! Layout (one concept per file):
-//! * [`problem`]: the problem as the method sees it (fixed variables removed, scaling, slacks);
-//! * [`hessian`]: exact, convexified or quasi-Newton second derivatives;
-//! * [`linsys`]: the primal-dual linear system, its factorisation and solve;
-//! * [`algorithm`]: the main loop and its steps (optimality error, barrier update, search
+//! * `problem`: the problem as the method sees it (fixed variables removed, scaling, slacks);
+//! * `hessian`: exact, convexified or quasi-Newton second derivatives;
+//! * `linsys`: the primal-dual linear system, its factorisation and solve;
+//! * `algorithm`: the main loop and its steps (optimality error, barrier update, search
 //!   direction with inertia correction, filter line search, multiplier update, termination);
-//! * [`restoration`]: the feasibility restoration phase (WB Section 3.3).
+//! * `restoration`: the feasibility restoration phase (WB Section 3.3).
 
 mod algorithm;
 mod filter;

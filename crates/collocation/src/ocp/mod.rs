@@ -1,4 +1,4 @@
-//! Optimal-control problems and their direct transcription into a sparse [`Nlp`].
+//! Optimal-control problems and their direct transcription into a sparse [`Nlp`](crate::Nlp).
 //!
 //! Variables are ordered node by node, `[x_0, u_0, x_1, u_1, ..., x_N, u_N, p, T]`, so that the
 //! KKT matrix is banded up to the few parameter/duration columns. Constraint rows are ordered
@@ -11,7 +11,7 @@
 //! * `erased`: type erasure of the user's generic costs and constraints;
 //! * `structure`: the sparsity of the transcribed problem (elements, Jacobian, Hessian);
 //! * `eval`: values and exact derivatives of one element;
-//! * `transcribed`: [`TranscribedOcp`], the problem as an [`Nlp`], evaluated in parallel.
+//! * `transcribed`: [`TranscribedOcp`], the problem as an [`Nlp`](crate::Nlp), evaluated in parallel.
 
 mod erased;
 mod eval;
