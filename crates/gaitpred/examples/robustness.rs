@@ -6,7 +6,8 @@
 //! Run: `cargo run --release -p gaitpred --example robustness [earth|moon] [coarse nodes]`
 //! (the coarse stage's nodes, default `PredictOptions::default().coarse_nodes`; 0: none);
 //! a further argument `paired` orders the KKT matrix by `KktOrdering::PairedAmd`, `exact`
-//! uses the exact Hessian without the convexified fallback (`HessianMode::Exact`).
+//! uses the exact Hessian without the convexified fallback (`HessianMode::Exact`), `umin=X`
+//! sets the coarse stage's excitation floor (`PredictOptions::coarse_min_excitation`).
 use gaitpred::model::paper_model;
 use gaitpred::predict::{solve_half_cycle, PredictOptions};
 use gaitpred::results::{derive, full_cycle, summarize};
@@ -19,7 +20,7 @@ fn main() {
     let model = paper_model(g).expect("model");
     let coarse = std::env::args()
         .nth(2)
-        .filter(|a| a != "paired" && a != "exact")
+        .filter(|a| a != "paired" && a != "exact" && !a.starts_with("umin="))
         .map_or(PredictOptions::default().coarse_nodes, |s| {
             s.parse().expect("coarse nodes: a number")
         });
@@ -36,6 +37,9 @@ fn main() {
             } else {
                 collocation::KktOrdering::Amd
             },
+            coarse_min_excitation: std::env::args()
+                .find_map(|a| a.strip_prefix("umin=").map(|v| v.parse().expect("umin=X")))
+                .unwrap_or(PredictOptions::default().coarse_min_excitation),
             hessian: if std::env::args().any(|a| a == "exact") {
                 collocation::HessianMode::Exact
             } else {
