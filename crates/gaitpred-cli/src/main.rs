@@ -226,6 +226,12 @@ enum Command {
         /// --nodes). Default 24 when --nodes exceeds 24, else none; never with --guess.
         #[arg(long, allow_hyphen_values = true)]
         coarse_nodes: Option<usize>,
+        /// Lower bound of the excitations in the coarse first solve only, in [0, 0.5): a device
+        /// of the search, not of the problem (the requested solve keeps --min-excitation).
+        /// Default 0.02. Which local optimum a start reaches depends on it (docs/validation.md,
+        /// robustness): with 0, more Earth starts reach the best walk.
+        #[arg(long, allow_hyphen_values = true)]
+        coarse_min_excitation: Option<f64>,
         /// Perturb the built-in guess with this random seed (robustness studies).
         #[arg(long, allow_hyphen_values = true)]
         perturb_seed: Option<u64>,
@@ -679,6 +685,7 @@ fn run(cli: Cli) -> CliResult {
             hessian,
             min_excitation,
             coarse_nodes,
+            coarse_min_excitation,
             perturb_seed,
             gait,
             cycle_duration,
@@ -725,6 +732,8 @@ fn run(cli: Cli) -> CliResult {
                 } else {
                     0
                 }),
+                coarse_min_excitation: coarse_min_excitation
+                    .unwrap_or(PredictOptions::default().coarse_min_excitation),
                 guess_seed: perturb_seed,
                 gait: gait.constraint(),
                 cycle_duration_s: cycle_duration,
@@ -807,6 +816,7 @@ fn run(cli: Cli) -> CliResult {
                     hessian: Some(hessian.name().into()),
                     min_excitation: Some(min_excitation),
                     coarse_nodes: Some(opts.coarse_nodes),
+                    coarse_min_excitation: Some(opts.coarse_min_excitation),
                     perturb_seed,
                     gait: Some(gait.name().into()),
                     cycle_duration,
@@ -1710,6 +1720,10 @@ fn config_args(c: &config::PredictConfig) -> Vec<(&'static str, String)> {
     num("hessian", c.hessian.clone());
     num("min_excitation", c.min_excitation.map(|x| x.to_string()));
     num("coarse_nodes", c.coarse_nodes.map(|x| x.to_string()));
+    num(
+        "coarse_min_excitation",
+        c.coarse_min_excitation.map(|x| x.to_string()),
+    );
     num("perturb_seed", c.perturb_seed.map(|x| x.to_string()));
     num("gait", c.gait.clone());
     num("cycle_duration", c.cycle_duration.map(|x| x.to_string()));

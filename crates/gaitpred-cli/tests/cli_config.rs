@@ -59,6 +59,8 @@ fn a_runs_config_repeats_it_and_the_command_line_wins() {
         "4",
         "--exponent",
         "2.5",
+        "--coarse-min-excitation",
+        "0.03",
         "--quiet",
         "--no-figures",
         "--out",
@@ -73,7 +75,9 @@ fn a_runs_config_repeats_it_and_the_command_line_wins() {
     let cfg = a.join("config.toml");
     let text = std::fs::read_to_string(&cfg).unwrap();
     assert!(
-        text.contains("gravity = 3.71") && text.contains("exponent = 2.5"),
+        text.contains("gravity = 3.71")
+            && text.contains("exponent = 2.5")
+            && text.contains("coarse_min_excitation = 0.03"),
         "{text}"
     );
     let b = dir.join("b");
@@ -116,6 +120,24 @@ fn a_runs_config_repeats_it_and_the_command_line_wins() {
         serde_json::from_str(&std::fs::read_to_string(c.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["nodes"], 10);
     assert_eq!(s["exponent"], 2.5);
+    assert_eq!(s["settings"]["coarse_min_excitation"], 0.03);
+    // A coarse floor outside [0, 0.5) is an error naming the option and the value; nothing
+    // is written.
+    let d = dir.join("d");
+    let o = gaitpred(&[
+        "predict",
+        "--coarse-min-excitation",
+        "0.7",
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("coarse_min_excitation") && err.contains("0.7"),
+        "{err}"
+    );
+    assert!(!d.exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
 

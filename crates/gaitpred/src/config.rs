@@ -50,6 +50,8 @@ pub struct PredictConfig {
     pub min_excitation: Option<f64>,
     /// Intervals of the coarse start (0: none).
     pub coarse_nodes: Option<usize>,
+    /// Lower bound of the excitations in the coarse start only.
+    pub coarse_min_excitation: Option<f64>,
     /// Seed of the perturbation of the built-in guess.
     pub perturb_seed: Option<u64>,
     /// Gait constraint: `any`, `walk`, `run`.
@@ -119,6 +121,7 @@ pub fn predict_keys() -> Vec<String> {
         hessian: Some(String::new()),
         min_excitation: Some(0.0),
         coarse_nodes: Some(0),
+        coarse_min_excitation: Some(0.0),
         perturb_seed: Some(0),
         gait: Some(String::new()),
         cycle_duration: Some(0.0),
