@@ -354,7 +354,8 @@ impl FaerState {
 /// is expanded to the variable followed by its row: the 2x2 block `[h j; j 0]`, whose pivot
 /// is nonsingular whatever `h`, sits inside one elimination step.
 ///
-/// Returns `(fwd, inv)` in faer's convention (`fwd[k]` is the original index of pivot `k`).
+/// Returns `(fwd, inv)` in faer's convention (`fwd[k]` is the original index of pivot `k`),
+/// or `None` if AMD fails on the compressed graph (the caller then orders by plain AMD).
 pub(crate) fn saddle_point_ordering(
     pattern: &LowerPattern,
     n_primal: usize,
@@ -471,16 +472,14 @@ pub(crate) fn saddle_point_ordering(
     let mut order_inv = vec![0usize; nv];
     let nnz = compressed.compute_nnz();
     let mut mem = MemBuffer::new(faer::sparse::linalg::amd::order_scratch::<usize>(nv, nnz));
-    let ordered = faer::sparse::linalg::amd::order(
+    faer::sparse::linalg::amd::order(
         &mut order,
         &mut order_inv,
         compressed.as_ref(),
         faer::sparse::linalg::amd::Control::default(),
         MemStack::new(&mut mem),
-    );
-    if ordered.is_err() {
-        order = (0..nv).collect();
-    }
+    )
+    .ok()?;
     let mut fwd = Vec::with_capacity(dim);
     for &id in &order {
         fwd.extend(members[id].iter().copied().filter(|&i| i != usize::MAX));

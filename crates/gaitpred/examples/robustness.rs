@@ -18,34 +18,42 @@ fn main() {
         _ => ("Earth", lowlimb_dyn::EARTH_GRAVITY),
     };
     let model = paper_model(g).expect("model");
-    let coarse = std::env::args()
-        .nth(2)
-        .filter(|a| a != "paired" && a != "exact" && !a.starts_with("umin="))
-        .map_or(PredictOptions::default().coarse_nodes, |s| {
+    let args: Vec<String> = std::env::args().skip(2).collect();
+    let flag = |name: &str| args.iter().any(|a| a == name);
+    let defaults = PredictOptions::default();
+    let is_flag = |a: &str| a == "paired" || a == "exact" || a.starts_with("umin=");
+    let coarse = args
+        .first()
+        .filter(|a| !is_flag(a))
+        .map_or(defaults.coarse_nodes, |s| {
             s.parse().expect("coarse nodes: a number")
         });
+    let base = PredictOptions {
+        gravity_m_s2: g,
+        coarse_nodes: coarse,
+        kkt_ordering: if flag("paired") {
+            collocation::KktOrdering::PairedAmd
+        } else {
+            collocation::KktOrdering::Amd
+        },
+        coarse_min_excitation: args
+            .iter()
+            .find_map(|a| a.strip_prefix("umin=").map(|v| v.parse().expect("umin=X")))
+            .unwrap_or(defaults.coarse_min_excitation),
+        hessian: if flag("exact") {
+            collocation::HessianMode::Exact
+        } else {
+            defaults.hessian
+        },
+        ..defaults
+    };
     println!("{name}, 1.1 m/s, 100 nodes, coarse stage {coarse} nodes, default options otherwise");
     println!("| guess | status | iterations (coarse + fine) | time (s) | coarse objective | objective (Eq. 35) | cycle (s) | gait | flight |");
     println!("|---|---|---|---|---|---|---|---|---|");
     for seed in [None, Some(1), Some(2), Some(3), Some(4), Some(5)] {
         let opts = PredictOptions {
-            gravity_m_s2: g,
             guess_seed: seed,
-            coarse_nodes: coarse,
-            kkt_ordering: if std::env::args().any(|a| a == "paired") {
-                collocation::KktOrdering::PairedAmd
-            } else {
-                collocation::KktOrdering::Amd
-            },
-            coarse_min_excitation: std::env::args()
-                .find_map(|a| a.strip_prefix("umin=").map(|v| v.parse().expect("umin=X")))
-                .unwrap_or(PredictOptions::default().coarse_min_excitation),
-            hessian: if std::env::args().any(|a| a == "exact") {
-                collocation::HessianMode::Exact
-            } else {
-                PredictOptions::default().hessian
-            },
-            ..PredictOptions::default()
+            ..base.clone()
         };
         let t = std::time::Instant::now();
         let half = solve_half_cycle(&model, &opts, None, &mut collocation::NoObserver)

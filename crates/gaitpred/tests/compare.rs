@@ -122,45 +122,46 @@ fn winter_compared_with_itself_agrees_and_has_its_published_peaks() {
     clean(&["self", "shifted"]);
 }
 
+/// The error of reading a run of Winter's curves whose `file` (empty if absent) was replaced
+/// by `edit` of its text.
+fn broken_run(name: &str, file: &str, edit: impl FnOnce(&str) -> String) -> String {
+    let dir = scratch(name);
+    winter_run(&dir, 0.0);
+    let path = dir.join(file);
+    let text = std::fs::read_to_string(&path).unwrap_or_default();
+    std::fs::write(&path, edit(&text)).unwrap();
+    read_run(&dir, None).unwrap_err().to_string()
+}
+
 #[test]
 fn bad_result_directories_are_named() {
     let none = scratch("none");
     let e = read_run(&none, None).unwrap_err().to_string();
     assert!(e.contains("trajectory.csv"), "{e}");
     // A missing column is named.
-    let dir = scratch("nocol");
-    winter_run(&dir, 0.0);
-    let text = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
-    std::fs::write(
-        dir.join("trajectory.csv"),
-        text.replace("knee_flexion_r_deg", "knee_r"),
-    )
-    .unwrap();
-    let e = read_run(&dir, None).unwrap_err().to_string();
+    let e = broken_run("nocol", "trajectory.csv", |t| {
+        t.replace("knee_flexion_r_deg", "knee_r")
+    });
     assert!(
         e.contains("knee_flexion_r_deg") && e.contains("missing column"),
         "{e}"
     );
     // A value that is not a number: file, row and column.
-    let dir = scratch("nan");
-    winter_run(&dir, 0.0);
-    let text = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
-    let mut lines: Vec<String> = text.lines().map(String::from).collect();
-    let mut cells: Vec<String> = lines[3].split(',').map(String::from).collect();
-    cells[4] = "abc".into();
-    lines[3] = cells.join(",");
-    std::fs::write(dir.join("trajectory.csv"), lines.join("\n")).unwrap();
-    let e = read_run(&dir, None).unwrap_err().to_string();
+    let e = broken_run("nan", "trajectory.csv", |t| {
+        let mut lines: Vec<String> = t.lines().map(String::from).collect();
+        let mut cells: Vec<String> = lines[3].split(',').map(String::from).collect();
+        cells[4] = "abc".into();
+        lines[3] = cells.join(",");
+        lines.join("\n")
+    });
     assert!(
         e.contains("ankle_dorsiflexion_r_deg") && e.contains("abc"),
         "{e}"
     );
     // A summary.json that is not JSON.
-    let dir = scratch("json");
-    winter_run(&dir, 0.0);
-    std::fs::write(dir.join("summary.json"), "{ not json").unwrap();
-    let e = read_run(&dir, None).unwrap_err().to_string();
+    let e = broken_run("json", "summary.json", |_| "{ not json".into());
     assert!(e.contains("summary.json") && e.contains("JSON"), "{e}");
+    let dir = scratch_path("json");
     // Labels: one per directory or none; at least one directory.
     let e = read_runs(&[dir.clone(), dir.clone()], &["only one".into()])
         .unwrap_err()
