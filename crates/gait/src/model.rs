@@ -17,6 +17,8 @@ use musculo_core::builtin::{paper_leg, MuscleOverride, MUSCLE_NAMES};
 use musculo_core::{HillMuscle, LinearPath, Muscle, MusclePath, PathedMuscle, Scalar};
 use thiserror::Error;
 
+use crate::foot::FootOverride;
+
 /// Errors building a model.
 #[derive(Debug, Error)]
 pub enum ModelError {
@@ -35,6 +37,14 @@ pub enum ModelError {
     /// A skeleton whose legs the composition cannot use.
     #[error("skeleton legs: {0}")]
     Legs(String),
+    /// A foot parameter override ([`crate::foot::FootOverride`]) that does not read or apply.
+    #[error("foot parameter '{text}': {reason}")]
+    Foot {
+        /// The override as given.
+        text: String,
+        /// What is wrong.
+        reason: String,
+    },
 }
 
 /// Where the parts of the state and controls are, from the skeleton's description.
@@ -153,6 +163,8 @@ pub struct GaitModel<S = SevenSegment, M = HillMuscle, P = LinearPath, C = SoleC
     /// The parameter overrides [`GaitModel::with_muscle_overrides`] applied (recorded in a
     /// result's `summary.json`, so the commands that read it rebuild the same muscles).
     muscle_overrides: Vec<MuscleOverride>,
+    /// The foot parameter overrides `with_foot_overrides` applied (recorded like the muscles').
+    foot_overrides: Vec<FootOverride>,
 }
 
 /// The default model: [`SevenSegment::paper_default`] at gravity `g` (m/s^2), the paper's 8 Hill
@@ -187,15 +199,24 @@ pub fn toes_model(gravity_m_s2: f64) -> Result<ToesModel, ModelError> {
         sole.toe_x_m,
         sole.sole_y_m,
     ))?;
+    let contact = split_sole(&skeleton, inner)?;
+    GaitModel::new(skeleton, paper_leg()?, contact)
+}
+
+/// The sole `inner` shared out over the hindfoot (points at or behind the MTP axis) and the
+/// toes of `skeleton`.
+fn split_sole(
+    skeleton: &lowlimb_dyn::FootWithToes,
+    inner: SoleContact,
+) -> Result<contact::SplitContact<SoleContact>, ModelError> {
     let mtp = skeleton.mtp_point();
-    let contact = contact::SplitContact::new(inner, 2, |p| {
+    Ok(contact::SplitContact::new(inner, 2, |p| {
         if p[0] <= mtp[0] {
             (0, p)
         } else {
             (1, [p[0] - mtp[0], p[1] - mtp[1]])
         }
-    })?;
-    GaitModel::new(skeleton, paper_leg()?, contact)
+    })?)
 }
 
 /// Ground reaction of one contact body: total force (N) and the point forces.
@@ -291,6 +312,7 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
             contact,
             layout,
             muscle_overrides: Vec::new(),
+            foot_overrides: Vec::new(),
         })
     }
 
@@ -299,6 +321,24 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
     /// muscles. A change made to [`GaitModel::leg_muscles`] directly is not recorded here.
     pub fn muscle_overrides(&self) -> &[MuscleOverride] {
         &self.muscle_overrides
+    }
+
+    /// The foot parameter overrides applied by `with_foot_overrides` (their effective set),
+    /// empty for the built-in feet. A change made to [`GaitModel::contact`] or the skeleton
+    /// directly is not recorded here.
+    pub fn foot_overrides(&self) -> &[FootOverride] {
+        &self.foot_overrides
+    }
+
+    /// Records `overrides` on top of those already recorded.
+    fn record_foot_overrides(&mut self, overrides: &[FootOverride]) {
+        let all: Vec<FootOverride> = self
+            .foot_overrides
+            .iter()
+            .chain(overrides)
+            .cloned()
+            .collect();
+        self.foot_overrides = FootOverride::effective(&all);
     }
 
     /// The same model under gravity `gravity_m_s2` (m/s^2), if its skeleton can make one
@@ -313,6 +353,7 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
         let skeleton = self.skeleton.at_gravity(gravity_m_s2)?;
         let mut m = Self::new(skeleton, self.leg_muscles.clone(), self.contact.clone()).ok()?;
         m.muscle_overrides = self.muscle_overrides.clone();
+        m.foot_overrides = self.foot_overrides.clone();
         Some(m)
     }
 
@@ -552,6 +593,55 @@ impl<S: Skeleton, C: ContactModel> GaitModel<S, HillMuscle, LinearPath, C> {
             .cloned()
             .collect();
         self.muscle_overrides = MuscleOverride::effective(&all);
+        Ok(self)
+    }
+}
+
+impl<M: Muscle, P: MusclePath> GaitModel<SevenSegment, M, P, SoleContact> {
+    /// The model with some of its sole's contact parameters changed, on both feet
+    /// ([`FootOverride`], `sole.*`), applied in order on top of those already applied; the
+    /// changed sole is validated, so a bad value is an error naming the override and the
+    /// field. The paper's foot has no MTP joint: an `mtp.*` override is an error. The
+    /// effective set is recorded ([`GaitModel::foot_overrides`]).
+    pub fn with_foot_overrides(mut self, overrides: &[FootOverride]) -> Result<Self, ModelError> {
+        for o in overrides {
+            if o.param.is_mtp() {
+                return Err(o.error(
+                    "the paper's foot has no MTP joint (the foot with toes has one: --foot toes)",
+                ));
+            }
+            let mut p = self.contact.params().clone();
+            o.param.set_sole(&mut p, o.value);
+            self.contact = SoleContact::new(p).map_err(|e| o.error(e))?;
+        }
+        self.record_foot_overrides(overrides);
+        Ok(self)
+    }
+}
+
+impl<M: Muscle, P: MusclePath>
+    GaitModel<lowlimb_dyn::FootWithToes, M, P, contact::SplitContact<SoleContact>>
+{
+    /// The model with some of its feet's parameters changed, on both feet ([`FootOverride`]:
+    /// the sole's contact law, `sole.*`, and the MTP joint's passive moment, `mtp.*`),
+    /// applied in order on top of those already applied; every change is validated, so a bad
+    /// value is an error naming the override and the field. The effective set is recorded
+    /// ([`GaitModel::foot_overrides`]).
+    pub fn with_foot_overrides(mut self, overrides: &[FootOverride]) -> Result<Self, ModelError> {
+        for o in overrides {
+            if o.param.is_mtp() {
+                let mut t = self.skeleton.toes().clone();
+                o.param.set_toes(&mut t, o.value);
+                self.skeleton = lowlimb_dyn::FootWithToes::new(self.skeleton.base().clone(), t)
+                    .map_err(|e| o.error(e))?;
+            } else {
+                let mut p = self.contact.inner().params().clone();
+                o.param.set_sole(&mut p, o.value);
+                let sole = SoleContact::new(p).map_err(|e| o.error(e))?;
+                self.contact = split_sole(&self.skeleton, sole)?;
+            }
+        }
+        self.record_foot_overrides(overrides);
         Ok(self)
     }
 }

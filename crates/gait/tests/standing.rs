@@ -291,3 +291,142 @@ fn muscle_overrides_change_the_volume_weights_and_are_recorded() {
         0.04
     );
 }
+
+/// `with_foot_overrides`: the changed sole follows Eq. 29-30 with the new values (closed form
+/// at a flat foot `d` deep, moving down and forward: `f_y = a d^3 (1 + b |y'|)` per point,
+/// `f_x = -mu f_y tanh(v / (2 v_c))`), on the paper's foot and on the foot with toes (whose
+/// sole is shared out over hindfoot and toes); the MTP joint's passive moment is
+/// `-(k q + c q')` with the new `k`, `c`; the record keeps the last value per parameter and
+/// survives a change of gravity; bad values and an MTP change on the paper's foot are errors
+/// naming the override.
+#[test]
+fn foot_overrides_change_the_sole_law_and_the_mtp_moment_and_are_recorded() {
+    use gait::FootOverride;
+    let parse =
+        |t: &[&str]| -> Vec<FootOverride> { t.iter().map(|s| s.parse().unwrap()).collect() };
+    let (a, b, mu, vc): (f64, f64, f64, f64) = (4.0e8, 0.5, 0.6, 0.1);
+    let (d, vy, vx): (f64, f64, f64) = (0.004, -0.1, 0.05);
+    let sole = [
+        "sole.stiffness=1e9",
+        "sole.damping=0.5",
+        "sole.friction=0.6",
+        "sole.slip_velocity=0.1",
+        "sole.stiffness=4e8",
+    ];
+    let per_point_fy = a * d * d * d * (1.0 - b * vy);
+    let per_point_fx = -mu * per_point_fy * (vx / (2.0 * vc)).tanh();
+    // a flat, upright pose with the soles `d` below the ground, moving down and forward
+    let pose = |n_dof: usize| -> (Vec<f64>, Vec<f64>) {
+        let body = BodyParams::paper_default();
+        let mut q = vec![0.0; n_dof];
+        q[1] = body.thigh.length_m + body.shank.length_m - body.sole.sole_y_m - d;
+        let mut qd = vec![0.0; n_dof];
+        qd[0] = vx;
+        qd[1] = vy;
+        (q, qd)
+    };
+    let check = |forces: Vec<gait::model::FootForces<f64>>, what: &str| {
+        let n_points: usize = forces.iter().map(|f| f.points.len()).sum();
+        assert_eq!(n_points, 20, "{what}");
+        let fy: f64 = forces.iter().map(|f| f.total[1]).sum();
+        let fx: f64 = forces.iter().map(|f| f.total[0]).sum();
+        assert!(
+            (fy / (20.0 * per_point_fy) - 1.0).abs() < 1e-9,
+            "{what}: {fy}"
+        );
+        assert!(
+            (fx / (20.0 * per_point_fx) - 1.0).abs() < 1e-9,
+            "{what}: {fx}"
+        );
+    };
+    let model = paper_model(EARTH_GRAVITY)
+        .unwrap()
+        .with_foot_overrides(&parse(&sole))
+        .unwrap();
+    let (q, qd) = pose(9);
+    check(model.foot_forces(&q, &qd), "paper's foot");
+    // the built-in sole does not give these forces (the test can fail)
+    let plain = paper_model(EARTH_GRAVITY).unwrap();
+    let fy_plain: f64 = plain.foot_forces(&q, &qd).iter().map(|f| f.total[1]).sum();
+    assert!((fy_plain / (20.0 * per_point_fy) - 1.0).abs() > 0.5);
+    let recorded: Vec<String> = model
+        .foot_overrides()
+        .iter()
+        .map(|o| o.to_string())
+        .collect();
+    assert_eq!(
+        recorded,
+        [
+            "sole.stiffness=400000000",
+            "sole.damping=0.5",
+            "sole.friction=0.6",
+            "sole.slip_velocity=0.1"
+        ]
+    );
+    let moon = model.at_gravity(MOON_GRAVITY).unwrap();
+    assert_eq!(moon.foot_overrides(), model.foot_overrides());
+    assert_eq!(moon.contact.params().stiffness_n_per_m3, a);
+
+    // the foot with toes: the same sole law over both of its bodies, and the MTP moment
+    let (k, c): (f64, f64) = (100.0, 0.4);
+    let toes = gait::model::toes_model(EARTH_GRAVITY)
+        .unwrap()
+        .with_foot_overrides(&parse(&sole))
+        .unwrap()
+        .with_foot_overrides(&parse(&["mtp.stiffness=100", "mtp.damping=0.4"]))
+        .unwrap();
+    let (q, qd) = pose(11);
+    check(toes.foot_forces(&q, &qd), "foot with toes");
+    assert_eq!(toes.foot_overrides().len(), 6);
+    let (mut q, mut qd) = (vec![0.0; 11], vec![0.0; 11]);
+    let (th, om): (f64, f64) = (0.2, 0.5);
+    for mtp in [6, 10] {
+        q[mtp] = th;
+        qd[mtp] = om;
+    }
+    let mut moment = vec![0.0; 11];
+    toes.skeleton.add_passive_forces(&q, &qd, &mut moment);
+    for mtp in [6, 10] {
+        assert!(
+            (moment[mtp] + k * th + c * om).abs() < 1e-12,
+            "{}",
+            moment[mtp]
+        );
+    }
+
+    // named errors, never a silently built-in foot
+    let err = |model: Result<GaitModel, gait::ModelError>| model.unwrap_err().to_string();
+    for (text, names) in [
+        ("sole.stiffness=-1", "stiffness_n_per_m3"),
+        ("sole.slip_velocity=0", "slip_velocity_m_s"),
+        ("mtp.stiffness=10", "MTP"),
+    ] {
+        let e = err(paper_model(EARTH_GRAVITY)
+            .unwrap()
+            .with_foot_overrides(&parse(&[text])));
+        assert!(e.contains(text) && e.contains(names), "{text}: {e}");
+    }
+    let e = gait::model::toes_model(EARTH_GRAVITY)
+        .unwrap()
+        .with_foot_overrides(&parse(&["mtp.damping=-0.1"]))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("mtp.damping=-0.1") && e.contains("mtp_damping_nms_per_rad"),
+        "{e}"
+    );
+    for text in [
+        "sole.stifness=1",
+        "heel.stiffness=1",
+        "sole.stiffness",
+        "sole.damping=x",
+    ] {
+        let e = text.parse::<FootOverride>().unwrap_err().to_string();
+        assert!(e.contains(text), "{text}: {e}");
+    }
+    let e = "sole.damping=NaN"
+        .parse::<FootOverride>()
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("finite"), "{e}");
+}

@@ -329,6 +329,16 @@ enum Command {
         /// parameter wins. See docs/model.md.
         #[arg(long, value_name = "NAME.PARAM=VALUE")]
         muscle: Vec<String>,
+        /// Change a parameter of the feet, on both feet (repeatable): `PART.PARAM=VALUE` with
+        /// `sole.stiffness` (a of Eq. 29, N/m^3, paper 5e7, > 0), `sole.damping` (b of Eq. 29,
+        /// s/m, paper 1, >= 0), `sole.friction` (mu of Eq. 30, paper 1, >= 0),
+        /// `sole.slip_velocity` (v_c of Eq. 30, m/s, paper 0.05, > 0), and with --foot toes
+        /// `mtp.stiffness` (N m/rad, default 25, >= 0) and `mtp.damping` (N m s/rad, default
+        /// 0.03, >= 0); e.g. `--foot-param sole.stiffness=3.5e8`. Recorded in the result
+        /// (`foot_overrides`), so `simulate`, `export` and `analyze` rebuild the same feet;
+        /// with --config, as --muscle. See docs/model.md.
+        #[arg(long, value_name = "PART.PARAM=VALUE")]
+        foot_param: Vec<String>,
         /// An experiment file (TOML) with any of these options (keys: the long names with `_`
         /// for `-`); options on the command line take precedence. Every result directory gets
         /// `config.toml` with the effective options, so `--config DIR/config.toml` repeats a
@@ -710,9 +720,15 @@ fn run(cli: Cli) -> CliResult {
             foot,
             max_grf,
             muscle,
+            foot_param,
             config: _,
         } => {
             let muscles = parse_muscle_overrides(&muscle).map_err(|e| format!("--muscle: {e}"))?;
+            let feet = foot_param
+                .iter()
+                .map(|t| t.parse::<gait::FootOverride>())
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(|e| format!("--foot-param: {e}"))?;
             let foot = foot.unwrap_or(match preset {
                 PresetArg::Realistic => FootArg::Toes,
                 PresetArg::Paper => FootArg::Paper,
@@ -850,6 +866,12 @@ fn run(cli: Cli) -> CliResult {
                             .map(|o| o.to_string())
                             .collect()
                     }),
+                    foot_param: (!feet.is_empty()).then(|| {
+                        gait::FootOverride::effective(&feet)
+                            .iter()
+                            .map(|o| o.to_string())
+                            .collect()
+                    }),
                 };
                 effective
             };
@@ -863,19 +885,24 @@ fn run(cli: Cli) -> CliResult {
                 effective: &effective_cfg,
             };
             let bad_muscle = |e: gait::ModelError| format!("--muscle: {e}");
+            let bad_foot = |e: gait::ModelError| format!("--foot-param: {e}");
             match foot {
                 FootArg::Paper => run_prediction(
                     &paper_model(g)
                         .map_err(|e| e.to_string())?
                         .with_muscle_overrides(&muscles)
-                        .map_err(bad_muscle)?,
+                        .map_err(bad_muscle)?
+                        .with_foot_overrides(&feet)
+                        .map_err(bad_foot)?,
                     &args,
                 ),
                 FootArg::Toes => run_prediction(
                     &gait::model::toes_model(g)
                         .map_err(|e| e.to_string())?
                         .with_muscle_overrides(&muscles)
-                        .map_err(bad_muscle)?,
+                        .map_err(bad_muscle)?
+                        .with_foot_overrides(&feet)
+                        .map_err(bad_foot)?,
                     &args,
                 ),
             }
@@ -1323,16 +1350,21 @@ macro_rules! with_recorded_model {
         let path: &std::path::Path = $path;
         let muscles =
             gaitpred::results::recorded_muscle_overrides(path).map_err(|e| e.to_string())?;
+        let feet = gaitpred::results::recorded_foot_overrides(path).map_err(|e| e.to_string())?;
         if is_toes_result(path) {
             let $model = &gait::model::toes_model($g)
                 .map_err(|e| e.to_string())?
                 .with_muscle_overrides(&muscles)
+                .map_err(|e| e.to_string())?
+                .with_foot_overrides(&feet)
                 .map_err(|e| e.to_string())?;
             $run
         } else {
             let $model = &paper_model($g)
                 .map_err(|e| e.to_string())?
                 .with_muscle_overrides(&muscles)
+                .map_err(|e| e.to_string())?
+                .with_foot_overrides(&feet)
                 .map_err(|e| e.to_string())?;
             gaitpred::results::check_skeleton($model, path).map_err(|e| e.to_string())?;
             $run
@@ -1755,6 +1787,9 @@ fn config_args(c: &config::PredictConfig) -> Vec<(&'static str, String)> {
     for m in c.muscle.iter().flatten() {
         v.push(("muscle", format!("--muscle={m}")));
     }
+    for f in c.foot_param.iter().flatten() {
+        v.push(("foot_param", format!("--foot-param={f}")));
+    }
     for (id, on) in [
         ("no_figures", c.no_figures),
         ("quiet", c.quiet),
@@ -1788,8 +1823,10 @@ fn parse_cli() -> Result<Cli, ExitCode> {
             })?;
             let mut argv: Vec<std::ffi::OsString> = vec![args[0].clone(), "predict".into()];
             for (id, arg) in config_args(&cfg) {
-                // the file's muscle overrides come first, the command line's apply on top
+                // the file's muscle and foot overrides come first, the command line's apply on
+                // top
                 if id == "muscle"
+                    || id == "foot_param"
                     || pm.value_source(id) != Some(clap::parser::ValueSource::CommandLine)
                 {
                     argv.push(arg.into());

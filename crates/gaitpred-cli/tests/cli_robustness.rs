@@ -870,6 +870,160 @@ fn changed_muscles_are_solved_recorded_and_rebuilt_by_the_other_commands() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Column `name` of a CSV file's data rows.
+fn csv_column(path: &Path, name: &str) -> Vec<f64> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text
+        .lines()
+        .filter(|l| !l.trim().is_empty() && !l.starts_with('#'));
+    let header: Vec<&str> = lines.next().unwrap().split(',').map(str::trim).collect();
+    let at = header
+        .iter()
+        .position(|h| *h == name)
+        .unwrap_or_else(|| panic!("{name} not in {}", path.display()));
+    lines
+        .map(|l| l.split(',').nth(at).unwrap().trim().parse().unwrap())
+        .collect()
+}
+
+/// `--foot-param PART.PARAM=VALUE`: the changed sole reaches the solve (the written ground
+/// forces are those of Eq. 29 with the new stiffness: 4 times the built-in sole's at the same
+/// states, since the force is linear in `a`), is recorded in summary.json and config.toml,
+/// `simulate` and `export` rebuild the same feet from the record, a config file's overrides
+/// and the command line's combine, and bad values are named errors before any solve.
+#[test]
+fn changed_feet_are_solved_recorded_and_rebuilt_by_the_other_commands() {
+    let dir = scratch("feet");
+    let a = dir.join("a");
+    let o = quick_prediction(
+        &a,
+        "3",
+        &[
+            "--no-figures",
+            "--foot",
+            "toes",
+            "--foot-param",
+            "sole.stiffness=1e8",
+            "--foot-param",
+            "mtp.stiffness=50",
+            "--foot-param=sole.stiffness=2e8",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let recorded = |d: &Path| -> Vec<String> {
+        json(&d.join("summary.json"))["foot_overrides"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_str().unwrap().to_string())
+            .collect()
+    };
+    assert_eq!(
+        recorded(&a),
+        ["sole.stiffness=200000000", "mtp.stiffness=50"]
+    );
+    // the written ground forces against the built-in sole's at the written states
+    let plain = gait::model::toes_model(9.81).unwrap();
+    let csv = a.join("trajectory.csv");
+    let tr = gaitpred::results::read_trajectory(&plain, &csv).unwrap();
+    let n = lowlimb_dyn::Skeleton::n_dof(&plain.skeleton);
+    let written: Vec<f64> = csv_column(&csv, "grf_vertical_r_n")
+        .iter()
+        .zip(csv_column(&csv, "grf_vertical_l_n"))
+        .map(|(r, l)| r + l)
+        .collect();
+    assert_eq!(written.len(), tr.states.len());
+    let mut loaded = 0;
+    for (x, w) in tr.states.iter().zip(&written) {
+        let f: f64 = plain
+            .foot_forces(&x[..n], &x[n..2 * n])
+            .iter()
+            .map(|f| f.total[1])
+            .sum();
+        if f > 1.0 {
+            loaded += 1;
+            assert!(
+                (w / f - 4.0).abs() < 1e-3 * 4.0,
+                "{w} N written, built-in sole {f} N"
+            );
+        }
+    }
+    assert!(loaded > 0, "no row with a loaded foot");
+    // export and simulate rebuild the feet from the record
+    std::fs::remove_file(a.join("gaitpred.osim")).unwrap();
+    let o = gaitpred(&["export", a.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let sim = dir.join("sim");
+    let o = gaitpred(&[
+        "simulate",
+        a.to_str().unwrap(),
+        "--strides",
+        "1",
+        "--quiet",
+        "--no-figures",
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
+    assert!(sim.join("summary.json").exists(), "{}", stderr(&o));
+    assert_eq!(
+        recorded(&sim),
+        ["sole.stiffness=200000000", "mtp.stiffness=50"]
+    );
+    // config.toml records them; the command line's apply on top of the file's
+    let cfg = std::fs::read_to_string(a.join("config.toml")).unwrap();
+    assert!(
+        cfg.contains("\"sole.stiffness=200000000\"") && cfg.contains("\"mtp.stiffness=50\""),
+        "{cfg}"
+    );
+    let c = dir.join("c");
+    let o = gaitpred(&[
+        "predict",
+        "--config",
+        a.join("config.toml").to_str().unwrap(),
+        "--foot-param",
+        "mtp.stiffness=80",
+        "--out",
+        c.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert_eq!(
+        recorded(&c),
+        ["sole.stiffness=200000000", "mtp.stiffness=80"]
+    );
+    // a record that does not read is an error naming the file, not the built-in feet
+    let path = a.join("summary.json");
+    let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(&path, text.replace("mtp.stiffness=50", "mtp.stiffness=-5")).unwrap();
+    let o = gaitpred(&["export", a.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("mtp.stiffness=-5") && stderr(&o).contains("mtp_stiffness_nm_per_rad"),
+        "{}",
+        stderr(&o)
+    );
+    // bad values on the command line are named errors before any solve
+    for (bad, foot) in [
+        ("sole.stiffness=0", "toes"),
+        ("sole.softness=2", "toes"),
+        ("sole.friction=-1", "paper"),
+        ("mtp.stiffness=100", "paper"),
+    ] {
+        let o = quick_prediction(
+            &dir.join("bad"),
+            "3",
+            &["--foot", foot, "--foot-param", bad],
+        );
+        assert_eq!(o.status.code(), Some(1), "{bad}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains("--foot-param") && stderr(&o).contains(bad),
+            "{}",
+            stderr(&o)
+        );
+        assert!(!dir.join("bad").join("summary.json").exists());
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn compare_reads_results_back_to_their_own_summary_and_names_bad_input() {
     let dir = scratch("compare");

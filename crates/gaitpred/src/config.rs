@@ -82,6 +82,8 @@ pub struct PredictConfig {
     pub max_grf: Option<f64>,
     /// Muscle parameter overrides, each `NAME.PARAM=VALUE` (`--muscle`, repeatable).
     pub muscle: Option<Vec<String>>,
+    /// Foot parameter overrides, each `PART.PARAM=VALUE` (`--foot-param`, repeatable).
+    pub foot_param: Option<Vec<String>>,
 }
 
 /// A gravity given by name or value.
@@ -139,6 +141,7 @@ pub fn predict_keys() -> Vec<String> {
         foot: Some(String::new()),
         max_grf: Some(0.0),
         muscle: Some(Vec::new()),
+        foot_param: Some(Vec::new()),
     };
     let v = toml::Table::try_from(&full).expect("a config serialises");
     v.keys().cloned().collect()

@@ -559,6 +559,10 @@ pub struct Summary {
     /// `NAME.PARAM=VALUE` on both legs; empty: the paper's muscles. `simulate`, `export` and
     /// `analyze` rebuild the model's muscles from it.
     pub muscle_overrides: Vec<String>,
+    /// The foot parameters changed from the built-in feet (`gaitpred predict --foot-param`), as
+    /// `PART.PARAM=VALUE` on both feet (`gait::foot`); empty: the built-in feet. `simulate`,
+    /// `export` and `analyze` rebuild the feet from it.
+    pub foot_overrides: Vec<String>,
     /// How the (last) solve ended.
     pub status: Status,
     /// Why the solver stopped (for a failure: the reason).
@@ -942,6 +946,11 @@ pub fn summarize<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
         coordinates: model.skeleton_coordinate_names(),
         muscle_overrides: model
             .muscle_overrides()
+            .iter()
+            .map(|o| o.to_string())
+            .collect(),
+        foot_overrides: model
+            .foot_overrides()
             .iter()
             .map(|o| o.to_string())
             .collect(),
@@ -1641,6 +1650,25 @@ pub fn recorded_coordinates(path: &Path) -> Option<Vec<String>> {
 /// older result, or a bare file without a summary; an entry that does not read is an error
 /// naming the file.
 pub fn recorded_muscle_overrides(path: &Path) -> Result<Vec<MuscleOverride>, Error> {
+    recorded_overrides(path, "muscle_overrides", "NAME.PARAM=VALUE")
+}
+
+/// The foot parameter overrides the result at `path` (a directory or a file in it) records in
+/// its `summary.json` (`foot_overrides`), to rebuild its feet with the model's
+/// `with_foot_overrides` (`gait::foot`). None for a result of the built-in feet, an older
+/// result, or a bare file without a summary; an entry that does not read is an error naming
+/// the file.
+pub fn recorded_foot_overrides(path: &Path) -> Result<Vec<gait::FootOverride>, Error> {
+    recorded_overrides(path, "foot_overrides", "PART.PARAM=VALUE")
+}
+
+/// The list `key` of `summary.json` beside `path`, each entry read as a `T` (`form` names
+/// the entries' form in an error).
+fn recorded_overrides<T>(path: &Path, key: &str, form: &str) -> Result<Vec<T>, Error>
+where
+    T: std::str::FromStr,
+    T::Err: std::fmt::Display,
+{
     let Some(v) = recorded_summary(path) else {
         return Ok(Vec::new());
     };
@@ -1649,22 +1677,22 @@ pub fn recorded_muscle_overrides(path: &Path) -> Result<Vec<MuscleOverride>, Err
     } else {
         path.with_file_name("summary.json")
     };
-    match &v["muscle_overrides"] {
+    match &v[key] {
         serde_json::Value::Null => Ok(Vec::new()),
         serde_json::Value::Array(items) => items
             .iter()
             .map(|x| {
                 x.as_str()
                     .ok_or_else(|| format!("an entry {x} is not a string"))
-                    .and_then(|t| t.parse::<MuscleOverride>().map_err(|e| e.to_string()))
-                    .map_err(|e| Error::data(&file, None, None, format!("muscle_overrides: {e}")))
+                    .and_then(|t| t.parse::<T>().map_err(|e| e.to_string()))
+                    .map_err(|e| Error::data(&file, None, None, format!("{key}: {e}")))
             })
             .collect(),
         other => Err(Error::data(
             &file,
             None,
             None,
-            format!("muscle_overrides: expected a list of NAME.PARAM=VALUE, got {other}"),
+            format!("{key}: expected a list of {form}, got {other}"),
         )),
     }
 }
@@ -1769,6 +1797,12 @@ impl Summary {
             s += &format!(
                 "muscles changed from Table 2: {}\n",
                 self.muscle_overrides.join(", ")
+            );
+        }
+        if !self.foot_overrides.is_empty() {
+            s += &format!(
+                "feet changed from the built-in ones: {}\n",
+                self.foot_overrides.join(", ")
             );
         }
         let acts: Vec<String> = self

@@ -248,6 +248,9 @@ pub struct SimulationSummary {
     /// The muscle parameters of the simulated model changed from Table 2 (`NAME.PARAM=VALUE`,
     /// as the prediction's `summary.json` records them; empty: the paper's muscles).
     pub muscle_overrides: Vec<String>,
+    /// The foot parameters of the simulated model changed from the built-in feet
+    /// (`PART.PARAM=VALUE`, as the prediction's `summary.json` records them).
+    pub foot_overrides: Vec<String>,
     /// The feedback used (closed loop only; `null` open loop).
     pub controller: Option<Controller>,
     /// The PD feedback gains used (`pd` controller only, else `null`).
@@ -786,6 +789,11 @@ pub fn simulate_plant_observed<
             gravity_m_s2: model.skeleton.gravity_m_s2(),
             muscle_overrides: model
                 .muscle_overrides()
+                .iter()
+                .map(|o| o.to_string())
+                .collect(),
+            foot_overrides: model
+                .foot_overrides()
                 .iter()
                 .map(|o| o.to_string())
                 .collect(),
