@@ -286,6 +286,20 @@ pub struct SoleContactParams {
     pub friction_coefficient: f64,
     /// Friction velocity scale `v_c` (m/s), paper 0.05.
     pub slip_velocity_m_s: f64,
+    /// Stiffness `a` (N/m^3) of the heel's points (those within [`Self::heel_length_m`] of the
+    /// heel), if it differs from [`Self::stiffness_n_per_m3`]; paper: `None` (one stiffness for
+    /// the whole sole). A stiffer heel pad is one of the properties D'Hondt, De Groote &
+    /// Afschrift (PLoS Comput Biol 2024) found their predictions needed (docs/objectives.md).
+    #[serde(default)]
+    pub heel_stiffness_n_per_m3: Option<f64>,
+    /// How far from the heel (m, along the sole) [`Self::heel_stiffness_n_per_m3`] applies;
+    /// default 0.06, the rearmost 3 of the paper's 10 points (spaced 29 mm).
+    #[serde(default = "default_heel_length")]
+    pub heel_length_m: f64,
+}
+
+fn default_heel_length() -> f64 {
+    0.06
 }
 
 impl SoleContactParams {
@@ -300,13 +314,16 @@ impl SoleContactParams {
             damping_s_per_m: 1.0,
             friction_coefficient: 1.0,
             slip_velocity_m_s: 0.05,
+            heel_stiffness_n_per_m3: None,
+            heel_length_m: default_heel_length(),
         }
     }
 }
 
 /// The paper's sole: `N` points uniformly spread from heel to toe at the sole, each with
 ///
-/// * normal force (Eq. 29, sign corrected): `f_y = a d^3 max(0, 1 - b y')`, where `d = max(0, -y)`
+/// * normal force (Eq. 29, sign corrected): `f_y = a d^3 max(0, 1 - b y')` (`a` the heel's
+///   stiffness at the points within `heel_length_m` of the heel, if one is given), where `d = max(0, -y)`
 ///   is the penetration and `y'` the point's vertical velocity, so that damping resists
 ///   compression (`y' < 0` raises the force) and never pulls (the `max` is smoothed below 0.01, exact above);
 ///   `d^3` makes the force twice continuously differentiable at touch-down;
@@ -315,12 +332,14 @@ impl SoleContactParams {
 pub struct SoleContact {
     p: SoleContactParams,
     points: Vec<[f64; 2]>,
+    /// The number of heel points (the first ones) that have the heel's stiffness.
+    n_heel: usize,
     name: String,
 }
 
 impl SoleContact {
     /// Validates: at least one point, heel behind toe, finite geometry, stiffness > 0, damping,
-    /// friction >= 0, slip velocity > 0.
+    /// friction >= 0, slip velocity > 0, the heel's stiffness (if any) > 0 and its length >= 0.
     pub fn new(p: SoleContactParams) -> Result<Self, ContactError> {
         if p.n_points < 1 {
             return Err(ContactError::NoPoints(p.n_points));
@@ -338,6 +357,10 @@ impl SoleContact {
         non_negative("damping_s_per_m", p.damping_s_per_m)?;
         non_negative("friction_coefficient", p.friction_coefficient)?;
         positive("slip_velocity_m_s", p.slip_velocity_m_s)?;
+        if let Some(a) = p.heel_stiffness_n_per_m3 {
+            positive("heel_stiffness_n_per_m3", a)?;
+        }
+        non_negative("heel_length_m", p.heel_length_m)?;
         let n = p.n_points;
         let points = (0..n)
             .map(|i| {
@@ -348,17 +371,35 @@ impl SoleContact {
                 };
                 [p.heel_x_m + s * (p.toe_x_m - p.heel_x_m), p.sole_y_m]
             })
-            .collect();
+            .collect::<Vec<[f64; 2]>>();
+        // points run from heel to toe; a point on the boundary (to rounding) counts as heel
+        let n_heel = match p.heel_stiffness_n_per_m3 {
+            None => 0,
+            Some(_) => points
+                .iter()
+                .take_while(|q| q[0] - p.heel_x_m <= p.heel_length_m * (1.0 + 1e-12) + 1e-15)
+                .count(),
+        };
         Ok(Self {
             name: format!("sole-{n}"),
             p,
             points,
+            n_heel,
         })
     }
 
     /// The parameters.
     pub fn params(&self) -> &SoleContactParams {
         &self.p
+    }
+
+    /// The stiffness `a` (N/m^3) of point `index`: the heel's for the heel points, else the
+    /// sole's.
+    pub fn stiffness_at(&self, index: usize) -> f64 {
+        match self.p.heel_stiffness_n_per_m3 {
+            Some(a) if index < self.n_heel => a,
+            _ => self.p.stiffness_n_per_m3,
+        }
     }
 }
 
@@ -369,12 +410,13 @@ impl ContactModel for SoleContact {
     fn points(&self) -> &[[f64; 2]] {
         &self.points
     }
-    fn point_force<D: Scalar>(&self, _index: usize, position: [D; 2], velocity: [D; 2]) -> [D; 2] {
+    fn point_force<D: Scalar>(&self, index: usize, position: [D; 2], velocity: [D; 2]) -> [D; 2] {
         let p = &self.p;
+        let a = self.stiffness_at(index);
         damped_point_force(
             position,
             velocity,
-            |d| d * d * d * p.stiffness_n_per_m3,
+            |d| d * d * d * a,
             p.damping_s_per_m,
             p.friction_coefficient,
             p.slip_velocity_m_s,

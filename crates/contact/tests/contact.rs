@@ -164,6 +164,67 @@ fn damping_removes_energy_in_a_drop() {
     assert!((r - 0.05).abs() < 1e-3 * 0.05, "undamped rebound {r}");
 }
 
+/// A heel stiffness applies to the points within `heel_length_m` of the heel and to no
+/// other: Eq. 29 in closed form per point (`a d^3` at zero vertical velocity), for the
+/// default length (the rearmost 3 of 10 points, spaced 29 mm), a length that takes only the
+/// heel point, and none; bad values are errors naming the field.
+#[test]
+fn a_heel_stiffness_acts_on_the_heel_points_only() {
+    let d: f64 = 0.006;
+    let y = -d;
+    for (length, n_heel) in [(0.06, 3), (0.0, 1), (0.3, 10)] {
+        let c = SoleContact::new(SoleContactParams {
+            heel_stiffness_n_per_m3: Some(3.5e8),
+            heel_length_m: length,
+            ..SoleContactParams::paper(HEEL, TOE, SOLE)
+        })
+        .unwrap();
+        for i in 0..10 {
+            let x = c.points()[i][0];
+            let a = if x - HEEL <= length + 1e-12 {
+                3.5e8
+            } else {
+                5e7
+            };
+            assert_eq!(a == 3.5e8, i < n_heel, "length {length}: point {i} at {x}");
+            let f = c.point_force(i, [0.0, y], [0.0, 0.0]);
+            assert!(
+                (f[1] / (a * d * d * d) - 1.0).abs() < 1e-12,
+                "point {i}: {}",
+                f[1]
+            );
+        }
+    }
+    // without a heel stiffness the length changes nothing
+    let plain = SoleContact::new(SoleContactParams {
+        heel_length_m: 0.3,
+        ..SoleContactParams::paper(HEEL, TOE, SOLE)
+    })
+    .unwrap();
+    for i in 0..10 {
+        assert_eq!(plain.stiffness_at(i), 5e7);
+    }
+    for (p, field) in [
+        (
+            SoleContactParams {
+                heel_stiffness_n_per_m3: Some(0.0),
+                ..SoleContactParams::paper(HEEL, TOE, SOLE)
+            },
+            "heel_stiffness_n_per_m3",
+        ),
+        (
+            SoleContactParams {
+                heel_length_m: -0.01,
+                ..SoleContactParams::paper(HEEL, TOE, SOLE)
+            },
+            "heel_length_m",
+        ),
+    ] {
+        let e = SoleContact::new(p).unwrap_err().to_string();
+        assert!(e.contains(field), "{e}");
+    }
+}
+
 #[test]
 fn bad_input_is_a_named_error() {
     let p = SoleContactParams::paper(HEEL, TOE, SOLE);

@@ -10,6 +10,8 @@
 //! | `sole.damping` | `b` of Eq. 29 | s/m | 1.0 | >= 0 |
 //! | `sole.friction` | `mu` of Eq. 30 | 1 | 1.0 | >= 0 |
 //! | `sole.slip_velocity` | `v_c` of Eq. 30 | m/s | 0.05 | > 0 |
+//! | `heel.stiffness` | `a` of Eq. 29 at the heel's points | N/m^3 | the sole's | > 0 |
+//! | `heel.length` | how far from the heel the heel's `a` applies | m | 0.06 (3 of 10 points) | >= 0 |
 //! | `mtp.stiffness` | passive MTP moment per radian (foot with toes only) | N m/rad | 25 | >= 0 |
 //! | `mtp.damping` | passive MTP moment per rad/s (foot with toes only) | N m s/rad | 0.03 | >= 0 |
 //!
@@ -33,6 +35,10 @@ pub enum FootParam {
     SoleFriction,
     /// The sole's friction velocity scale `v_c` (m/s, Eq. 30).
     SoleSlipVelocity,
+    /// The heel points' stiffness `a` (N/m^3, Eq. 29).
+    HeelStiffness,
+    /// How far from the heel (m) the heel's stiffness applies.
+    HeelLength,
     /// The MTP joint's passive stiffness (N m/rad).
     MtpStiffness,
     /// The MTP joint's passive damping (N m s/rad).
@@ -41,11 +47,13 @@ pub enum FootParam {
 
 impl FootParam {
     /// Every parameter, in the order results record them.
-    pub const ALL: [FootParam; 6] = [
+    pub const ALL: [FootParam; 8] = [
         FootParam::SoleStiffness,
         FootParam::SoleDamping,
         FootParam::SoleFriction,
         FootParam::SoleSlipVelocity,
+        FootParam::HeelStiffness,
+        FootParam::HeelLength,
         FootParam::MtpStiffness,
         FootParam::MtpDamping,
     ];
@@ -57,6 +65,8 @@ impl FootParam {
             FootParam::SoleDamping => "sole.damping",
             FootParam::SoleFriction => "sole.friction",
             FootParam::SoleSlipVelocity => "sole.slip_velocity",
+            FootParam::HeelStiffness => "heel.stiffness",
+            FootParam::HeelLength => "heel.length",
             FootParam::MtpStiffness => "mtp.stiffness",
             FootParam::MtpDamping => "mtp.damping",
         }
@@ -69,6 +79,8 @@ impl FootParam {
             FootParam::SoleDamping => "s/m",
             FootParam::SoleFriction => "dimensionless",
             FootParam::SoleSlipVelocity => "m/s",
+            FootParam::HeelStiffness => "N/m^3",
+            FootParam::HeelLength => "m",
             FootParam::MtpStiffness => "N m/rad",
             FootParam::MtpDamping => "N m s/rad",
         }
@@ -86,6 +98,8 @@ impl FootParam {
             FootParam::SoleDamping => p.damping_s_per_m = value,
             FootParam::SoleFriction => p.friction_coefficient = value,
             FootParam::SoleSlipVelocity => p.slip_velocity_m_s = value,
+            FootParam::HeelStiffness => p.heel_stiffness_n_per_m3 = Some(value),
+            FootParam::HeelLength => p.heel_length_m = value,
             FootParam::MtpStiffness | FootParam::MtpDamping => {}
         }
     }

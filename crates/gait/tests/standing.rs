@@ -366,6 +366,15 @@ fn foot_overrides_change_the_sole_law_and_the_mtp_moment_and_are_recorded() {
     let moon = model.at_gravity(MOON_GRAVITY).unwrap();
     assert_eq!(moon.foot_overrides(), model.foot_overrides());
     assert_eq!(moon.contact.params().stiffness_n_per_m3, a);
+    // a heel stiffness on top: the rearmost three points, the others keep the sole's
+    let heel = model
+        .clone()
+        .with_foot_overrides(&parse(&["heel.stiffness=1.2e9"]))
+        .unwrap();
+    let stiff: Vec<f64> = (0..10).map(|i| heel.contact.stiffness_at(i)).collect();
+    assert_eq!(stiff[..3], [1.2e9; 3]);
+    assert_eq!(stiff[3..], [a; 7]);
+    assert_eq!(heel.foot_overrides().len(), 5);
 
     // the foot with toes: the same sole law over both of its bodies, and the MTP moment
     let (k, c): (f64, f64) = (100.0, 0.4);
@@ -399,6 +408,8 @@ fn foot_overrides_change_the_sole_law_and_the_mtp_moment_and_are_recorded() {
     for (text, names) in [
         ("sole.stiffness=-1", "stiffness_n_per_m3"),
         ("sole.slip_velocity=0", "slip_velocity_m_s"),
+        ("heel.stiffness=0", "heel_stiffness_n_per_m3"),
+        ("heel.length=-0.1", "heel_length_m"),
         ("mtp.stiffness=10", "MTP"),
     ] {
         let e = err(paper_model(EARTH_GRAVITY)
@@ -417,7 +428,7 @@ fn foot_overrides_change_the_sole_law_and_the_mtp_moment_and_are_recorded() {
     );
     for text in [
         "sole.stifness=1",
-        "heel.stiffness=1",
+        "heel.points=3",
         "sole.stiffness",
         "sole.damping=x",
     ] {

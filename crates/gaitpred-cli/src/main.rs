@@ -332,7 +332,9 @@ enum Command {
         /// Change a parameter of the feet, on both feet (repeatable): `PART.PARAM=VALUE` with
         /// `sole.stiffness` (a of Eq. 29, N/m^3, paper 5e7, > 0), `sole.damping` (b of Eq. 29,
         /// s/m, paper 1, >= 0), `sole.friction` (mu of Eq. 30, paper 1, >= 0),
-        /// `sole.slip_velocity` (v_c of Eq. 30, m/s, paper 0.05, > 0), and with --foot toes
+        /// `sole.slip_velocity` (v_c of Eq. 30, m/s, paper 0.05, > 0), `heel.stiffness` (a of
+        /// Eq. 29 at the sole points within `heel.length` of the heel, N/m^3, default the
+        /// sole's, > 0), `heel.length` (m, default 0.06: 3 of the 10 points), and with --foot toes
         /// `mtp.stiffness` (N m/rad, default 25, >= 0) and `mtp.damping` (N m s/rad, default
         /// 0.03, >= 0); e.g. `--foot-param sole.stiffness=3.5e8`. Recorded in the result
         /// (`foot_overrides`), so `simulate`, `export` and `analyze` rebuild the same feet;
