@@ -6,12 +6,12 @@
 //!
 //! | text | what | unit | paper / default | must be |
 //! |---|---|---|---|---|
-//! | `sole.stiffness` | `a` of Eq. 29, every sole point | N/m^3 | 5.0e7 | > 0 |
+//! | `sole.stiffness` | `a` of Eq. 29, every sole point but the heel's if `heel.stiffness` is given | N/m^3 | 5.0e7 | > 0 |
 //! | `sole.damping` | `b` of Eq. 29 | s/m | 1.0 | >= 0 |
 //! | `sole.friction` | `mu` of Eq. 30 | 1 | 1.0 | >= 0 |
 //! | `sole.slip_velocity` | `v_c` of Eq. 30 | m/s | 0.05 | > 0 |
 //! | `heel.stiffness` | `a` of Eq. 29 at the heel's points | N/m^3 | the sole's | > 0 |
-//! | `heel.length` | how far from the heel the heel's `a` applies | m | 0.06 (3 of 10 points) | >= 0 |
+//! | `heel.length` | how far from the heel the heel's `a` applies (only with `heel.stiffness`) | m | 0.06 (3 of 10 points) | >= 0 |
 //! | `mtp.stiffness` | passive MTP moment per radian (foot with toes only) | N m/rad | 25 | >= 0 |
 //! | `mtp.damping` | passive MTP moment per rad/s (foot with toes only) | N m s/rad | 0.03 | >= 0 |
 //!
@@ -21,7 +21,7 @@
 //! built with, so that a result's `summary.json` lets the other commands rebuild it.
 
 use crate::ModelError;
-use contact::SoleContactParams;
+use contact::{SoleContact, SoleContactParams};
 use lowlimb_dyn::ToeParams;
 
 /// A parameter of the built-in feet that a [`FootOverride`] can set.
@@ -151,6 +151,14 @@ impl FootOverride {
         }
         out.sort_by_key(|o| o.param);
         out
+    }
+
+    /// The sole `p` with this override's value set (no change for an MTP parameter),
+    /// validated: a value the sole refuses is an error naming the override and the field.
+    pub fn apply_to_sole(&self, p: &SoleContactParams) -> Result<SoleContact, ModelError> {
+        let mut p = p.clone();
+        self.param.set_sole(&mut p, self.value);
+        SoleContact::new(p).map_err(|e| self.error(e))
     }
 
     /// An error about this override.

@@ -17,7 +17,7 @@ use musculo_core::builtin::{paper_leg, MuscleOverride, MUSCLE_NAMES};
 use musculo_core::{HillMuscle, LinearPath, Muscle, MusclePath, PathedMuscle, Scalar};
 use thiserror::Error;
 
-use crate::foot::FootOverride;
+use crate::foot::{FootOverride, FootParam};
 
 /// Errors building a model.
 #[derive(Debug, Error)]
@@ -330,15 +330,24 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
         &self.foot_overrides
     }
 
-    /// Records `overrides` on top of those already recorded.
-    fn record_foot_overrides(&mut self, overrides: &[FootOverride]) {
+    /// Records `overrides` on top of those already recorded; an error if the effective set
+    /// has a heel length without a heel stiffness (the length would change nothing).
+    fn record_foot_overrides(&mut self, overrides: &[FootOverride]) -> Result<(), ModelError> {
         let all: Vec<FootOverride> = self
             .foot_overrides
             .iter()
             .chain(overrides)
             .cloned()
             .collect();
-        self.foot_overrides = FootOverride::effective(&all);
+        let effective = FootOverride::effective(&all);
+        let has = |p: FootParam| effective.iter().find(|o| o.param == p);
+        if let (Some(length), None) = (has(FootParam::HeelLength), has(FootParam::HeelStiffness)) {
+            return Err(length.error(
+                "heel.length only says where heel.stiffness applies; give heel.stiffness too",
+            ));
+        }
+        self.foot_overrides = effective;
+        Ok(())
     }
 
     /// The same model under gravity `gravity_m_s2` (m/s^2), if its skeleton can make one
@@ -355,6 +364,24 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
         m.muscle_overrides = self.muscle_overrides.clone();
         m.foot_overrides = self.foot_overrides.clone();
         Some(m)
+    }
+
+    /// The same model with another contact model `contact` (e.g. the same sole on other
+    /// ground, [`contact::GroundStep`]); the recorded muscle and foot overrides are kept, since
+    /// the muscles and the feet are the same.
+    pub fn with_contact<C2: ContactModel>(
+        &self,
+        contact: C2,
+    ) -> Result<GaitModel<S, M, P, C2>, ModelError>
+    where
+        S: Clone,
+        M: Clone,
+        P: Clone,
+    {
+        let mut m = GaitModel::new(self.skeleton.clone(), self.leg_muscles.clone(), contact)?;
+        m.muscle_overrides = self.muscle_overrides.clone();
+        m.foot_overrides = self.foot_overrides.clone();
+        Ok(m)
     }
 
     /// The body weight (N): total mass times gravity.
@@ -610,11 +637,9 @@ impl<M: Muscle, P: MusclePath> GaitModel<SevenSegment, M, P, SoleContact> {
                     "the paper's foot has no MTP joint (the foot with toes has one: --foot toes)",
                 ));
             }
-            let mut p = self.contact.params().clone();
-            o.param.set_sole(&mut p, o.value);
-            self.contact = SoleContact::new(p).map_err(|e| o.error(e))?;
+            self.contact = o.apply_to_sole(self.contact.params())?;
         }
-        self.record_foot_overrides(overrides);
+        self.record_foot_overrides(overrides)?;
         Ok(self)
     }
 }
@@ -635,13 +660,11 @@ impl<M: Muscle, P: MusclePath>
                 self.skeleton = lowlimb_dyn::FootWithToes::new(self.skeleton.base().clone(), t)
                     .map_err(|e| o.error(e))?;
             } else {
-                let mut p = self.contact.inner().params().clone();
-                o.param.set_sole(&mut p, o.value);
-                let sole = SoleContact::new(p).map_err(|e| o.error(e))?;
+                let sole = o.apply_to_sole(self.contact.inner().params())?;
                 self.contact = split_sole(&self.skeleton, sole)?;
             }
         }
-        self.record_foot_overrides(overrides);
+        self.record_foot_overrides(overrides)?;
         Ok(self)
     }
 }

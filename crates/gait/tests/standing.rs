@@ -386,6 +386,20 @@ fn foot_overrides_change_the_sole_law_and_the_mtp_moment_and_are_recorded() {
         .unwrap();
     let (q, qd) = pose(11);
     check(toes.foot_forces(&q, &qd), "foot with toes");
+    // a heel stiffness on the foot with toes: the hindfoot's three rearmost points take it
+    let heel_toes = toes
+        .clone()
+        .with_foot_overrides(&parse(&["heel.stiffness=1.2e9"]))
+        .unwrap();
+    // per leg the points come hindfoot first (7, heel to MTP), then toes (3)
+    for foot in heel_toes.foot_forces(&q, &qd) {
+        assert_eq!(foot.points.len(), 10);
+        for (i, (_, f)) in foot.points.iter().enumerate() {
+            let a_i = if i < 3 { 1.2e9 } else { a };
+            let expected = a_i * d * d * d * (1.0 - b * vy);
+            assert!((f[1] / expected - 1.0).abs() < 1e-9, "point {i}: {}", f[1]);
+        }
+    }
     assert_eq!(toes.foot_overrides().len(), 6);
     let (mut q, mut qd) = (vec![0.0; 11], vec![0.0; 11]);
     let (th, om): (f64, f64) = (0.2, 0.5);
@@ -410,6 +424,7 @@ fn foot_overrides_change_the_sole_law_and_the_mtp_moment_and_are_recorded() {
         ("sole.slip_velocity=0", "slip_velocity_m_s"),
         ("heel.stiffness=0", "heel_stiffness_n_per_m3"),
         ("heel.length=-0.1", "heel_length_m"),
+        ("heel.length=0.1", "give heel.stiffness too"),
         ("mtp.stiffness=10", "MTP"),
     ] {
         let e = err(paper_model(EARTH_GRAVITY)

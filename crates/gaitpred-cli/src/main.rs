@@ -1353,21 +1353,29 @@ macro_rules! with_recorded_model {
         let muscles =
             gaitpred::results::recorded_muscle_overrides(path).map_err(|e| e.to_string())?;
         let feet = gaitpred::results::recorded_foot_overrides(path).map_err(|e| e.to_string())?;
+        // a record that reads but does not apply: name where it comes from
+        let summary = if path.is_dir() {
+            path.join("summary.json")
+        } else {
+            path.with_file_name("summary.json")
+        };
+        let recorded =
+            |what: &str, e: gait::ModelError| format!("{}: {what}: {e}", summary.display());
         if is_toes_result(path) {
             let $model = &gait::model::toes_model($g)
                 .map_err(|e| e.to_string())?
                 .with_muscle_overrides(&muscles)
-                .map_err(|e| e.to_string())?
+                .map_err(|e| recorded("muscle_overrides", e))?
                 .with_foot_overrides(&feet)
-                .map_err(|e| e.to_string())?;
+                .map_err(|e| recorded("foot_overrides", e))?;
             $run
         } else {
             let $model = &paper_model($g)
                 .map_err(|e| e.to_string())?
                 .with_muscle_overrides(&muscles)
-                .map_err(|e| e.to_string())?
+                .map_err(|e| recorded("muscle_overrides", e))?
                 .with_foot_overrides(&feet)
-                .map_err(|e| e.to_string())?;
+                .map_err(|e| recorded("foot_overrides", e))?;
             gaitpred::results::check_skeleton($model, path).map_err(|e| e.to_string())?;
             $run
         }
@@ -1584,12 +1592,7 @@ where
         Some(ground) => {
             let ground = ground.clone();
             let v = [ground.height_m, ground.from_x_m];
-            let plant = gaitpred::model::GaitModel::new(
-                model.skeleton.clone(),
-                model.leg_muscles.clone(),
-                ground,
-            )
-            .map_err(|e| e.to_string())?;
+            let plant = model.with_contact(ground).map_err(|e| e.to_string())?;
             simulate_plant_observed(model, &plant, &tr, &opts, &mut observe).map(|mut sim| {
                 sim.summary.ground_step_m = Some([v[0], v[1], 0.02]);
                 sim

@@ -969,6 +969,26 @@ fn changed_feet_are_solved_recorded_and_rebuilt_by_the_other_commands() {
         recorded(&sim),
         ["sole.stiffness=200000000", "mtp.stiffness=50"]
     );
+    // on other ground (a step) too: the plant has the same feet and muscles
+    let step = dir.join("step");
+    let o = gaitpred(&[
+        "simulate",
+        a.to_str().unwrap(),
+        "--strides",
+        "1",
+        "--ground-step",
+        "0.01",
+        "0.5",
+        "--quiet",
+        "--no-figures",
+        "--out",
+        step.to_str().unwrap(),
+    ]);
+    assert!(step.join("summary.json").exists(), "{}", stderr(&o));
+    assert_eq!(
+        recorded(&step),
+        ["sole.stiffness=200000000", "mtp.stiffness=50"]
+    );
     // config.toml records them; the command line's apply on top of the file's
     let cfg = std::fs::read_to_string(a.join("config.toml")).unwrap();
     assert!(
@@ -997,7 +1017,10 @@ fn changed_feet_are_solved_recorded_and_rebuilt_by_the_other_commands() {
     let o = gaitpred(&["export", a.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(
-        stderr(&o).contains("mtp.stiffness=-5") && stderr(&o).contains("mtp_stiffness_nm_per_rad"),
+        stderr(&o).contains("summary.json")
+            && stderr(&o).contains("foot_overrides")
+            && stderr(&o).contains("mtp.stiffness=-5")
+            && stderr(&o).contains("mtp_stiffness_nm_per_rad"),
         "{}",
         stderr(&o)
     );
@@ -1007,6 +1030,7 @@ fn changed_feet_are_solved_recorded_and_rebuilt_by_the_other_commands() {
         ("sole.softness=2", "toes"),
         ("sole.friction=-1", "paper"),
         ("mtp.stiffness=100", "paper"),
+        ("heel.length=0.1", "paper"),
     ] {
         let o = quick_prediction(
             &dir.join("bad"),
