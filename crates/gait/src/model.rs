@@ -360,10 +360,7 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
         C: Clone,
     {
         let skeleton = self.skeleton.at_gravity(gravity_m_s2)?;
-        let mut m = Self::new(skeleton, self.leg_muscles.clone(), self.contact.clone()).ok()?;
-        m.muscle_overrides = self.muscle_overrides.clone();
-        m.foot_overrides = self.foot_overrides.clone();
-        Some(m)
+        self.recomposed(skeleton, self.contact.clone()).ok()
     }
 
     /// The same model with another contact model `contact` (e.g. the same sole on other
@@ -378,7 +375,21 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
         M: Clone,
         P: Clone,
     {
-        let mut m = GaitModel::new(self.skeleton.clone(), self.leg_muscles.clone(), contact)?;
+        self.recomposed(self.skeleton.clone(), contact)
+    }
+
+    /// This model's muscles with `skeleton` and `contact`, keeping the override records (the
+    /// muscles and feet are this model's: another gravity, other ground).
+    fn recomposed<C2: ContactModel>(
+        &self,
+        skeleton: S,
+        contact: C2,
+    ) -> Result<GaitModel<S, M, P, C2>, ModelError>
+    where
+        M: Clone,
+        P: Clone,
+    {
+        let mut m = GaitModel::new(skeleton, self.leg_muscles.clone(), contact)?;
         m.muscle_overrides = self.muscle_overrides.clone();
         m.foot_overrides = self.foot_overrides.clone();
         Ok(m)

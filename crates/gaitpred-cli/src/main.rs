@@ -679,7 +679,7 @@ fn run(cli: Cli) -> CliResult {
             muscle,
         } => {
             let model = paper_model(gravity.m_s2())
-                .and_then(|m| m.with_muscle_overrides(&parse_muscle_overrides(&muscle)?))
+                .and_then(|m| m.with_muscle_overrides(&parse_overrides::<MuscleOverride>(&muscle)?))
                 .map_err(|e| format!("--muscle: {e}"))?;
             let report = ModelReport::new(&model);
             let text = if json {
@@ -725,11 +725,9 @@ fn run(cli: Cli) -> CliResult {
             foot_param,
             config: _,
         } => {
-            let muscles = parse_muscle_overrides(&muscle).map_err(|e| format!("--muscle: {e}"))?;
-            let feet = foot_param
-                .iter()
-                .map(|t| t.parse::<gait::FootOverride>())
-                .collect::<Result<Vec<_>, _>>()
+            let muscles =
+                parse_overrides::<MuscleOverride>(&muscle).map_err(|e| format!("--muscle: {e}"))?;
+            let feet = parse_overrides::<gait::FootOverride>(&foot_param)
                 .map_err(|e| format!("--foot-param: {e}"))?;
             let foot = foot.unwrap_or(match preset {
                 PresetArg::Realistic => FootArg::Toes,
@@ -1354,11 +1352,7 @@ macro_rules! with_recorded_model {
             gaitpred::results::recorded_muscle_overrides(path).map_err(|e| e.to_string())?;
         let feet = gaitpred::results::recorded_foot_overrides(path).map_err(|e| e.to_string())?;
         // a record that reads but does not apply: name where it comes from
-        let summary = if path.is_dir() {
-            path.join("summary.json")
-        } else {
-            path.with_file_name("summary.json")
-        };
+        let summary = gaitpred::results::summary_path(path);
         let recorded =
             |what: &str, e: gait::ModelError| format!("{}: {what}: {e}", summary.display());
         if is_toes_result(path) {
@@ -1732,12 +1726,10 @@ where
     ))
 }
 
-/// Reads `--muscle` values ([`MuscleOverride`]: `NAME.PARAM=VALUE`).
-fn parse_muscle_overrides(texts: &[String]) -> Result<Vec<MuscleOverride>, gait::ModelError> {
-    texts
-        .iter()
-        .map(|t| t.parse::<MuscleOverride>().map_err(gait::ModelError::from))
-        .collect()
+/// Reads override options, each `NAME.PARAM=VALUE` (`--muscle`: [`MuscleOverride`]) or
+/// `PART.PARAM=VALUE` (`--foot-param`: [`gait::FootOverride`]).
+fn parse_overrides<T: std::str::FromStr>(texts: &[String]) -> Result<Vec<T>, T::Err> {
+    texts.iter().map(|t| t.parse::<T>()).collect()
 }
 
 /// Prints to stdout; a closed pipe or a full disk is an error, not a panic.

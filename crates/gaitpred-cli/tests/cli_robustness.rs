@@ -754,6 +754,43 @@ fn the_ground_force_weight_applies_to_a_tracked_file() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The list `key` (override records: `muscle_overrides`, `foot_overrides`) of the
+/// summary.json in `dir`.
+fn recorded_list(dir: &Path, key: &str) -> Vec<String> {
+    json(&dir.join("summary.json"))[key]
+        .as_array()
+        .unwrap_or_else(|| panic!("{key} is not a list in {}", dir.display()))
+        .iter()
+        .map(|x| x.as_str().unwrap().to_string())
+        .collect()
+}
+
+/// `gaitpred simulate RESULT --strides 1 --quiet --no-figures --out OUT EXTRA...`.
+fn simulate_one_stride(result: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let mut args = vec![
+        "simulate",
+        result.to_str().unwrap(),
+        "--strides",
+        "1",
+        "--quiet",
+        "--no-figures",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    gaitpred(&args)
+}
+
+/// `gaitpred predict --config RESULT/config.toml EXTRA... --out OUT`: a result's run again,
+/// with the command line's options on top.
+fn rerun_with_config(result: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let cfg = result.join("config.toml");
+    let mut args = vec!["predict", "--config", cfg.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    args.extend_from_slice(&["--out", out.to_str().unwrap()]);
+    gaitpred(&args)
+}
+
 /// The `max_isometric_force` of muscle `name` in an exported OpenSim model.
 fn osim_fmax(osim: &str, name: &str) -> f64 {
     let at = osim
@@ -785,14 +822,7 @@ fn changed_muscles_are_solved_recorded_and_rebuilt_by_the_other_commands() {
         ],
     );
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    let recorded = |d: &Path| -> Vec<String> {
-        json(&d.join("summary.json"))["muscle_overrides"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|x| x.as_str().unwrap().to_string())
-            .collect()
-    };
+    let recorded = |d: &Path| recorded_list(d, "muscle_overrides");
     assert_eq!(
         recorded(&a),
         ["gastrocnemius.tendon_strain=0.066", "soleus.fmax=2345.5"]
@@ -809,16 +839,7 @@ fn changed_muscles_are_solved_recorded_and_rebuilt_by_the_other_commands() {
     assert_eq!(osim_fmax(&osim, "soleus_l"), 2345.5);
     // simulate too
     let sim = dir.join("sim");
-    let o = gaitpred(&[
-        "simulate",
-        a.to_str().unwrap(),
-        "--strides",
-        "1",
-        "--quiet",
-        "--no-figures",
-        "--out",
-        sim.to_str().unwrap(),
-    ]);
+    let o = simulate_one_stride(&a, &sim, &[]);
     assert!(sim.join("summary.json").exists(), "{}", stderr(&o));
     assert_eq!(
         recorded(&sim),
@@ -832,15 +853,7 @@ fn changed_muscles_are_solved_recorded_and_rebuilt_by_the_other_commands() {
         "{cfg}"
     );
     let c = dir.join("c");
-    let o = gaitpred(&[
-        "predict",
-        "--config",
-        a.join("config.toml").to_str().unwrap(),
-        "--muscle",
-        "soleus.fmax=3000",
-        "--out",
-        c.to_str().unwrap(),
-    ]);
+    let o = rerun_with_config(&a, &c, &["--muscle", "soleus.fmax=3000"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert_eq!(
         recorded(&c),
@@ -910,14 +923,7 @@ fn changed_feet_are_solved_recorded_and_rebuilt_by_the_other_commands() {
         ],
     );
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    let recorded = |d: &Path| -> Vec<String> {
-        json(&d.join("summary.json"))["foot_overrides"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|x| x.as_str().unwrap().to_string())
-            .collect()
-    };
+    let recorded = |d: &Path| recorded_list(d, "foot_overrides");
     assert_eq!(
         recorded(&a),
         ["sole.stiffness=200000000", "mtp.stiffness=50"]
@@ -954,16 +960,7 @@ fn changed_feet_are_solved_recorded_and_rebuilt_by_the_other_commands() {
     let o = gaitpred(&["export", a.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let sim = dir.join("sim");
-    let o = gaitpred(&[
-        "simulate",
-        a.to_str().unwrap(),
-        "--strides",
-        "1",
-        "--quiet",
-        "--no-figures",
-        "--out",
-        sim.to_str().unwrap(),
-    ]);
+    let o = simulate_one_stride(&a, &sim, &[]);
     assert!(sim.join("summary.json").exists(), "{}", stderr(&o));
     assert_eq!(
         recorded(&sim),
@@ -971,19 +968,7 @@ fn changed_feet_are_solved_recorded_and_rebuilt_by_the_other_commands() {
     );
     // on other ground (a step) too: the plant has the same feet and muscles
     let step = dir.join("step");
-    let o = gaitpred(&[
-        "simulate",
-        a.to_str().unwrap(),
-        "--strides",
-        "1",
-        "--ground-step",
-        "0.01",
-        "0.5",
-        "--quiet",
-        "--no-figures",
-        "--out",
-        step.to_str().unwrap(),
-    ]);
+    let o = simulate_one_stride(&a, &step, &["--ground-step", "0.01", "0.5"]);
     assert!(step.join("summary.json").exists(), "{}", stderr(&o));
     assert_eq!(
         recorded(&step),
@@ -996,15 +981,7 @@ fn changed_feet_are_solved_recorded_and_rebuilt_by_the_other_commands() {
         "{cfg}"
     );
     let c = dir.join("c");
-    let o = gaitpred(&[
-        "predict",
-        "--config",
-        a.join("config.toml").to_str().unwrap(),
-        "--foot-param",
-        "mtp.stiffness=80",
-        "--out",
-        c.to_str().unwrap(),
-    ]);
+    let o = rerun_with_config(&a, &c, &["--foot-param", "mtp.stiffness=80"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert_eq!(
         recorded(&c),

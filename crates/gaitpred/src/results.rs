@@ -13,7 +13,7 @@ use musculo_core::{Muscle, MusclePath};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Vertical force (fraction of body weight) above which a foot counts as in contact.
 pub const CONTACT_THRESHOLD_BW: f64 = 0.02;
@@ -1623,13 +1623,17 @@ pub fn result_files(path: &Path) -> (std::path::PathBuf, Option<f64>) {
 
 /// The `summary.json` of the result at `path` (a directory, or a file in it), if it can be read.
 fn recorded_summary(path: &Path) -> Option<serde_json::Value> {
-    let dir = if path.is_dir() {
-        Some(path)
-    } else {
-        path.parent()
-    };
-    let text = std::fs::read_to_string(dir?.join("summary.json")).ok()?;
+    let text = std::fs::read_to_string(summary_path(path)).ok()?;
     serde_json::from_str(&text).ok()
+}
+
+/// The `summary.json` of the result at `path` (a result directory, or a file in one).
+pub fn summary_path(path: &Path) -> PathBuf {
+    if path.is_dir() {
+        path.join("summary.json")
+    } else {
+        path.with_file_name("summary.json")
+    }
 }
 
 /// The coordinates a result's `summary.json` records (`None`: no summary, or one without them).
@@ -1672,11 +1676,7 @@ where
     let Some(v) = recorded_summary(path) else {
         return Ok(Vec::new());
     };
-    let file = if path.is_dir() {
-        path.join("summary.json")
-    } else {
-        path.with_file_name("summary.json")
-    };
+    let file = summary_path(path);
     match &v[key] {
         serde_json::Value::Null => Ok(Vec::new()),
         serde_json::Value::Array(items) => items
