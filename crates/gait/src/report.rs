@@ -1,8 +1,8 @@
 //! What `gaitpred model` prints: the built-in model, for a user to check before trusting it.
 
-use crate::model::GaitModel;
-use contact::ContactModel;
-use lowlimb_dyn::{SevenSegment, Skeleton, BODY_NAMES};
+use crate::model::{GaitModel, ToesModel};
+use contact::{ContactModel, SoleContact, SoleContactParams};
+use lowlimb_dyn::{SevenSegment, Skeleton};
 use musculo_core::builtin::TABLE2;
 use musculo_core::{HillMuscle, LinearPath, Muscle, MusclePath};
 use serde::Serialize;
@@ -58,9 +58,64 @@ pub struct MuscleReport {
     pub volume_weight: f64,
 }
 
+/// The sole's contact law (Eq. 29-30, signs as corrected in docs/model.md section 4), the same
+/// on both feet.
+#[derive(Debug, Serialize)]
+pub struct SoleLawReport {
+    /// Stiffness `a` of Eq. 29 (N/m^3) at every point but the heel's, when a heel stiffness is
+    /// given.
+    pub stiffness_n_per_m3: f64,
+    /// Damping `b` of Eq. 29 (s/m).
+    pub damping_s_per_m: f64,
+    /// Friction coefficient `mu` of Eq. 30.
+    pub friction_coefficient: f64,
+    /// Slip velocity scale `v_c` of Eq. 30 (m/s).
+    pub slip_velocity_m_s: f64,
+    /// Stiffness `a` (N/m^3) of the heel's points, if it differs from the sole's.
+    pub heel_stiffness_n_per_m3: Option<f64>,
+    /// How far from the heel (m) the heel stiffness applies, if one is given.
+    pub heel_length_m: Option<f64>,
+    /// The stiffness `a` (N/m^3) each contact point has, in the order of `contact_points_m`.
+    pub point_stiffness_n_per_m3: Vec<f64>,
+}
+
+impl SoleLawReport {
+    fn new(sole: &SoleContact) -> Self {
+        let p: &SoleContactParams = sole.params();
+        Self {
+            stiffness_n_per_m3: p.stiffness_n_per_m3,
+            damping_s_per_m: p.damping_s_per_m,
+            friction_coefficient: p.friction_coefficient,
+            slip_velocity_m_s: p.slip_velocity_m_s,
+            heel_stiffness_n_per_m3: p.heel_stiffness_n_per_m3,
+            heel_length_m: p.heel_stiffness_n_per_m3.map(|_| p.heel_length_m),
+            point_stiffness_n_per_m3: (0..sole.points().len())
+                .map(|i| sole.stiffness_at(i))
+                .collect(),
+        }
+    }
+}
+
+/// The metatarsophalangeal joint of the foot with toes (`--foot toes`).
+#[derive(Debug, Serialize)]
+pub struct MtpReport {
+    /// The MTP axis in the paper's foot frame (m): the hindfoot's frame, origin at the ankle.
+    /// Contact points with a larger `x` are on the toes.
+    pub axis_m: [f64; 2],
+    /// Passive stiffness `k` (N m/rad) of the moment `-(k q + c q')`, `q` the MTP
+    /// dorsiflexion angle.
+    pub stiffness_nm_per_rad: f64,
+    /// Passive damping `c` (N m s/rad).
+    pub damping_nms_per_rad: f64,
+    /// Share of the paper's foot mass in the toes.
+    pub toe_mass_fraction: f64,
+}
+
 /// The whole model description.
 #[derive(Debug, Serialize)]
 pub struct ModelReport {
+    /// The foot: `paper` (one segment per foot) or `toes` (hindfoot and toes).
+    pub foot: String,
     /// Gravity (m/s^2).
     pub gravity_m_s2: f64,
     /// Total body mass (kg).
@@ -75,29 +130,84 @@ pub struct ModelReport {
     pub muscles: Vec<MuscleReport>,
     /// Contact model name.
     pub contact_model: String,
-    /// Contact points in the foot frame (m), per foot.
+    /// Contact points in the paper's foot frame (m), per foot (with toes: the hindfoot's frame;
+    /// the points in front of `mtp.axis_m` move with the toes).
     pub contact_points_m: Vec<[f64; 2]>,
+    /// The contact law of every point.
+    pub sole_law: SoleLawReport,
+    /// The MTP joint, with `--foot toes`; `None` for the paper's foot.
+    pub mtp: Option<MtpReport>,
     /// Hip height in standing (m).
     pub standing_hip_height_m: f64,
+    /// The muscle parameter overrides applied (`NAME.PARAM=VALUE`), empty for the paper's.
+    pub muscle_overrides: Vec<String>,
+    /// The foot parameter overrides applied (`PART.PARAM=VALUE`), empty for the built-in feet.
+    pub foot_overrides: Vec<String>,
 }
 
 impl ModelReport {
-    /// Describes a model built with the paper's Hill muscles and linear paths.
-    pub fn new<C: ContactModel>(m: &GaitModel<SevenSegment, HillMuscle, LinearPath, C>) -> Self {
+    /// Describes a model of the paper's foot ([`crate::paper_model`], with any overrides).
+    pub fn new(m: &GaitModel<SevenSegment, HillMuscle, LinearPath, SoleContact>) -> Self {
+        let p = m.skeleton.body();
+        let lengths = [&p.trunk, &p.thigh, &p.shank, &p.foot].map(|s| s.length_m);
+        let lengths = [0, 1, 2, 3, 1, 2, 3].map(|i| lengths[i]);
+        Self::describe(
+            m,
+            "paper",
+            &lengths,
+            p.standing_hip_height_m(),
+            &m.contact,
+            None,
+        )
+    }
+
+    /// Describes a model of the foot with toes ([`crate::model::toes_model`], with any
+    /// overrides).
+    pub fn toes(m: &ToesModel) -> Self {
         let sk = &m.skeleton;
-        let segments = (0..7)
-            .map(|b| {
+        let p = sk.base().body();
+        let (hind, toe) = sk.segments();
+        let lengths = [&p.trunk, &p.thigh, &p.shank, hind, toe].map(|s| s.length_m);
+        let lengths = [0, 1, 2, 3, 4, 1, 2, 3, 4].map(|i| lengths[i]);
+        let t = sk.toes();
+        let mtp = MtpReport {
+            axis_m: sk.mtp_point(),
+            stiffness_nm_per_rad: t.mtp_stiffness_nm_per_rad,
+            damping_nms_per_rad: t.mtp_damping_nms_per_rad,
+            toe_mass_fraction: t.toe_mass_fraction,
+        };
+        let sole = m.contact.inner();
+        Self::describe(
+            m,
+            "toes",
+            &lengths,
+            p.standing_hip_height_m(),
+            sole,
+            Some(mtp),
+        )
+    }
+
+    /// The parts every skeleton shares; `lengths` per body in [`Skeleton::body_names`] order.
+    fn describe<S: Skeleton, C: ContactModel>(
+        m: &GaitModel<S, HillMuscle, LinearPath, C>,
+        foot: &str,
+        lengths: &[f64],
+        standing_hip_height_m: f64,
+        sole: &SoleContact,
+        mtp: Option<MtpReport>,
+    ) -> Self {
+        let sk = &m.skeleton;
+        let segments = sk
+            .body_names()
+            .into_iter()
+            .zip(lengths)
+            .enumerate()
+            .map(|(b, (name, &length_m))| {
                 let (mass, com, inertia) = sk.body_inertia(b);
-                let len = match b {
-                    0 => sk.body().trunk.length_m,
-                    1 | 4 => sk.body().thigh.length_m,
-                    2 | 5 => sk.body().shank.length_m,
-                    _ => sk.body().foot.length_m,
-                };
                 SegmentReport {
-                    name: BODY_NAMES[b].to_string(),
+                    name,
                     mass_kg: mass,
-                    length_m: len,
+                    length_m,
                     com_m: com,
                     inertia_kg_m2: inertia,
                 }
@@ -134,6 +244,7 @@ impl ModelReport {
             })
             .collect();
         Self {
+            foot: foot.to_string(),
             gravity_m_s2: sk.gravity_m_s2(),
             total_mass_kg: sk.total_mass_kg(),
             coordinates: sk.coordinate_names(),
@@ -141,19 +252,35 @@ impl ModelReport {
             muscle_names: m.muscle_names(),
             muscles,
             contact_model: m.contact.name().to_string(),
-            contact_points_m: m.contact.points().to_vec(),
-            standing_hip_height_m: sk.body().standing_hip_height_m(),
+            contact_points_m: sole.points().to_vec(),
+            sole_law: SoleLawReport::new(sole),
+            mtp,
+            standing_hip_height_m,
+            muscle_overrides: m.muscle_overrides().iter().map(|o| o.to_string()).collect(),
+            foot_overrides: m.foot_overrides().iter().map(|o| o.to_string()).collect(),
         }
     }
 
     /// Human-readable tables.
     pub fn to_text(&self) -> String {
         let mut s = String::new();
+        let foot = match self.foot.as_str() {
+            "toes" => "the foot with toes",
+            _ => "the paper's foot",
+        };
         let _ = writeln!(
             s,
-            "gaitpred built-in model (gravity {:.3} m/s^2)",
+            "gaitpred built-in model, {foot} (gravity {:.3} m/s^2)",
             self.gravity_m_s2
         );
+        for (what, list) in [
+            ("--muscle", &self.muscle_overrides),
+            ("--foot-param", &self.foot_overrides),
+        ] {
+            if !list.is_empty() {
+                let _ = writeln!(s, "changed ({what}): {}", list.join(", "));
+            }
+        }
         let _ = writeln!(
             s,
             "total mass {:.2} kg, standing hip height {:.3} m",
@@ -219,8 +346,43 @@ impl ModelReport {
             self.contact_model,
             self.contact_points_m.len()
         );
-        for p in &self.contact_points_m {
-            let _ = writeln!(s, "  ({:.4}, {:.4})", p[0], p[1]);
+        let law = &self.sole_law;
+        let heel = match (law.heel_stiffness_n_per_m3, law.heel_length_m) {
+            (Some(a), Some(l)) => format!(" (the heel's {a:.3e} within {l:.3} m of the heel)"),
+            _ => String::new(),
+        };
+        let _ = writeln!(
+            s,
+            "  Eq. 29-30 at every point: f_y = a d^3 max(0, 1 - b y'), f_x = -mu f_y tanh(v_x / (2 v_c)); \
+             a = {:.3e} N/m^3{heel}, b = {} s/m, mu = {}, v_c = {} m/s",
+            law.stiffness_n_per_m3,
+            law.damping_s_per_m,
+            law.friction_coefficient,
+            law.slip_velocity_m_s
+        );
+        let _ = writeln!(s, "  point (x, y)/m         a/(N/m^3)");
+        for (p, a) in self
+            .contact_points_m
+            .iter()
+            .zip(&law.point_stiffness_n_per_m3)
+        {
+            let on = match &self.mtp {
+                Some(j) if p[0] > j.axis_m[0] => "  toes",
+                _ => "",
+            };
+            let _ = writeln!(s, "  ({:>7.4}, {:>7.4})  {a:>11.3e}{on}", p[0], p[1]);
+        }
+        if let Some(j) = &self.mtp {
+            let _ = writeln!(
+                s,
+                "\nMTP joint at ({:.4}, {:.4}) m in the hindfoot frame; passive moment -(k q + c q'), \
+                 k = {} N m/rad, c = {} N m s/rad; toes {:.1} % of the foot mass",
+                j.axis_m[0],
+                j.axis_m[1],
+                j.stiffness_nm_per_rad,
+                j.damping_nms_per_rad,
+                100.0 * j.toe_mass_fraction
+            );
         }
         s
     }

@@ -159,7 +159,9 @@ impl HessianArg {
 #[derive(Subcommand)]
 enum Command {
     /// Print the built-in model: segments (mass, length, CM, inertia), total mass, the 16 muscles
-    /// with Table 2 parameters, standing muscle-tendon lengths and moment arms, contact points.
+    /// with Table 2 parameters, standing muscle-tendon lengths and moment arms, the contact
+    /// points and their law (Eq. 29-30), and with --foot toes the MTP joint. With --muscle and
+    /// --foot-param it prints the model `gaitpred predict` would solve with the same options.
     Model {
         /// Print JSON instead of tables.
         #[arg(long)]
@@ -170,6 +172,13 @@ enum Command {
         /// Change a muscle parameter, as `gaitpred predict --muscle` does (repeatable).
         #[arg(long, value_name = "NAME.PARAM=VALUE")]
         muscle: Vec<String>,
+        /// The foot: `paper` (one segment, the paper's) or `toes` (hindfoot and toes with a
+        /// passive MTP joint), as `gaitpred predict --foot`.
+        #[arg(long, value_enum, default_value = "paper")]
+        foot: FootArg,
+        /// Change a foot parameter, as `gaitpred predict --foot-param` does (repeatable).
+        #[arg(long, value_name = "PART.PARAM=VALUE")]
+        foot_param: Vec<String>,
     },
     /// Predict a periodic, left/right-symmetric gait that minimises muscle effort (paper
     /// section 3.2, Eq. 35) at a prescribed speed and gravity. Writes trajectory.csv,
@@ -677,11 +686,34 @@ fn run(cli: Cli) -> CliResult {
             json,
             gravity,
             muscle,
+            foot,
+            foot_param,
         } => {
-            let model = paper_model(gravity.m_s2())
-                .and_then(|m| m.with_muscle_overrides(&parse_overrides::<MuscleOverride>(&muscle)?))
-                .map_err(|e| format!("--muscle: {e}"))?;
-            let report = ModelReport::new(&model);
+            let muscles =
+                parse_overrides::<MuscleOverride>(&muscle).map_err(|e| format!("--muscle: {e}"))?;
+            let feet = parse_overrides::<gait::FootOverride>(&foot_param)
+                .map_err(|e| format!("--foot-param: {e}"))?;
+            let bad_muscle = |e: gait::ModelError| format!("--muscle: {e}");
+            let bad_foot = |e: gait::ModelError| format!("--foot-param: {e}");
+            let g = gravity.m_s2();
+            let report = match foot {
+                FootArg::Paper => ModelReport::new(
+                    &paper_model(g)
+                        .map_err(|e| e.to_string())?
+                        .with_muscle_overrides(&muscles)
+                        .map_err(bad_muscle)?
+                        .with_foot_overrides(&feet)
+                        .map_err(bad_foot)?,
+                ),
+                FootArg::Toes => ModelReport::toes(
+                    &gait::model::toes_model(g)
+                        .map_err(|e| e.to_string())?
+                        .with_muscle_overrides(&muscles)
+                        .map_err(bad_muscle)?
+                        .with_foot_overrides(&feet)
+                        .map_err(bad_foot)?,
+                ),
+            };
             let text = if json {
                 serde_json::to_string_pretty(&report).map_err(|e| e.to_string())? + "\n"
             } else {

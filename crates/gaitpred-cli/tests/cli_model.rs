@@ -107,3 +107,170 @@ fn model_text_and_gravity_option() {
     let err = String::from_utf8(bad.stderr).unwrap();
     assert!(err.contains("--gravity") && err.contains("-3"), "{err}");
 }
+
+fn model_json(args: &[&str]) -> serde_json::Value {
+    let out = gaitpred(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn model_prints_the_feet_their_contact_law_and_the_changes_asked_for() {
+    let f = |v: &serde_json::Value| v.as_f64().unwrap();
+    // The paper's foot: Eq. 29-30 with the paper's constants (a = 5e7 N/m^3, b = 1 s/m, mu = 1,
+    // v_c = 0.05 m/s) at all 10 points, no MTP joint, nothing changed.
+    let v = model_json(&["model", "--json"]);
+    assert_eq!(v["foot"], "paper");
+    assert!(v["mtp"].is_null());
+    let law = &v["sole_law"];
+    assert_eq!(f(&law["stiffness_n_per_m3"]), 5e7);
+    assert_eq!(f(&law["damping_s_per_m"]), 1.0);
+    assert_eq!(f(&law["friction_coefficient"]), 1.0);
+    assert_eq!(f(&law["slip_velocity_m_s"]), 0.05);
+    assert!(law["heel_stiffness_n_per_m3"].is_null() && law["heel_length_m"].is_null());
+    let a: Vec<f64> = law["point_stiffness_n_per_m3"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(f)
+        .collect();
+    assert_eq!(a, vec![5e7; 10]);
+    assert!(v["foot_overrides"].as_array().unwrap().is_empty());
+    let paper_foot_mass = f(&v["segments"][3]["mass_kg"]);
+    assert_eq!(v["segments"][3]["name"], "foot_r");
+
+    // The foot with toes and three changes: the printed model is the one they ask for.
+    let args = [
+        "model",
+        "--json",
+        "--foot",
+        "toes",
+        "--foot-param",
+        "sole.stiffness=2e8",
+        "--foot-param",
+        "heel.stiffness=3.5e8",
+        "--foot-param",
+        "mtp.stiffness=100",
+        "--muscle",
+        "soleus.fmax=3000",
+    ];
+    let v = model_json(&args);
+    assert_eq!(v["foot"], "toes");
+    let segments = v["segments"].as_array().unwrap();
+    assert_eq!(segments.len(), 9);
+    let mass = |name: &str| f(&segments.iter().find(|s| s["name"] == name).unwrap()["mass_kg"]);
+    let total: f64 = segments.iter().map(|s| f(&s["mass_kg"])).sum();
+    assert!((total - 70.0).abs() < 1e-9, "{total}");
+    assert!((f(&v["total_mass_kg"]) - 70.0).abs() < 1e-9);
+    // hindfoot and toes share the paper's foot mass
+    assert!((mass("hindfoot_l") + mass("toes_l") - paper_foot_mass).abs() < 1e-12);
+    assert_eq!(v["coordinates"].as_array().unwrap().len(), 11);
+    let law = &v["sole_law"];
+    assert_eq!(f(&law["stiffness_n_per_m3"]), 2e8);
+    assert_eq!(f(&law["heel_stiffness_n_per_m3"]), 3.5e8);
+    assert_eq!(f(&law["heel_length_m"]), 0.06);
+    // the heel's stiffness at the points within 0.06 m of the rearmost one, the sole's elsewhere
+    let points = v["contact_points_m"].as_array().unwrap();
+    let x: Vec<f64> = points.iter().map(|p| f(&p[0])).collect();
+    let heel = x.iter().cloned().fold(f64::INFINITY, f64::min);
+    let a = law["point_stiffness_n_per_m3"].as_array().unwrap();
+    assert_eq!(a.len(), points.len());
+    let mut heel_points = 0;
+    for (xi, ai) in x.iter().zip(a) {
+        let want = if xi - heel <= 0.06 + 1e-12 {
+            heel_points += 1;
+            3.5e8
+        } else {
+            2e8
+        };
+        assert_eq!(f(ai), want, "point at x = {xi}");
+    }
+    assert_eq!(heel_points, 3);
+    let mtp = &v["mtp"];
+    assert_eq!(f(&mtp["stiffness_nm_per_rad"]), 100.0);
+    assert_eq!(f(&mtp["damping_nms_per_rad"]), 0.03);
+    // the MTP axis lies inside the sole, so both segments carry contact points
+    let axis = f(&mtp["axis_m"][0]);
+    let on_toes = x.iter().filter(|&&xi| xi > axis).count();
+    assert!(
+        on_toes > 0 && on_toes < x.len(),
+        "{on_toes} points on the toes"
+    );
+    let soleus = v["muscles"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|m| m["name"] == "soleus")
+        .unwrap();
+    assert_eq!(f(&soleus["max_isometric_force_n"]), 3000.0);
+    let list = |k: &str| -> Vec<String> {
+        v[k].as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s.as_str().unwrap().to_string())
+            .collect()
+    };
+    assert_eq!(
+        list("foot_overrides"),
+        [
+            "sole.stiffness=200000000",
+            "heel.stiffness=350000000",
+            "mtp.stiffness=100"
+        ]
+    );
+    assert_eq!(list("muscle_overrides"), ["soleus.fmax=3000"]);
+
+    // The text says the same.
+    let out = gaitpred(
+        &args[..1]
+            .iter()
+            .chain(&args[2..])
+            .cloned()
+            .collect::<Vec<_>>(),
+    );
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    for want in [
+        "the foot with toes",
+        "changed (--foot-param): sole.stiffness=200000000",
+        "changed (--muscle): soleus.fmax=3000",
+        "a = 2.000e8 N/m^3 (the heel's 3.500e8 within 0.060 m of the heel)",
+        "k = 100 N m/rad",
+        "toes_r",
+    ] {
+        assert!(text.contains(want), "{want:?} not in\n{text}");
+    }
+
+    // Bad changes are named errors.
+    for (bad, words) in [
+        (
+            vec!["model", "--foot-param", "mtp.stiffness=100"],
+            ["--foot-param", "mtp.stiffness"],
+        ),
+        (
+            vec![
+                "model",
+                "--foot",
+                "toes",
+                "--foot-param",
+                "sole.stiffness=-1",
+            ],
+            ["sole.stiffness", "-1"],
+        ),
+        (
+            vec!["model", "--foot-param", "heel.colour=3"],
+            ["--foot-param", "heel.colour"],
+        ),
+    ] {
+        let out = gaitpred(&bad);
+        assert_eq!(out.status.code(), Some(1), "{bad:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        for w in words {
+            assert!(err.contains(w), "{bad:?}: {w:?} not in {err}");
+        }
+    }
+}
