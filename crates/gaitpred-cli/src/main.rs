@@ -552,13 +552,18 @@ enum Command {
         /// names.
         #[arg(long)]
         label: Vec<String>,
-        /// Directory for compare.csv and compare.svg/.png (created if absent; those three files
-        /// are replaced, nothing else in it is touched).
+        /// Directory for compare.csv, compare_phases.csv and compare.svg/.png (created if
+        /// absent; those four files are replaced, nothing else in it is touched).
         #[arg(long, default_value = "out/compare")]
         out: PathBuf,
         /// Do not draw compare.svg/.png.
         #[arg(long)]
         no_figures: bool,
+        /// Also print each curve's mean and RMS difference from Winter in every phase of the
+        /// gait cycle (Perry's loading response, mid-stance, terminal stance, pre-swing,
+        /// initial, mid- and terminal swing); compare_phases.csv has them always.
+        #[arg(long)]
+        phases: bool,
     },
     /// Predict over a plan: every combination of --speeds, --gravities, --gaits and
     /// --symmetries. Each (gravity, gait, symmetry) is a chain solved in ascending speed, each
@@ -1188,19 +1193,32 @@ fn run(cli: Cli) -> CliResult {
             label,
             out,
             no_figures,
+            phases,
         } => {
-            use gaitpred::compare::{comparison_csv, comparison_text, read_runs};
+            use gaitpred::compare::{
+                comparison_csv, comparison_text, phases_csv, phases_text, read_runs,
+            };
             let runs = read_runs(&dirs, &label).map_err(|e| e.to_string())?;
             std::fs::create_dir_all(&out)
                 .map_err(|e| format!("{}: cannot create the directory: {e}", out.display()))?;
-            let csv = out.join("compare.csv");
-            gaitpred::results::write_atomic(&csv, comparison_csv(&runs).as_bytes())
-                .map_err(|e| format!("{}: cannot write: {e}", csv.display()))?;
+            for (name, text) in [
+                ("compare.csv", comparison_csv(&runs)),
+                ("compare_phases.csv", phases_csv(&runs)),
+            ] {
+                let csv = out.join(name);
+                gaitpred::results::write_atomic(&csv, text.as_bytes())
+                    .map_err(|e| format!("{}: cannot write: {e}", csv.display()))?;
+            }
             if !no_figures {
                 gaitpred_plot::save_comparison(&out, &runs).map_err(|e| e.to_string())?;
             }
+            let by_phase = if phases {
+                format!("\n{}", phases_text(&runs))
+            } else {
+                String::new()
+            };
             out_text(&format!(
-                "{}outputs: {}\n",
+                "{}{by_phase}outputs: {}\n",
                 comparison_text(&runs),
                 out.display()
             ))

@@ -1046,11 +1046,27 @@ fn compare_reads_results_back_to_their_own_summary_and_names_bad_input() {
         "second",
         "--out",
         out.to_str().unwrap(),
+        "--phases",
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(text.contains("first") && text.contains("second"), "{text}");
-    assert_eq!(names(&out), ["compare.csv", "compare.png", "compare.svg"]);
+    assert!(
+        text.contains("MSt 10-30") && text.contains("TSw 87-100"),
+        "{text}"
+    );
+    assert_eq!(
+        names(&out),
+        [
+            "compare.csv",
+            "compare.png",
+            "compare.svg",
+            "compare_phases.csv"
+        ]
+    );
+    // two runs x five curves x seven phases
+    let phases = std::fs::read_to_string(out.join("compare_phases.csv")).unwrap();
+    assert_eq!(phases.lines().count(), 1 + 2 * 5 * 7, "{phases}");
     // The agreement read back from trajectory.csv is summary.json's, computed in memory.
     let sj = json(&a.join("summary.json"));
     let csv = std::fs::read_to_string(out.join("compare.csv")).unwrap();

@@ -12,7 +12,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use crate::results::{
-    emg_timing_score, reference_agreement, Agreement, EmgTiming, NamedCsv, Reference,
+    emg_timing_score, interp, reference_agreement, Agreement, EmgTiming, NamedCsv, Reference,
 };
 use crate::Error;
 use serde::Deserialize;
@@ -42,6 +42,65 @@ pub const STANCE_KNEE_WINDOW: (f64, f64) = (0.0, 25.0);
 /// Window of the loading-response vertical GRF peak (%; Winter: 1.10 BW at 14 %).
 pub const LOADING_WINDOW: (f64, f64) = (0.0, 30.0);
 
+/// The phases of the gait cycle (Perry & Burnfield, *Gait Analysis: Normal and Pathological
+/// Function*, 2nd ed. 2010, ch. 2), in percent of the cycle from the same leg's heel strike:
+/// name, abbreviation, start, end.
+pub const PHASES: [(&str, &str, f64, f64); 7] = [
+    ("loading_response", "LR", 0.0, 10.0),
+    ("mid_stance", "MSt", 10.0, 30.0),
+    ("terminal_stance", "TSt", 30.0, 50.0),
+    ("pre_swing", "PSw", 50.0, 60.0),
+    ("initial_swing", "ISw", 60.0, 73.0),
+    ("mid_swing", "MSw", 73.0, 87.0),
+    ("terminal_swing", "TSw", 87.0, 100.0),
+];
+
+/// A curve's difference from Winter's mean in one of the [`PHASES`]: the run's curve
+/// interpolated at Winter's cycle percents inside the phase (both ends included).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PhaseDifference {
+    /// The phase's name ([`PHASES`]).
+    pub phase: &'static str,
+    /// Mean of run minus Winter (deg or BW): positive where the run's curve is above.
+    pub mean_difference: f64,
+    /// Root-mean-square difference (deg or BW).
+    pub rms_difference: f64,
+    /// How many of Winter's samples (every 2 %) the phase holds.
+    pub samples: usize,
+}
+
+/// The differences of `y` (at cycle percents `pct`) from the reference column `col`, per phase;
+/// `None` if the reference has no such column.
+pub fn phase_differences(
+    r: &Reference,
+    col: &str,
+    pct: &[f64],
+    y: &[f64],
+) -> Option<Vec<PhaseDifference>> {
+    let meas = r.column(col)?;
+    Some(
+        PHASES
+            .iter()
+            .map(|&(phase, _, a, b)| {
+                let d: Vec<f64> = r
+                    .percent
+                    .iter()
+                    .zip(meas)
+                    .filter(|(p, _)| **p >= a && **p <= b)
+                    .map(|(&p, m)| interp(pct, y, p) - m)
+                    .collect();
+                let n = d.len() as f64;
+                PhaseDifference {
+                    phase,
+                    mean_difference: d.iter().sum::<f64>() / n,
+                    rms_difference: (d.iter().map(|x| x * x).sum::<f64>() / n).sqrt(),
+                    samples: d.len(),
+                }
+            })
+            .collect(),
+    )
+}
+
 /// One result directory, read for comparison.
 #[derive(Clone, Debug)]
 pub struct ComparedRun {
@@ -55,6 +114,8 @@ pub struct ComparedRun {
     pub curves: Vec<Vec<f64>>,
     /// Agreement with Winter per curve name (`hip_flexion`, ..., `grf_fore_aft`).
     pub winter: BTreeMap<String, Agreement>,
+    /// Difference from Winter per curve name and phase ([`PHASES`]).
+    pub phases: BTreeMap<String, Vec<PhaseDifference>>,
     /// Largest knee flexion in [`STANCE_KNEE_WINDOW`]: (deg, % of the cycle).
     pub stance_knee_peak: (f64, f64),
     /// Largest vertical GRF of the right foot in [`LOADING_WINDOW`]: (BW, %).
@@ -119,10 +180,14 @@ pub fn read_run(dir: &Path, label: Option<&str>) -> Result<ComparedRun, Error> {
     }
     let reference = Reference::winter();
     let mut winter = BTreeMap::new();
+    let mut phases = BTreeMap::new();
     for (k, &(_, wcol, name, unit)) in CURVES.iter().enumerate() {
         let col = format!("{wcol}_mean");
         if let Some(a) = reference_agreement(&reference, &col, &percent, &curves[k], unit) {
             winter.insert(name.to_string(), a);
+        }
+        if let Some(d) = phase_differences(&reference, &col, &percent, &curves[k]) {
+            phases.insert(name.to_string(), d);
         }
     }
     let peak = |y: &[f64], (a, b): (f64, f64)| {
@@ -161,6 +226,7 @@ pub fn read_run(dir: &Path, label: Option<&str>) -> Result<ComparedRun, Error> {
         percent,
         curves,
         winter,
+        phases,
         stance_knee_peak,
         loading_peak,
         status: field("status").and_then(|v| v.as_str()).map(String::from),
@@ -307,5 +373,58 @@ pub fn comparison_text(runs: &[ComparedRun]) -> String {
           flexion in 0-25 % (Winter 21.7 deg at 14 %); loading peak: vertical GRF in 0-30 % \
           (Winter 1.10 BW at 14 %); heel rise: Perry 31 %; EMG: the activations' timing score \
           against Perry's EMG-on periods (0 none, 1 all in the periods)\n";
+    s
+}
+
+/// The phase differences as CSV, one row per run, curve and phase: label, curve, phase, its
+/// start and end (% of the cycle), mean and RMS difference from Winter (in the curve's unit),
+/// samples.
+pub fn phases_csv(runs: &[ComparedRun]) -> String {
+    let mut s = String::from(
+        "label,curve,unit,phase,start_percent,end_percent,mean_difference,rms_difference,samples\n",
+    );
+    for r in runs {
+        let label = if r.label.contains([',', '"', '\n']) {
+            format!("\"{}\"", r.label.replace('"', "\"\""))
+        } else {
+            r.label.clone()
+        };
+        for &(_, _, name, unit) in &CURVES {
+            for (d, &(_, _, a, b)) in r.phases[name].iter().zip(&PHASES) {
+                s += &format!(
+                    "{label},{name},{unit},{},{a},{b},{:.4},{:.4},{}\n",
+                    d.phase, d.mean_difference, d.rms_difference, d.samples
+                );
+            }
+        }
+    }
+    s
+}
+
+/// The phase differences as a text table (`gaitpred compare --phases`): per run and curve,
+/// mean / RMS difference from Winter in each of Perry's phases.
+pub fn phases_text(runs: &[ComparedRun]) -> String {
+    let w = runs.iter().map(|r| r.label.len()).max().unwrap_or(5).max(5);
+    let mut s = format!("{:w$}  {:<24}", "run", "curve (unit)");
+    for &(_, abbr, a, b) in &PHASES {
+        s += &format!(" {:>12}", format!("{abbr} {a:.0}-{b:.0}"));
+    }
+    s += "\n";
+    for r in runs {
+        for &(_, _, name, unit) in &CURVES {
+            let d = if unit == "BW" { 2 } else { 1 };
+            s += &format!("{:w$}  {:<24}", r.label, format!("{name} ({unit})"));
+            for p in &r.phases[name] {
+                s += &format!(
+                    " {:>12}",
+                    format!("{:+.d$}/{:.d$}", p.mean_difference, p.rms_difference)
+                );
+            }
+            s += "\n";
+        }
+    }
+    s += "mean / RMS of run minus Winter's mean in Perry's phases (% of the cycle: loading \
+          response, mid-stance, terminal stance, pre-swing, initial, mid- and terminal swing); \
+          + where the run's curve is above Winter's (more flexion, dorsiflexion, force)\n";
     s
 }

@@ -2,7 +2,7 @@
 //! agree with Winter perfectly and have Winter's published peaks; a shifted copy keeps r = 1 at
 //! an RMS of the shift; bad files are named.
 
-use gaitpred::compare::{comparison_csv, read_run, read_runs};
+use gaitpred::compare::{comparison_csv, phases_csv, phases_text, read_run, read_runs, PHASES};
 use gaitpred::results::Reference;
 use std::path::PathBuf;
 
@@ -27,6 +27,11 @@ fn clean(names: &[&str]) {
 /// A trajectory.csv of Winter's mean curves (plus `shift` on the hip), with an unrelated column
 /// first and, after the cycle, the rows of a second one that must be ignored.
 fn winter_run(dir: &std::path::Path, shift_deg: f64) {
+    winter_run_with(dir, shift_deg, |_| 0.0);
+}
+
+/// [`winter_run`] with `ankle_shift(percent)` (deg) added to the ankle.
+fn winter_run_with(dir: &std::path::Path, shift_deg: f64, ankle_shift: impl Fn(f64) -> f64) {
     let r = Reference::winter();
     let col = |n: &str| r.column(n).unwrap();
     let mut s = String::from(
@@ -41,7 +46,7 @@ fn winter_run(dir: &std::path::Path, shift_deg: f64) {
                 p / 100.0,
                 col("hip_flexion_deg_mean")[k] + shift_deg + junk,
                 col("knee_flexion_deg_mean")[k] + junk,
-                col("ankle_dorsiflexion_deg_mean")[k],
+                col("ankle_dorsiflexion_deg_mean")[k] + ankle_shift(p),
                 col("grf_vertical_BW_mean")[k],
                 col("grf_fore_aft_BW_mean")[k],
             );
@@ -173,4 +178,65 @@ fn bad_result_directories_are_named() {
     let e = read_runs(&[], &[]).unwrap_err().to_string();
     assert!(e.contains("at least one"), "{e}");
     clean(&["none", "nocol", "nan", "json"]);
+}
+
+#[test]
+fn a_difference_confined_to_mid_stance_is_found_in_mid_stance() {
+    // The ankle 6 deg more dorsiflexed from 10 to 30 % (Perry's mid-stance), Winter elsewhere.
+    let dir = scratch("phases");
+    winter_run_with(&dir, 0.0, |p| {
+        if (10.0..=30.0).contains(&p) {
+            6.0
+        } else {
+            0.0
+        }
+    });
+    let run = read_run(&dir, Some("mst")).unwrap();
+    let ankle = &run.phases["ankle_dorsiflexion"];
+    assert_eq!(ankle.len(), PHASES.len());
+    // Winter's samples every 2 %: loading response 0-10 holds 6 (one shifted), mid-stance
+    // 10-30 holds 11 (all shifted), terminal stance 30-50 holds 11 (one shifted).
+    let want = [
+        ("loading_response", 6, 1.0, 6.0f64.sqrt()),
+        ("mid_stance", 11, 6.0, 6.0),
+        ("terminal_stance", 11, 6.0 / 11.0, (36.0f64 / 11.0).sqrt()),
+        ("pre_swing", 6, 0.0, 0.0),
+        ("initial_swing", 7, 0.0, 0.0),
+        ("mid_swing", 7, 0.0, 0.0),
+        ("terminal_swing", 7, 0.0, 0.0),
+    ];
+    for (d, (phase, n, mean, rms)) in ankle.iter().zip(want) {
+        assert_eq!(d.phase, phase);
+        assert_eq!(d.samples, n, "{phase}");
+        assert!((d.mean_difference - mean).abs() < 1e-9, "{phase}: {d:?}");
+        assert!((d.rms_difference - rms).abs() < 1e-9, "{phase}: {d:?}");
+    }
+    for name in [
+        "hip_flexion",
+        "knee_flexion",
+        "grf_vertical",
+        "grf_fore_aft",
+    ] {
+        assert!(
+            run.phases[name].iter().all(|d| d.rms_difference < 1e-12),
+            "{name}"
+        );
+    }
+    let text = phases_text(std::slice::from_ref(&run));
+    let line = text
+        .lines()
+        .find(|l| l.contains("ankle_dorsiflexion"))
+        .unwrap();
+    assert!(
+        line.contains("+6.0/6.0") && line.contains("+1.0/2.4"),
+        "{line}"
+    );
+    let csv = phases_csv(&[run]);
+    let rows: Vec<&str> = csv.lines().collect();
+    assert_eq!(rows.len(), 1 + 5 * PHASES.len());
+    assert!(
+        rows.contains(&"mst,ankle_dorsiflexion,deg,mid_stance,10,30,6.0000,6.0000,11"),
+        "{csv}"
+    );
+    clean(&["phases"]);
 }
