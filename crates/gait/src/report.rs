@@ -197,6 +197,7 @@ impl ModelReport {
         mtp: Option<MtpReport>,
     ) -> Self {
         let sk = &m.skeleton;
+        assert_eq!(lengths.len(), sk.body_names().len(), "one length per body");
         let segments = sk
             .body_names()
             .into_iter()

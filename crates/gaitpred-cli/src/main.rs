@@ -160,8 +160,9 @@ impl HessianArg {
 enum Command {
     /// Print the built-in model: segments (mass, length, CM, inertia), total mass, the 16 muscles
     /// with Table 2 parameters, standing muscle-tendon lengths and moment arms, the contact
-    /// points and their law (Eq. 29-30), and with --foot toes the MTP joint. With --muscle and
-    /// --foot-param it prints the model `gaitpred predict` would solve with the same options.
+    /// points and their law (Eq. 29-30), and with --foot toes the MTP joint. With --foot,
+    /// --muscle and --foot-param it prints the model `gaitpred predict` would solve with the
+    /// same options (`predict --preset realistic` uses the foot with toes: --foot toes here).
     Model {
         /// Print JSON instead of tables.
         #[arg(long)]
@@ -542,8 +543,10 @@ enum Command {
     /// reaction force components of each result directory (of predict, track or simulate: its
     /// trajectory.csv, the first cycle) against Winter's measured walking, r and RMS per curve,
     /// the stance-knee flexion peak (0-25 %), the loading-response vertical GRF peak (0-30 %)
-    /// and the heel rise (from summary.json). Prints the table and writes OUT/compare.csv and
-    /// OUT/compare.svg/.png. See docs/outputs.md.
+    /// and the heel rise (from summary.json). Prints the table and writes OUT/compare.csv,
+    /// OUT/compare_phases.csv (each curve's mean and RMS difference from Winter in Perry's
+    /// seven phases of the cycle; printed with --phases) and OUT/compare.svg/.png. See
+    /// docs/outputs.md.
     Compare {
         /// Result directories, in the order of the table and the legend.
         #[arg(required = true)]
@@ -553,7 +556,8 @@ enum Command {
         #[arg(long)]
         label: Vec<String>,
         /// Directory for compare.csv, compare_phases.csv and compare.svg/.png (created if
-        /// absent; those four files are replaced, nothing else in it is touched).
+        /// absent; the files written are replaced, nothing else in it is touched: with
+        /// --no-figures an older compare.svg/.png stays).
         #[arg(long, default_value = "out/compare")]
         out: PathBuf,
         /// Do not draw compare.svg/.png.
@@ -698,27 +702,14 @@ fn run(cli: Cli) -> CliResult {
                 parse_overrides::<MuscleOverride>(&muscle).map_err(|e| format!("--muscle: {e}"))?;
             let feet = parse_overrides::<gait::FootOverride>(&foot_param)
                 .map_err(|e| format!("--foot-param: {e}"))?;
-            let bad_muscle = |e: gait::ModelError| format!("--muscle: {e}");
-            let bad_foot = |e: gait::ModelError| format!("--foot-param: {e}");
-            let g = gravity.m_s2();
-            let report = match foot {
-                FootArg::Paper => ModelReport::new(
-                    &paper_model(g)
-                        .map_err(|e| e.to_string())?
-                        .with_muscle_overrides(&muscles)
-                        .map_err(bad_muscle)?
-                        .with_foot_overrides(&feet)
-                        .map_err(bad_foot)?,
-                ),
-                FootArg::Toes => ModelReport::toes(
-                    &gait::model::toes_model(g)
-                        .map_err(|e| e.to_string())?
-                        .with_muscle_overrides(&muscles)
-                        .map_err(bad_muscle)?
-                        .with_foot_overrides(&feet)
-                        .map_err(bad_foot)?,
-                ),
-            };
+            let report = with_model!(
+                foot,
+                gravity.m_s2(),
+                &muscles,
+                &feet,
+                |model| ModelReport::new(model),
+                |model| ModelReport::toes(model)
+            );
             let text = if json {
                 serde_json::to_string_pretty(&report).map_err(|e| e.to_string())? + "\n"
             } else {
@@ -921,28 +912,14 @@ fn run(cli: Cli) -> CliResult {
                 no_figures,
                 effective: &effective_cfg,
             };
-            let bad_muscle = |e: gait::ModelError| format!("--muscle: {e}");
-            let bad_foot = |e: gait::ModelError| format!("--foot-param: {e}");
-            match foot {
-                FootArg::Paper => run_prediction(
-                    &paper_model(g)
-                        .map_err(|e| e.to_string())?
-                        .with_muscle_overrides(&muscles)
-                        .map_err(bad_muscle)?
-                        .with_foot_overrides(&feet)
-                        .map_err(bad_foot)?,
-                    &args,
-                ),
-                FootArg::Toes => run_prediction(
-                    &gait::model::toes_model(g)
-                        .map_err(|e| e.to_string())?
-                        .with_muscle_overrides(&muscles)
-                        .map_err(bad_muscle)?
-                        .with_foot_overrides(&feet)
-                        .map_err(bad_foot)?,
-                    &args,
-                ),
-            }
+            with_model!(
+                foot,
+                g,
+                &muscles,
+                &feet,
+                |model| run_prediction(model, &args),
+                |model| run_prediction(model, &args)
+            )
         }
         Command::Track {
             data,
@@ -1395,6 +1372,39 @@ where
 /// at `$path` was computed with: the foot with toes ([`is_toes_result`]) or the paper's, which
 /// must then match what the result records ([`gaitpred::results::check_skeleton`]). A macro,
 /// since the two models are different types.
+/// Builds the built-in model of `$foot` (`FootArg`) at gravity `$g` with the command line's
+/// muscle and foot overrides (errors name `--muscle` or `--foot-param`) and evaluates `$paper`
+/// or `$toes` with `$model` bound to it (`gaitpred model` and `predict`; the commands that read
+/// a result use [`with_recorded_model`]).
+macro_rules! with_model {
+    ($foot:expr, $g:expr, $muscles:expr, $feet:expr,
+     |$m1:ident| $paper:expr, |$m2:ident| $toes:expr) => {{
+        let bad_muscle = |e: gait::ModelError| format!("--muscle: {e}");
+        let bad_foot = |e: gait::ModelError| format!("--foot-param: {e}");
+        match $foot {
+            FootArg::Paper => {
+                let $m1 = &paper_model($g)
+                    .map_err(|e| e.to_string())?
+                    .with_muscle_overrides($muscles)
+                    .map_err(bad_muscle)?
+                    .with_foot_overrides($feet)
+                    .map_err(bad_foot)?;
+                $paper
+            }
+            FootArg::Toes => {
+                let $m2 = &gait::model::toes_model($g)
+                    .map_err(|e| e.to_string())?
+                    .with_muscle_overrides($muscles)
+                    .map_err(bad_muscle)?
+                    .with_foot_overrides($feet)
+                    .map_err(bad_foot)?;
+                $toes
+            }
+        }
+    }};
+}
+use with_model;
+
 macro_rules! with_recorded_model {
     ($path:expr, $g:expr, |$model:ident| $run:expr) => {{
         let path: &std::path::Path = $path;

@@ -141,7 +141,9 @@ fn model_prints_the_feet_their_contact_law_and_the_changes_asked_for() {
     assert_eq!(a, vec![5e7; 10]);
     assert!(v["foot_overrides"].as_array().unwrap().is_empty());
     let paper_foot_mass = f(&v["segments"][3]["mass_kg"]);
+    let paper_foot_length = f(&v["segments"][3]["length_m"]);
     assert_eq!(v["segments"][3]["name"], "foot_r");
+    let paper_segments = v["segments"].as_array().unwrap().clone();
 
     // The foot with toes and three changes: the printed model is the one they ask for.
     let args = [
@@ -166,8 +168,25 @@ fn model_prints_the_feet_their_contact_law_and_the_changes_asked_for() {
     let total: f64 = segments.iter().map(|s| f(&s["mass_kg"])).sum();
     assert!((total - 70.0).abs() < 1e-9, "{total}");
     assert!((f(&v["total_mass_kg"]) - 70.0).abs() < 1e-9);
-    // hindfoot and toes share the paper's foot mass
+    // hindfoot and toes share the paper's foot mass and length, split at 0.72 of the
+    // heel-to-toe length (docs/model.md section 6); the other segments are the paper's
     assert!((mass("hindfoot_l") + mass("toes_l") - paper_foot_mass).abs() < 1e-12);
+    let length = |name: &str| f(&segments.iter().find(|s| s["name"] == name).unwrap()["length_m"]);
+    for side in ["r", "l"] {
+        let (hind, toes) = (
+            length(&format!("hindfoot_{side}")),
+            length(&format!("toes_{side}")),
+        );
+        assert!((hind + toes - paper_foot_length).abs() < 1e-12, "{side}");
+        assert!((hind - 0.72 * paper_foot_length).abs() < 1e-12, "{side}");
+    }
+    for p in &paper_segments {
+        let name = p["name"].as_str().unwrap();
+        if !name.starts_with("foot") {
+            assert_eq!(length(name), f(&p["length_m"]), "{name}");
+            assert_eq!(mass(name), f(&p["mass_kg"]), "{name}");
+        }
+    }
     assert_eq!(v["coordinates"].as_array().unwrap().len(), 11);
     let law = &v["sole_law"];
     assert_eq!(f(&law["stiffness_n_per_m3"]), 2e8);
@@ -193,8 +212,15 @@ fn model_prints_the_feet_their_contact_law_and_the_changes_asked_for() {
     let mtp = &v["mtp"];
     assert_eq!(f(&mtp["stiffness_nm_per_rad"]), 100.0);
     assert_eq!(f(&mtp["damping_nms_per_rad"]), 0.03);
-    // the MTP axis lies inside the sole, so both segments carry contact points
+    // the MTP axis on the sole line at 0.72 of the heel-to-toe length, so both segments carry
+    // contact points
     let axis = f(&mtp["axis_m"][0]);
+    let toe = x.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    assert!(
+        (axis - (heel + 0.72 * (toe - heel))).abs() < 1e-12,
+        "{axis}"
+    );
+    assert_eq!(f(&mtp["axis_m"][1]), f(&points[0][1]));
     let on_toes = x.iter().filter(|&&xi| xi > axis).count();
     assert!(
         on_toes > 0 && on_toes < x.len(),

@@ -56,7 +56,9 @@ pub const PHASES: [(&str, &str, f64, f64); 7] = [
 ];
 
 /// A curve's difference from Winter's mean in one of the [`PHASES`]: the run's curve
-/// interpolated at Winter's cycle percents inside the phase (both ends included).
+/// interpolated at Winter's cycle percents inside the phase, from its start (included) to its
+/// end (excluded), so that every sample belongs to one phase (100 %, the next heel strike, is
+/// 0 % again and counts once, in the loading response).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PhaseDifference {
     /// The phase's name ([`PHASES`]).
@@ -70,7 +72,7 @@ pub struct PhaseDifference {
 }
 
 /// The differences of `y` (at cycle percents `pct`) from the reference column `col`, per phase;
-/// `None` if the reference has no such column.
+/// `None` if the reference has no such column or a phase holds none of its samples.
 pub fn phase_differences(
     r: &Reference,
     col: &str,
@@ -78,27 +80,34 @@ pub fn phase_differences(
     y: &[f64],
 ) -> Option<Vec<PhaseDifference>> {
     let meas = r.column(col)?;
-    Some(
-        PHASES
-            .iter()
-            .map(|&(phase, _, a, b)| {
-                let d: Vec<f64> = r
-                    .percent
-                    .iter()
-                    .zip(meas)
-                    .filter(|(p, _)| **p >= a && **p <= b)
-                    .map(|(&p, m)| interp(pct, y, p) - m)
-                    .collect();
-                let n = d.len() as f64;
-                PhaseDifference {
-                    phase,
-                    mean_difference: d.iter().sum::<f64>() / n,
-                    rms_difference: (d.iter().map(|x| x * x).sum::<f64>() / n).sqrt(),
-                    samples: d.len(),
-                }
+    PHASES
+        .iter()
+        .map(|&(phase, _, a, b)| {
+            let d: Vec<f64> = r
+                .percent
+                .iter()
+                .zip(meas)
+                .filter(|(p, _)| **p >= a && **p < b)
+                .map(|(&p, m)| interp(pct, y, p) - m)
+                .collect();
+            let n = d.len() as f64;
+            (!d.is_empty()).then(|| PhaseDifference {
+                phase,
+                mean_difference: d.iter().sum::<f64>() / n,
+                rms_difference: (d.iter().map(|x| x * x).sum::<f64>() / n).sqrt(),
+                samples: d.len(),
             })
-            .collect(),
-    )
+        })
+        .collect()
+}
+
+/// A CSV field: quoted (inner quotes doubled) if it holds a comma, a quote or a line break.
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
 }
 
 /// One result directory, read for comparison.
@@ -275,13 +284,7 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 /// RMS per curve against Winter, the stance-knee and loading peaks with their cycle percents,
 /// the heel rise). Labels and directories with commas or quotes are quoted.
 pub fn comparison_csv(runs: &[ComparedRun]) -> String {
-    let quote = |s: &str| {
-        if s.contains([',', '"', '\n']) {
-            format!("\"{}\"", s.replace('"', "\"\""))
-        } else {
-            s.to_string()
-        }
-    };
+    let quote = csv_field;
     let mut head = vec![
         "label".to_string(),
         "dir".into(),
@@ -384,13 +387,12 @@ pub fn phases_csv(runs: &[ComparedRun]) -> String {
         "label,curve,unit,phase,start_percent,end_percent,mean_difference,rms_difference,samples\n",
     );
     for r in runs {
-        let label = if r.label.contains([',', '"', '\n']) {
-            format!("\"{}\"", r.label.replace('"', "\"\""))
-        } else {
-            r.label.clone()
-        };
+        let label = csv_field(&r.label);
         for &(_, _, name, unit) in &CURVES {
-            for (d, &(_, _, a, b)) in r.phases[name].iter().zip(&PHASES) {
+            let Some(phases) = r.phases.get(name) else {
+                continue;
+            };
+            for (d, &(_, _, a, b)) in phases.iter().zip(&PHASES) {
                 s += &format!(
                     "{label},{name},{unit},{},{a},{b},{:.4},{:.4},{}\n",
                     d.phase, d.mean_difference, d.rms_difference, d.samples
@@ -413,8 +415,11 @@ pub fn phases_text(runs: &[ComparedRun]) -> String {
     for r in runs {
         for &(_, _, name, unit) in &CURVES {
             let d = if unit == "BW" { 2 } else { 1 };
+            let Some(phases) = r.phases.get(name) else {
+                continue;
+            };
             s += &format!("{:w$}  {:<24}", r.label, format!("{name} ({unit})"));
-            for p in &r.phases[name] {
+            for p in phases {
                 s += &format!(
                     " {:>12}",
                     format!("{:+.d$}/{:.d$}", p.mean_difference, p.rms_difference)
@@ -423,8 +428,9 @@ pub fn phases_text(runs: &[ComparedRun]) -> String {
             s += "\n";
         }
     }
-    s += "mean / RMS of run minus Winter's mean in Perry's phases (% of the cycle: loading \
-          response, mid-stance, terminal stance, pre-swing, initial, mid- and terminal swing); \
-          + where the run's curve is above Winter's (more flexion, dorsiflexion, force)\n";
+    s += "mean / RMS of run minus Winter's mean in Perry's phases (% of the cycle, start \
+          included, end excluded: loading response, mid-stance, terminal stance, pre-swing, \
+          initial, mid- and terminal swing); + where the run's curve is above Winter's (more \
+          flexion, dorsiflexion, vertical force, forward force)\n";
     s
 }

@@ -27,11 +27,16 @@ fn clean(names: &[&str]) {
 /// A trajectory.csv of Winter's mean curves (plus `shift` on the hip), with an unrelated column
 /// first and, after the cycle, the rows of a second one that must be ignored.
 fn winter_run(dir: &std::path::Path, shift_deg: f64) {
-    winter_run_with(dir, shift_deg, |_| 0.0);
+    winter_run_with(dir, shift_deg, |_| 0.0, |_| 0.0);
 }
 
-/// [`winter_run`] with `ankle_shift(percent)` (deg) added to the ankle.
-fn winter_run_with(dir: &std::path::Path, shift_deg: f64, ankle_shift: impl Fn(f64) -> f64) {
+/// [`winter_run`] with `ankle_shift(percent)` and `knee_shift(percent)` (deg) added.
+fn winter_run_with(
+    dir: &std::path::Path,
+    shift_deg: f64,
+    ankle_shift: impl Fn(f64) -> f64,
+    knee_shift: impl Fn(f64) -> f64,
+) {
     let r = Reference::winter();
     let col = |n: &str| r.column(n).unwrap();
     let mut s = String::from(
@@ -45,7 +50,7 @@ fn winter_run_with(dir: &std::path::Path, shift_deg: f64, ankle_shift: impl Fn(f
                 "{},{p},{},{},{},{},{}\n",
                 p / 100.0,
                 col("hip_flexion_deg_mean")[k] + shift_deg + junk,
-                col("knee_flexion_deg_mean")[k] + junk,
+                col("knee_flexion_deg_mean")[k] + knee_shift(p) + junk,
                 col("ankle_dorsiflexion_deg_mean")[k] + ankle_shift(p),
                 col("grf_vertical_BW_mean")[k],
                 col("grf_fore_aft_BW_mean")[k],
@@ -181,42 +186,41 @@ fn bad_result_directories_are_named() {
 }
 
 #[test]
-fn a_difference_confined_to_mid_stance_is_found_in_mid_stance() {
-    // The ankle 6 deg more dorsiflexed from 10 to 30 % (Perry's mid-stance), Winter elsewhere.
+fn a_difference_confined_to_mid_stance_is_found_in_mid_stance_only() {
+    // The ankle 6 deg more dorsiflexed from 10 to 30 % (Perry's mid-stance, end excluded) and
+    // the knee 3 deg more flexed at 30 % alone (the first sample of terminal stance).
     let dir = scratch("phases");
-    winter_run_with(&dir, 0.0, |p| {
-        if (10.0..=30.0).contains(&p) {
-            6.0
-        } else {
-            0.0
-        }
-    });
-    let run = read_run(&dir, Some("mst")).unwrap();
+    winter_run_with(
+        &dir,
+        0.0,
+        |p| if (10.0..30.0).contains(&p) { 6.0 } else { 0.0 },
+        |p| if p == 30.0 { 3.0 } else { 0.0 },
+    );
+    let run = read_run(&dir, Some("mst, ankle")).unwrap();
+    // Winter's samples every 2 % from 0 to 100 (100 % is the next heel strike: not counted
+    // twice): 5, 10, 10, 5, 7, 7 and 6 per phase.
+    let counts = [5, 10, 10, 5, 7, 7, 6];
     let ankle = &run.phases["ankle_dorsiflexion"];
     assert_eq!(ankle.len(), PHASES.len());
-    // Winter's samples every 2 %: loading response 0-10 holds 6 (one shifted), mid-stance
-    // 10-30 holds 11 (all shifted), terminal stance 30-50 holds 11 (one shifted).
-    let want = [
-        ("loading_response", 6, 1.0, 6.0f64.sqrt()),
-        ("mid_stance", 11, 6.0, 6.0),
-        ("terminal_stance", 11, 6.0 / 11.0, (36.0f64 / 11.0).sqrt()),
-        ("pre_swing", 6, 0.0, 0.0),
-        ("initial_swing", 7, 0.0, 0.0),
-        ("mid_swing", 7, 0.0, 0.0),
-        ("terminal_swing", 7, 0.0, 0.0),
-    ];
-    for (d, (phase, n, mean, rms)) in ankle.iter().zip(want) {
+    for ((d, &(phase, ..)), n) in ankle.iter().zip(&PHASES).zip(counts) {
         assert_eq!(d.phase, phase);
         assert_eq!(d.samples, n, "{phase}");
+        let want = if phase == "mid_stance" { 6.0 } else { 0.0 };
+        assert!((d.mean_difference - want).abs() < 1e-9, "{phase}: {d:?}");
+        assert!((d.rms_difference - want).abs() < 1e-9, "{phase}: {d:?}");
+    }
+    let knee = &run.phases["knee_flexion"];
+    for (d, &(phase, ..)) in knee.iter().zip(&PHASES) {
+        // one of terminal stance's 10 samples off by 3: mean 0.3, RMS sqrt(9 / 10)
+        let (mean, rms) = if phase == "terminal_stance" {
+            (0.3, 0.9f64.sqrt())
+        } else {
+            (0.0, 0.0)
+        };
         assert!((d.mean_difference - mean).abs() < 1e-9, "{phase}: {d:?}");
         assert!((d.rms_difference - rms).abs() < 1e-9, "{phase}: {d:?}");
     }
-    for name in [
-        "hip_flexion",
-        "knee_flexion",
-        "grf_vertical",
-        "grf_fore_aft",
-    ] {
+    for name in ["hip_flexion", "grf_vertical", "grf_fore_aft"] {
         assert!(
             run.phases[name].iter().all(|d| d.rms_difference < 1e-12),
             "{name}"
@@ -228,14 +232,15 @@ fn a_difference_confined_to_mid_stance_is_found_in_mid_stance() {
         .find(|l| l.contains("ankle_dorsiflexion"))
         .unwrap();
     assert!(
-        line.contains("+6.0/6.0") && line.contains("+1.0/2.4"),
+        line.contains("+6.0/6.0") && line.contains("+0.0/0.0"),
         "{line}"
     );
     let csv = phases_csv(&[run]);
     let rows: Vec<&str> = csv.lines().collect();
     assert_eq!(rows.len(), 1 + 5 * PHASES.len());
+    // the label with a comma is quoted
     assert!(
-        rows.contains(&"mst,ankle_dorsiflexion,deg,mid_stance,10,30,6.0000,6.0000,11"),
+        rows.contains(&"\"mst, ankle\",ankle_dorsiflexion,deg,mid_stance,10,30,6.0000,6.0000,10"),
         "{csv}"
     );
     clean(&["phases"]);
