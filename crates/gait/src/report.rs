@@ -148,14 +148,12 @@ pub struct ModelReport {
 impl ModelReport {
     /// Describes a model of the paper's foot ([`crate::paper_model`], with any overrides).
     pub fn new(m: &GaitModel<SevenSegment, HillMuscle, LinearPath, SoleContact>) -> Self {
-        let p = m.skeleton.body();
-        let lengths = [&p.trunk, &p.thigh, &p.shank, &p.foot].map(|s| s.length_m);
-        let lengths = [0, 1, 2, 3, 1, 2, 3].map(|i| lengths[i]);
+        let sk = &m.skeleton;
         Self::describe(
             m,
             "paper",
-            &lengths,
-            p.standing_hip_height_m(),
+            |b| sk.segment(b).length_m,
+            sk.body().standing_hip_height_m(),
             &m.contact,
             None,
         )
@@ -166,9 +164,6 @@ impl ModelReport {
     pub fn toes(m: &ToesModel) -> Self {
         let sk = &m.skeleton;
         let p = sk.base().body();
-        let (hind, toe) = sk.segments();
-        let lengths = [&p.trunk, &p.thigh, &p.shank, hind, toe].map(|s| s.length_m);
-        let lengths = [0, 1, 2, 3, 4, 1, 2, 3, 4].map(|i| lengths[i]);
         let t = sk.toes();
         let mtp = MtpReport {
             axis_m: sk.mtp_point(),
@@ -180,35 +175,33 @@ impl ModelReport {
         Self::describe(
             m,
             "toes",
-            &lengths,
+            |b| sk.segment(b).length_m,
             p.standing_hip_height_m(),
             sole,
             Some(mtp),
         )
     }
 
-    /// The parts every skeleton shares; `lengths` per body in [`Skeleton::body_names`] order.
+    /// The parts every skeleton shares; `length_m(b)` is body `b`'s length (m).
     fn describe<S: Skeleton, C: ContactModel>(
         m: &GaitModel<S, HillMuscle, LinearPath, C>,
         foot: &str,
-        lengths: &[f64],
+        length_m: impl Fn(usize) -> f64,
         standing_hip_height_m: f64,
         sole: &SoleContact,
         mtp: Option<MtpReport>,
     ) -> Self {
         let sk = &m.skeleton;
-        assert_eq!(lengths.len(), sk.body_names().len(), "one length per body");
         let segments = sk
             .body_names()
             .into_iter()
-            .zip(lengths)
             .enumerate()
-            .map(|(b, (name, &length_m))| {
+            .map(|(b, name)| {
                 let (mass, com, inertia) = sk.body_inertia(b);
                 SegmentReport {
                     name,
                     mass_kg: mass,
-                    length_m,
+                    length_m: length_m(b),
                     com_m: com,
                     inertia_kg_m2: inertia,
                 }

@@ -1368,43 +1368,61 @@ where
     Ok(ExitCode::SUCCESS)
 }
 
-/// Runs `$run` with `$model` bound to the gait model (gravity `$g`) of the skeleton the result
-/// at `$path` was computed with: the foot with toes ([`is_toes_result`]) or the paper's, which
-/// must then match what the result records ([`gaitpred::results::check_skeleton`]). A macro,
-/// since the two models are different types.
-/// Builds the built-in model of `$foot` (`FootArg`) at gravity `$g` with the command line's
-/// muscle and foot overrides (errors name `--muscle` or `--foot-param`) and evaluates `$paper`
-/// or `$toes` with `$model` bound to it (`gaitpred model` and `predict`; the commands that read
-/// a result use [`with_recorded_model`]).
-macro_rules! with_model {
-    ($foot:expr, $g:expr, $muscles:expr, $feet:expr,
+/// Builds the built-in model of `$foot` (`FootArg`) at gravity `$g` with the muscle and foot
+/// overrides `$muscles` and `$feet` (their errors mapped by `$bad_muscle` and `$bad_foot`) and
+/// evaluates `$paper` or `$toes` with the model bound to the given name. A macro, since the two
+/// models are different types.
+macro_rules! with_built_model {
+    ($foot:expr, $g:expr, $muscles:expr, $feet:expr, $bad_muscle:expr, $bad_foot:expr,
      |$m1:ident| $paper:expr, |$m2:ident| $toes:expr) => {{
-        let bad_muscle = |e: gait::ModelError| format!("--muscle: {e}");
-        let bad_foot = |e: gait::ModelError| format!("--foot-param: {e}");
         match $foot {
             FootArg::Paper => {
                 let $m1 = &paper_model($g)
                     .map_err(|e| e.to_string())?
                     .with_muscle_overrides($muscles)
-                    .map_err(bad_muscle)?
+                    .map_err($bad_muscle)?
                     .with_foot_overrides($feet)
-                    .map_err(bad_foot)?;
+                    .map_err($bad_foot)?;
                 $paper
             }
             FootArg::Toes => {
                 let $m2 = &gait::model::toes_model($g)
                     .map_err(|e| e.to_string())?
                     .with_muscle_overrides($muscles)
-                    .map_err(bad_muscle)?
+                    .map_err($bad_muscle)?
                     .with_foot_overrides($feet)
-                    .map_err(bad_foot)?;
+                    .map_err($bad_foot)?;
                 $toes
             }
         }
     }};
 }
+use with_built_model;
+
+/// [`with_built_model`] with the command line's overrides: errors name `--muscle` or
+/// `--foot-param` (`gaitpred model` and `predict`; the commands that read a result use
+/// [`with_recorded_model`]).
+macro_rules! with_model {
+    ($foot:expr, $g:expr, $muscles:expr, $feet:expr,
+     |$m1:ident| $paper:expr, |$m2:ident| $toes:expr) => {
+        with_built_model!(
+            $foot,
+            $g,
+            $muscles,
+            $feet,
+            |e: gait::ModelError| format!("--muscle: {e}"),
+            |e: gait::ModelError| format!("--foot-param: {e}"),
+            |$m1| $paper,
+            |$m2| $toes
+        )
+    };
+}
 use with_model;
 
+/// Runs `$run` with `$model` bound to the gait model (gravity `$g`) of the skeleton the result
+/// at `$path` was computed with: the foot with toes ([`is_toes_result`]) or the paper's, which
+/// must then match what the result records ([`gaitpred::results::check_skeleton`]), with the
+/// result's recorded overrides. A macro, since the two models are different types.
 macro_rules! with_recorded_model {
     ($path:expr, $g:expr, |$model:ident| $run:expr) => {{
         let path: &std::path::Path = $path;
@@ -1415,24 +1433,24 @@ macro_rules! with_recorded_model {
         let summary = gaitpred::results::summary_path(path);
         let recorded =
             |what: &str, e: gait::ModelError| format!("{}: {what}: {e}", summary.display());
-        if is_toes_result(path) {
-            let $model = &gait::model::toes_model($g)
-                .map_err(|e| e.to_string())?
-                .with_muscle_overrides(&muscles)
-                .map_err(|e| recorded("muscle_overrides", e))?
-                .with_foot_overrides(&feet)
-                .map_err(|e| recorded("foot_overrides", e))?;
-            $run
+        let foot = if is_toes_result(path) {
+            FootArg::Toes
         } else {
-            let $model = &paper_model($g)
-                .map_err(|e| e.to_string())?
-                .with_muscle_overrides(&muscles)
-                .map_err(|e| recorded("muscle_overrides", e))?
-                .with_foot_overrides(&feet)
-                .map_err(|e| recorded("foot_overrides", e))?;
-            gaitpred::results::check_skeleton($model, path).map_err(|e| e.to_string())?;
-            $run
-        }
+            FootArg::Paper
+        };
+        with_built_model!(
+            foot,
+            $g,
+            &muscles,
+            &feet,
+            |e| recorded("muscle_overrides", e),
+            |e| recorded("foot_overrides", e),
+            |$model| {
+                gaitpred::results::check_skeleton($model, path).map_err(|e| e.to_string())?;
+                $run
+            },
+            |$model| $run
+        )
     }};
 }
 use with_recorded_model;

@@ -65,17 +65,15 @@ fn main() {
         .find(|&(k, l)| load[k - 1][l] >= 0.01 && load[k][l] < 0.01)
         .expect("no toe-off in the half cycle");
     let ankle = model.layout().legs[leg].ankle;
+    let last = (node + after).min(load.len() - 1);
+    let start = guess.states[node][ankle].to_degrees();
     println!(
-        "toe-off of leg {leg} at node {node} of {}; ankle there {:.1} deg; bound at {deg} deg on nodes {node}..={}",
+        "toe-off of leg {leg} at node {node} of {}; ankle there {start:.1} deg; bound at {deg} deg on nodes {node}..={last}",
         load.len() - 1,
-        guess.states[node][ankle].to_degrees(),
-        node + after
     );
     // The bound is tightened in steps of 3 deg from the start's ankle angle, each solve from the
     // previous one's solution: a start far outside the bound, projected into it, had a
     // non-finite objective.
-    let last = (node + after).min(load.len() - 1);
-    let start = guess.states[node][ankle].to_degrees();
     let mut bounds = Vec::new();
     let mut b = start - 3.0;
     while b > deg {
@@ -91,10 +89,10 @@ fn main() {
             x[ankle] = x[ankle].min((bound - 0.1).to_radians());
         }
         let mut ocp = build_ocp(&model, &opts, Some(guess.clone())).expect("problem");
+        let mut b = model.state_bounds();
+        b.upper[ankle] = bound.to_radians();
         for k in node..=last {
-            let mut b = model.state_bounds();
-            b.upper[ankle] = bound.to_radians();
-            ocp = ocp.with_node_state_bounds(k, b);
+            ocp = ocp.with_node_state_bounds(k, b.clone());
         }
         let t = std::time::Instant::now();
         let next = ocp

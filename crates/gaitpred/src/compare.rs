@@ -284,7 +284,6 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 /// RMS per curve against Winter, the stance-knee and loading peaks with their cycle percents,
 /// the heel rise). Labels and directories with commas or quotes are quoted.
 pub fn comparison_csv(runs: &[ComparedRun]) -> String {
-    let quote = csv_field;
     let mut head = vec![
         "label".to_string(),
         "dir".into(),
@@ -310,9 +309,9 @@ pub fn comparison_csv(runs: &[ComparedRun]) -> String {
     let mut s = head.join(",") + "\n";
     for r in runs {
         let mut row = vec![
-            quote(&r.label),
-            quote(&r.dir.display().to_string()),
-            quote(r.status.as_deref().unwrap_or("")),
+            csv_field(&r.label),
+            csv_field(&r.dir.display().to_string()),
+            csv_field(r.status.as_deref().unwrap_or("")),
             opt(r.speed_m_s, 3),
             opt(r.gravity_m_s2, 3),
         ];

@@ -521,6 +521,17 @@ impl SevenSegment {
         &self.body
     }
 
+    /// The segment of body `b` ([`BODY_NAMES`] order: trunk, then thigh, shank and foot of the
+    /// right leg and of the left).
+    pub fn segment(&self, b: usize) -> &SegmentParams {
+        match b {
+            0 => &self.body.trunk,
+            1 | 4 => &self.body.thigh,
+            2 | 5 => &self.body.shank,
+            _ => &self.body.foot,
+        }
+    }
+
     /// Passive joint parameters.
     pub fn passive(&self) -> &PassiveJointParams {
         &self.passive
@@ -607,12 +618,7 @@ impl Skeleton for SevenSegment {
     }
 
     fn body_inertia(&self, b: usize) -> (f64, [f64; 2], f64) {
-        let s = match b {
-            0 => &self.body.trunk,
-            1 | 4 => &self.body.thigh,
-            2 | 5 => &self.body.shank,
-            _ => &self.body.foot,
-        };
+        let s = self.segment(b);
         (s.mass_kg, s.com_m, s.inertia_kg_m2)
     }
 

@@ -171,6 +171,19 @@ impl FootWithToes {
         self.mtp
     }
 
+    /// The segment of body `b` ([`TOES_BODY_NAMES`] order: trunk, then thigh, shank, hindfoot
+    /// and toes of the right leg and of the left).
+    pub fn segment(&self, b: usize) -> &SegmentParams {
+        let p = self.base.body();
+        match b {
+            0 => &p.trunk,
+            1 | 5 => &p.thigh,
+            2 | 6 => &p.shank,
+            3 | 7 => &self.hindfoot,
+            _ => &self.toe,
+        }
+    }
+
     /// The hindfoot and toes segments.
     pub fn segments(&self) -> (&SegmentParams, &SegmentParams) {
         (&self.hindfoot, &self.toe)
@@ -276,14 +289,7 @@ impl Skeleton for FootWithToes {
         self.clone().with_gravity(gravity_m_s2).ok()
     }
     fn body_inertia(&self, b: usize) -> (f64, [f64; 2], f64) {
-        let p = self.base.body();
-        let s = match b {
-            0 => &p.trunk,
-            1 | 5 => &p.thigh,
-            2 | 6 => &p.shank,
-            3 | 7 => &self.hindfoot,
-            _ => &self.toe,
-        };
+        let s = self.segment(b);
         (s.mass_kg, s.com_m, s.inertia_kg_m2)
     }
     fn body_states<D: Scalar>(&self, q: &[D], qd: &[D]) -> Vec<BodyState<D>> {
