@@ -305,7 +305,9 @@ enum Command {
         track_mirror: bool,
         /// The objective as goals instead of Eq. 35 alone: comma-separated
         /// `name=weight[/duration|/distance]` with names `effort` (Eq. 35; `effort^3` for
-        /// another exponent), `metabolic` (Bhargava 2004, W/kg), `passive` (squared passive joint
+        /// another exponent), `metabolic` (Bhargava 2004, W/kg), `metabolic_activation` (the same,
+        /// the fibres recruited by the activation as in Falisse et al. 2019's code, not the
+        /// excitation), `passive` (squared passive joint
         /// moments, (N m/kg)^2), `activation_rate` (squared da/dt, 1/s^2), `acceleration`
         /// (squared angular accelerations of trunk and joints, (rad/s^2)^2), `impact` (the legs'
         /// summed vertical ground reaction force above 1.5 body weights, smoothed, BW); each is a mean
@@ -314,7 +316,8 @@ enum Command {
         #[arg(long)]
         objective: Option<String>,
         /// A named setup: `paper` (the default: Eq. 35 with the paper's model) or `realistic`
-        /// (the foot with toes and the muscles' metabolic cost of transport, Bhargava 2004,
+        /// (the foot with toes and the muscles' metabolic cost of transport, Bhargava 2004 with
+        /// the fibres recruited by the activation, the goal `metabolic_activation`,
         /// solved from the paper's optimum with the impact limit --max-grf 1.5; the combination
         /// the study in docs/objectives.md found closest to measured walking). Not with
         /// --objective.

@@ -10,6 +10,8 @@
 //! * `metabolic`: the muscles' metabolic energy rate (Bhargava et al. 2004 with OpenSim's
 //!   floors, [`musculo_core::metabolics`]) over the body mass (W/kg); per distance it is the
 //!   muscles' cost of transport (J/(kg m));
+//! * `metabolic_activation`: the same rate with the fibres recruited by the activation instead
+//!   of the excitation ([`Recruitment`]; as the Falisse et al. 2019 code evaluates it);
 //! * `passive`: mean over the six joints of the squared passive joint moment over the body
 //!   mass ((N m/kg)^2);
 //! * `activation_rate`: mean over the muscles of the squared activation rate `da/dt` (1/s^2);
@@ -52,8 +54,12 @@ pub enum GoalKind {
         /// Exponent of the activations (2 in the paper).
         exponent: f64,
     },
-    /// Metabolic energy rate of the muscles over the body mass (W/kg).
+    /// Metabolic energy rate of the muscles over the body mass (W/kg), fibres recruited by the
+    /// excitation (Bhargava et al. 2004; OpenSim's probe).
     Metabolic,
+    /// The same rate with the fibres recruited by the activation ([`Recruitment::Activation`]:
+    /// as the Falisse et al. 2019 code and PredSim evaluate it).
+    MetabolicActivation,
     /// Squared passive joint moments over the body mass ((N m/kg)^2).
     Passive,
     /// Squared activation rates (1/s^2).
@@ -67,8 +73,9 @@ pub enum GoalKind {
 
 impl GoalKind {
     /// The goals without a parameter (all but `effort`), in the order the help lists them.
-    pub const PLAIN: [GoalKind; 5] = [
+    pub const PLAIN: [GoalKind; 6] = [
         Self::Metabolic,
+        Self::MetabolicActivation,
         Self::Passive,
         Self::ActivationRate,
         Self::Acceleration,
@@ -80,6 +87,7 @@ impl GoalKind {
         match self {
             Self::Effort { .. } => "effort",
             Self::Metabolic => "metabolic",
+            Self::MetabolicActivation => "metabolic_activation",
             Self::Passive => "passive",
             Self::ActivationRate => "activation_rate",
             Self::Acceleration => "acceleration",
@@ -102,7 +110,8 @@ pub struct GoalSpec {
 impl GoalSpec {
     /// Parses a comma-separated list `name=weight[/duration|/distance]`, e.g.
     /// `effort=1,metabolic=0.01/distance`; `effort` may carry its exponent as
-    /// `effort^3=1`. Names: `effort`, `metabolic`, `passive`, `activation_rate`,
+    /// `effort^3=1`. Names: `effort`, `metabolic`, `metabolic_activation`, `passive`,
+    /// `activation_rate`,
     /// `acceleration`, `impact`. Errors name
     /// the term and what is wrong.
     pub fn parse_list(text: &str) -> Result<Vec<Self>, Error> {
@@ -244,6 +253,9 @@ where
             cost: crate::predict::Effort::new(model, exponent),
         }),
         GoalKind::Metabolic => Box::new(MetabolicGoal::new(model)?),
+        GoalKind::MetabolicActivation => {
+            Box::new(MetabolicGoal::new(model)?.with_recruitment(Recruitment::Activation))
+        }
         GoalKind::Passive => Box::new(Term {
             name: "passive",
             cost: PassiveGoal {
@@ -342,12 +354,35 @@ where
     }
 }
 
+/// What recruits the fibres in the activation and maintenance heat rates of a
+/// [`MetabolicGoal`] (the `u` of `u_ST = sin(pi u / 2)`, `u_FT = 1 - cos(pi u / 2)`,
+/// Bhargava et al. 2004 Eq. 3-4).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Recruitment {
+    /// The excitation, as Bhargava et al. write it and OpenSim's
+    /// `Bhargava2004MuscleMetabolicsProbe` evaluates it (goal `metabolic`).
+    Excitation,
+    /// The activation, as the Falisse et al. (2019) code evaluates the same model (3dpredictsim
+    /// and PredSim call `getMetabolicEnergySmooth2004all` with the activations in both the
+    /// excitation and the activation argument; their muscles have no separate excitation
+    /// variable). Goal `metabolic_activation`. In this transcription the excitations are
+    /// controls that no other term of the objective touches, and `sin(pi u / 2)` is concave:
+    /// with the excitation recruiting, the cost's curvature in each node's excitation is
+    /// negative wherever that excitation is high (at the optimal fibre length above 0.31 for the
+    /// soleus, 0.47 for the tibialis anterior, 0.65-0.82 for the others; docs/objectives.md,
+    /// "Which signal recruits the fibres"). With the activation, a
+    /// state tied to its neighbours by the activation dynamics, the excitations enter the
+    /// problem through those dynamics only.
+    Activation,
+}
+
 /// The metabolic goal: `sum_i E_i(x, u) / m_body` over the muscles.
 #[derive(Clone)]
 pub struct MetabolicGoal<S, M, P, C> {
     model: GaitModel<S, M, P, C>,
     energy: Vec<Bhargava2004>,
     body_mass_kg: f64,
+    recruitment: Recruitment,
 }
 
 impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> MetabolicGoal<S, M, P, C>
@@ -388,11 +423,25 @@ where
             model: model.clone(),
             energy,
             body_mass_kg: model.skeleton.total_mass_kg(),
+            recruitment: Recruitment::Excitation,
         })
     }
 
+    /// The same goal with the fibres recruited by `recruitment` (default: the excitation).
+    pub fn with_recruitment(self, recruitment: Recruitment) -> Self {
+        Self {
+            recruitment,
+            ..self
+        }
+    }
+
+    /// What recruits the fibres.
+    pub fn recruitment(&self) -> Recruitment {
+        self.recruitment
+    }
+
     /// The rates (W) of muscle `i` at state `x` and excitations `u` (`None` if its fibre
-    /// velocity cannot be found).
+    /// velocity cannot be found). With [`Recruitment::Activation`] `u` is not read.
     pub fn muscle_rates<D: musculo_core::Scalar>(
         &self,
         i: usize,
@@ -407,7 +456,11 @@ where
         let parts = pm.muscle.fiber_force_parts(lce, v, a)?;
         let fmax = pm.muscle.max_isometric_force_n();
         Some(self.energy[i].rates(&EnergyInput {
-            excitation: u[i],
+            // Bhargava et al. 2004 Eq. 3-4's recruitment signal
+            excitation: match self.recruitment {
+                Recruitment::Excitation => u[i],
+                Recruitment::Activation => a,
+            },
             normalised_fiber_length: lce,
             fiber_velocity_m_s: v * pm.muscle.optimal_fiber_length_m(),
             active_force_n: parts.active * fmax,
@@ -419,7 +472,7 @@ where
 
 /// One muscle's term of a [`MetabolicGoal`] (`E_i / m_body`): a running cost of its own, so
 /// that its second derivatives are taken in its six inputs only (the leg's three joint
-/// angles, its fibre length, activation and excitation).
+/// angles, its fibre length, activation and, with [`Recruitment::Excitation`], excitation).
 #[derive(Clone)]
 struct MuscleEnergy<S, M, P, C> {
     goal: std::sync::Arc<MetabolicGoal<S, M, P, C>>,
@@ -444,7 +497,10 @@ where
         let l = self.goal.model.layout();
         let i = self.muscle;
         let mut d: Vec<usize> = l.angles_of(i).to_vec();
-        d.extend([l.lce() + i, l.act() + i, l.n_states() + i]);
+        d.extend([l.lce() + i, l.act() + i]);
+        if self.goal.recruitment == Recruitment::Excitation {
+            d.push(l.n_states() + i);
+        }
         Some(d)
     }
 }
@@ -457,7 +513,11 @@ where
     C: ContactModel + Clone + 'static,
 {
     fn name(&self) -> String {
-        "metabolic".into()
+        match self.recruitment {
+            Recruitment::Excitation => "metabolic",
+            Recruitment::Activation => "metabolic_activation",
+        }
+        .into()
     }
     fn integrand(&self, x: &[f64], _xdot: &[f64], u: &[f64]) -> f64 {
         (0..self.energy.len())

@@ -150,12 +150,14 @@ pub const REALISTIC_MAX_VERTICAL_GRF_BW: f64 = crate::goals::IMPACT_THRESHOLD_BW
 pub const DEFAULT_WATCHDOG_TRIGGER: usize = 0;
 
 /// The objective of the `realistic` preset (`gaitpred predict --preset realistic`): the muscles'
-/// metabolic cost of transport (Bhargava 2004, per distance), solved from the paper's optimum
+/// metabolic cost of transport (Bhargava 2004, per distance, the fibres recruited by the
+/// activation as in the Falisse et al. 2019 code: goal `metabolic_activation`,
+/// [`crate::goals::Recruitment`]), solved from the paper's optimum
 /// ([`PredictOptions::paper_first`]) under the impact limit
 /// [`REALISTIC_MAX_VERTICAL_GRF_BW`]; docs/objectives.md gives the study behind the choice.
 pub fn realistic_goals() -> Vec<crate::goals::GoalSpec> {
     vec![crate::goals::GoalSpec {
-        kind: crate::goals::GoalKind::Metabolic,
+        kind: crate::goals::GoalKind::MetabolicActivation,
         weight: REALISTIC_METABOLIC_WEIGHT,
         per: crate::goals::Per::Distance,
     }]

@@ -1,6 +1,7 @@
 //! Objectives as goals: the parser's named errors; the metabolic goal's exact first and second
 //! derivatives (through the implicit fibre velocity) against finite differences on gait
-//! states; `effort=1` as a goal is the paper's problem (the same optimum as the built-in Eq. 35
+//! states, with either recruitment signal; the recruitment by the activation, and the concave
+//! curvature in the excitation it avoids, against Bhargava's equations by hand; `effort=1` as a goal is the paper's problem (the same optimum as the built-in Eq. 35
 //! path); a CI-sized prediction with the metabolic goal converges; the acceleration goal is the
 //! discrete motion's acceleration.
 
@@ -113,7 +114,6 @@ fn objective_lists_parse_or_name_the_bad_term() {
 #[test]
 fn metabolic_goal_derivatives_match_finite_differences_on_gait_states() {
     let model = paper_model(9.81).unwrap();
-    let goal = MetabolicGoal::new(&model).unwrap();
     let opts = PredictOptions {
         nodes: 24,
         gravity_m_s2: 9.81,
@@ -121,45 +121,135 @@ fn metabolic_goal_derivatives_match_finite_differences_on_gait_states() {
     };
     let guess = builtin_guess(&model, &opts).unwrap();
     let l = model.layout().clone();
-    for k in [2, 7] {
-        let x = guess.states[k].clone();
-        let u: Vec<f64> = (0..l.n_muscles()).map(|i| 0.1 + 0.05 * i as f64).collect();
-        for i in [0, 4, 6, 12] {
-            let deps: Vec<usize> = l
-                .angles_of(i)
-                .into_iter()
-                .chain([l.lce() + i, l.act() + i])
-                .collect();
-            let f = |x: &[f64], u: &[f64]| goal.muscle_rates(i, x, u).unwrap().total;
-            for &j in &deps {
-                let xd = seed_dual(&x, j);
-                let ud: Vec<Dual64> = u.iter().map(|&v| Dual64::from(v)).collect();
-                let exact = goal.muscle_rates(i, &xd, &ud).unwrap().total.eps;
-                let h = 1e-6;
-                let (mut xp, mut xm) = (x.clone(), x.clone());
-                xp[j] += h;
-                xm[j] -= h;
-                let fd = (f(&xp, &u) - f(&xm, &u)) / (2.0 * h);
-                assert!(
-                    (exact - fd).abs() < 1e-4 * (1.0 + exact.abs()),
-                    "node {k} muscle {i} input {j}: {exact} vs {fd}"
-                );
-                // second derivative along the same input
-                let xh = seed_hyper(&x, j);
-                let uh: Vec<HyperDual64> = u.iter().map(|&v| HyperDual64::from(v)).collect();
-                let second = goal.muscle_rates(i, &xh, &uh).unwrap().total.eps1eps2;
-                let h2 = 1e-5;
-                let (mut xp, mut xm) = (x.clone(), x.clone());
-                xp[j] += h2;
-                xm[j] -= h2;
-                let fd2 = (f(&xp, &u) - 2.0 * f(&x, &u) + f(&xm, &u)) / (h2 * h2);
-                assert!(
-                    (second - fd2).abs() < 2e-3 * (1.0 + second.abs()),
-                    "node {k} muscle {i} input {j}: second {second} vs {fd2}"
-                );
+    // both recruitments: by the activation, the activation's derivatives carry the recruitment's
+    for goal in [
+        MetabolicGoal::new(&model).unwrap(),
+        MetabolicGoal::new(&model)
+            .unwrap()
+            .with_recruitment(gaitpred::goals::Recruitment::Activation),
+    ] {
+        for k in [2, 7] {
+            let x = guess.states[k].clone();
+            let u: Vec<f64> = (0..l.n_muscles()).map(|i| 0.1 + 0.05 * i as f64).collect();
+            for i in [0, 4, 6, 12] {
+                let deps: Vec<usize> = l
+                    .angles_of(i)
+                    .into_iter()
+                    .chain([l.lce() + i, l.act() + i])
+                    .collect();
+                let f = |x: &[f64], u: &[f64]| goal.muscle_rates(i, x, u).unwrap().total;
+                for &j in &deps {
+                    let xd = seed_dual(&x, j);
+                    let ud: Vec<Dual64> = u.iter().map(|&v| Dual64::from(v)).collect();
+                    let exact = goal.muscle_rates(i, &xd, &ud).unwrap().total.eps;
+                    let h = 1e-6;
+                    let (mut xp, mut xm) = (x.clone(), x.clone());
+                    xp[j] += h;
+                    xm[j] -= h;
+                    let fd = (f(&xp, &u) - f(&xm, &u)) / (2.0 * h);
+                    assert!(
+                        (exact - fd).abs() < 1e-4 * (1.0 + exact.abs()),
+                        "node {k} muscle {i} input {j}: {exact} vs {fd}"
+                    );
+                    // second derivative along the same input
+                    let xh = seed_hyper(&x, j);
+                    let uh: Vec<HyperDual64> = u.iter().map(|&v| HyperDual64::from(v)).collect();
+                    let second = goal.muscle_rates(i, &xh, &uh).unwrap().total.eps1eps2;
+                    let h2 = 1e-5;
+                    let (mut xp, mut xm) = (x.clone(), x.clone());
+                    xp[j] += h2;
+                    xm[j] -= h2;
+                    let fd2 = (f(&xp, &u) - 2.0 * f(&x, &u) + f(&xm, &u)) / (h2 * h2);
+                    assert!(
+                        (second - fd2).abs() < 2e-3 * (1.0 + second.abs()),
+                        "node {k} muscle {i} input {j}: second {second} vs {fd2}"
+                    );
+                }
             }
         }
     }
+}
+
+/// `metabolic_activation` is the metabolic rate with the activation in the excitation's place
+/// (to the bit, whatever the excitations), and the curvature it removes is real: with the
+/// excitation recruiting, the rate's second derivative in a high excitation is negative and
+/// equals Bhargava et al. 2004's activation and maintenance heat (Eq. 3-4 and their constants)
+/// differentiated twice by hand.
+#[test]
+fn metabolic_activation_recruits_by_activation_where_the_excitation_makes_the_cost_concave() {
+    use gaitpred::goals::Recruitment;
+    use musculo_core::metabolics::{muscle_mass_kg, slow_twitch_fraction};
+    let model = paper_model(9.81).unwrap();
+    let by_u = MetabolicGoal::new(&model).unwrap();
+    assert_eq!(by_u.recruitment(), Recruitment::Excitation);
+    let by_a = MetabolicGoal::new(&model)
+        .unwrap()
+        .with_recruitment(Recruitment::Activation);
+    let spec = GoalSpec::parse_list("metabolic_activation=1/distance").unwrap();
+    assert_eq!(spec[0].kind, GoalKind::MetabolicActivation);
+    assert_eq!(spec[0].to_text(), "metabolic_activation=1/distance");
+    let opts = PredictOptions {
+        nodes: 24,
+        gravity_m_s2: 9.81,
+        ..PredictOptions::default()
+    };
+    let guess = builtin_guess(&model, &opts).unwrap();
+    let l = model.layout().clone();
+    let nm = l.n_muscles();
+    let pi2 = std::f64::consts::FRAC_PI_2;
+    let mut tested = 0;
+    for k in [2, 6, 10] {
+        let x = guess.states[k].clone();
+        let u1: Vec<f64> = (0..nm).map(|i| 0.9 - 0.04 * i as f64).collect();
+        let u2 = vec![0.0; nm];
+        let ua: Vec<f64> = (0..nm).map(|i| x[l.act() + i]).collect();
+        for i in 0..nm {
+            // OpenSim's L(l), by hand, away from its kinks (where the smoothing acts)
+            let lce = x[l.lce() + i];
+            let length = match lce {
+                v if v < 0.45 => 0.5,
+                v if (0.55..0.95).contains(&v) => v,
+                v if (1.05..1.45).contains(&v) => 3.0 - 2.0 * v,
+                v if v > 1.55 => 0.0,
+                _ => continue,
+            };
+            tested += 1;
+            let with_a = by_a.muscle_rates(i, &x, &u1).unwrap().total;
+            assert_eq!(with_a, by_a.muscle_rates(i, &x, &u2).unwrap().total);
+            assert_eq!(with_a, by_u.muscle_rates(i, &x, &ua).unwrap().total);
+            assert_ne!(with_a, by_u.muscle_rates(i, &x, &u1).unwrap().total);
+            // d2E/du2 at u = 0.9 by hyper-dual numbers, and by hand
+            let uh: Vec<HyperDual64> = (0..nm)
+                .map(|c| {
+                    let v = HyperDual64::from(0.9);
+                    if c == i {
+                        v.derivative1().derivative2()
+                    } else {
+                        v
+                    }
+                })
+                .collect();
+            let xh: Vec<HyperDual64> = x.iter().map(|&v| HyperDual64::from(v)).collect();
+            let second = by_u.muscle_rates(i, &xh, &uh).unwrap().total.eps1eps2;
+            let m = &model.muscle(i).muscle;
+            use musculo_core::Muscle;
+            let mass = muscle_mass_kg(m.max_isometric_force_n(), m.optimal_fiber_length_m());
+            let fst = slow_twitch_fraction(m.name()).unwrap();
+            let (s, c) = (pi2 * 0.9).sin_cos();
+            let by_hand = mass
+                * pi2
+                * pi2
+                * (-(40.0 + 74.0 * length) * fst * s + (133.0 + 111.0 * length) * (1.0 - fst) * c);
+            assert!(by_hand < 0.0, "muscle {i}: {by_hand}");
+            assert!(
+                (second - by_hand).abs() < 1e-3 * by_hand.abs(),
+                "node {k} muscle {i}: d2E/du2 {second} W against {by_hand} W by hand"
+            );
+            let second_a = by_a.muscle_rates(i, &xh, &uh).unwrap().total.eps1eps2;
+            assert_eq!(second_a, 0.0, "muscle {i}");
+        }
+    }
+    assert!(tested >= 24, "only {tested} muscle states tested");
 }
 
 /// The goal path with `effort=1` builds the paper's problem: the same optimum as the
