@@ -27,7 +27,35 @@
 
 use crate::foot::{last_per_key, parse_assignment};
 use crate::ModelError;
-use lowlimb_dyn::PassiveJointParams;
+use lowlimb_dyn::{FootWithToes, PassiveJointParams, SevenSegment, SkeletonError};
+
+/// A skeleton whose hip, knee and ankle have the passive moments of
+/// [`PassiveJointParams`]: what [`crate::GaitModel::with_joint_overrides`] changes. Both
+/// built-in skeletons are such skeletons.
+pub trait PassiveJoints: Sized {
+    /// The passive joint parameters.
+    fn passive_joints(&self) -> &PassiveJointParams;
+    /// The same skeleton with other passive joint parameters (validated).
+    fn with_passive_joints(self, p: PassiveJointParams) -> Result<Self, SkeletonError>;
+}
+
+impl PassiveJoints for SevenSegment {
+    fn passive_joints(&self) -> &PassiveJointParams {
+        self.passive()
+    }
+    fn with_passive_joints(self, p: PassiveJointParams) -> Result<Self, SkeletonError> {
+        self.with_passive(p)
+    }
+}
+
+impl PassiveJoints for FootWithToes {
+    fn passive_joints(&self) -> &PassiveJointParams {
+        self.passive()
+    }
+    fn with_passive_joints(self, p: PassiveJointParams) -> Result<Self, SkeletonError> {
+        self.with_passive(p)
+    }
+}
 
 /// A passive joint parameter that a [`JointOverride`] can set (the same on all six joints).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]

@@ -18,5 +18,5 @@ pub mod model;
 pub mod report;
 
 pub use foot::{FootOverride, FootParam};
-pub use joints::{JointOverride, JointParam};
+pub use joints::{JointOverride, JointParam, PassiveJoints};
 pub use model::{paper_model, GaitModel, Gravity, ModelError};

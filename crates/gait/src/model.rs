@@ -18,7 +18,7 @@ use musculo_core::{HillMuscle, LinearPath, Muscle, MusclePath, PathedMuscle, Sca
 use thiserror::Error;
 
 use crate::foot::{FootOverride, FootParam};
-use crate::joints::JointOverride;
+use crate::joints::{JointOverride, PassiveJoints};
 
 /// Errors building a model.
 #[derive(Debug, Error)]
@@ -350,27 +350,11 @@ impl<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, 
         &self.joint_overrides
     }
 
-    /// Records `overrides` on top of those already recorded.
-    fn record_joint_overrides(&mut self, overrides: &[JointOverride]) {
-        let all: Vec<JointOverride> = self
-            .joint_overrides
-            .iter()
-            .chain(overrides)
-            .cloned()
-            .collect();
-        self.joint_overrides = JointOverride::effective(&all);
-    }
-
     /// Records `overrides` on top of those already recorded; an error if the effective set
     /// has a heel length without a heel stiffness (the length would change nothing).
     fn record_foot_overrides(&mut self, overrides: &[FootOverride]) -> Result<(), ModelError> {
-        let all: Vec<FootOverride> = self
-            .foot_overrides
-            .iter()
-            .chain(overrides)
-            .cloned()
-            .collect();
-        let effective = FootOverride::effective(&all);
+        let effective =
+            FootOverride::effective(&[self.foot_overrides.as_slice(), overrides].concat());
         let has = |p: FootParam| effective.iter().find(|o| o.param == p);
         if let (Some(length), None) = (has(FootParam::HeelLength), has(FootParam::HeelStiffness)) {
             return Err(length.error(
@@ -656,13 +640,8 @@ impl<S: Skeleton, C: ContactModel> GaitModel<S, HillMuscle, LinearPath, C> {
         overrides: &[MuscleOverride],
     ) -> Result<Self, ModelError> {
         MuscleOverride::apply_all(overrides, &mut self.leg_muscles)?;
-        let all: Vec<MuscleOverride> = self
-            .muscle_overrides
-            .iter()
-            .chain(overrides)
-            .cloned()
-            .collect();
-        self.muscle_overrides = MuscleOverride::effective(&all);
+        self.muscle_overrides =
+            MuscleOverride::effective(&[self.muscle_overrides.as_slice(), overrides].concat());
         Ok(self)
     }
 }
@@ -712,28 +691,17 @@ impl<M: Muscle, P: MusclePath>
     }
 }
 
-impl<M: Muscle, P: MusclePath, C: ContactModel> GaitModel<SevenSegment, M, P, C> {
+impl<S: Skeleton + PassiveJoints, M: Muscle, P: MusclePath, C: ContactModel> GaitModel<S, M, P, C> {
     /// The model with some of its passive joint parameters changed, on the hip, knee and
-    /// ankle of both legs ([`JointOverride`], `joints.*`), applied in order on top of those
-    /// already applied; the changed parameters are validated, so a bad value is an error
-    /// naming the override and the field. The effective set is recorded
-    /// ([`GaitModel::joint_overrides`]).
+    /// ankle of both legs ([`JointOverride`], `joints.*`; the MTP joint's of the foot with toes
+    /// are `mtp.*` of [`FootOverride`]), applied in order on top of those already applied; the
+    /// changed parameters are validated, so a bad value is an error naming the override and
+    /// the field. The effective set is recorded ([`GaitModel::joint_overrides`]).
     pub fn with_joint_overrides(mut self, overrides: &[JointOverride]) -> Result<Self, ModelError> {
-        let p = JointOverride::apply_all(overrides, self.skeleton.passive())?;
-        self.skeleton = self.skeleton.with_passive(p)?;
-        self.record_joint_overrides(overrides);
-        Ok(self)
-    }
-}
-
-impl<M: Muscle, P: MusclePath, C: ContactModel> GaitModel<lowlimb_dyn::FootWithToes, M, P, C> {
-    /// The model with some of its passive joint parameters changed, on the hip, knee and
-    /// ankle of both legs ([`JointOverride`], `joints.*`; the MTP joint's are `mtp.*` of
-    /// [`FootOverride`]), as for the paper's skeleton.
-    pub fn with_joint_overrides(mut self, overrides: &[JointOverride]) -> Result<Self, ModelError> {
-        let p = JointOverride::apply_all(overrides, self.skeleton.passive())?;
-        self.skeleton = self.skeleton.with_passive(p)?;
-        self.record_joint_overrides(overrides);
+        let p = JointOverride::apply_all(overrides, self.skeleton.passive_joints())?;
+        self.skeleton = self.skeleton.with_passive_joints(p)?;
+        self.joint_overrides =
+            JointOverride::effective(&[self.joint_overrides.as_slice(), overrides].concat());
         Ok(self)
     }
 }

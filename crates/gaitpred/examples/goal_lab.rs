@@ -13,7 +13,8 @@
 //! recruits the fibres".
 use collocation::{IpmSettings, NoObserver};
 use gaitpred::predict::{
-    build_ocp, realistic_goals, PredictOptions, REALISTIC_MAX_VERTICAL_GRF_BW,
+    build_ocp, realistic_goals, solver_settings, PredictOptions, Start,
+    REALISTIC_MAX_VERTICAL_GRF_BW,
 };
 
 fn env<T: std::str::FromStr>(k: &str, d: T) -> T {
@@ -52,28 +53,22 @@ fn main() {
     let dir = std::env::var("GUESS").expect("GUESS=DIR: a result to start from");
     let guess = gaitpred::results::load_guess(&model, dir.as_ref(), opts.symmetry).expect("GUESS");
     let ocp = build_ocp(&model, &opts, Some(guess)).expect("problem");
-    let (mu_init, push) = match std::env::var("START").as_deref() {
-        Ok("refine") => (opts.tolerance / 10.0, 1e-9),
-        Ok("cold") => (opts.mu_init, 1e-2),
-        _ => (1e-3, 1e-3),
+    let start = match std::env::var("START").as_deref() {
+        Ok("refine") => Start::Refine,
+        Ok("cold") => Start::Cold,
+        _ => Start::Continuation,
     };
+    // the prediction's own settings (as `gaitpred predict` solves this start), with the
+    // diagnostics on
     let settings = IpmSettings {
-        tol: opts.tolerance,
-        constr_viol_tol: opts.constraint_tolerance,
-        acceptable_tol: 10.0 * opts.tolerance,
-        acceptable_constr_viol_tol: 10.0 * opts.constraint_tolerance,
-        max_iter: opts.max_iterations,
         hessian: match env("HESS", 1) {
             0 => collocation::HessianMode::Exact,
             2 => collocation::HessianMode::Convexified,
             _ => opts.hessian,
         },
-        mu_init,
-        bound_push: push,
-        bound_frac: push,
         print: true,
         diagnose_inertia_below_mu: env("DIAG_MU", 0.0),
-        ..IpmSettings::default()
+        ..solver_settings(&opts, start, f64::INFINITY)
     };
     let solver = collocation::InteriorPoint::new(settings)
         .expect("settings")

@@ -1484,19 +1484,28 @@ pub enum Start {
 }
 
 /// The interior-point solver configured from the options, for a start of kind `start`, with
-/// `time_limit_s` left.
+/// `time_limit_s` left: [`solver_settings`] with the options' KKT ordering.
 pub fn solver(
     opts: &PredictOptions,
     start: Start,
     time_limit_s: f64,
 ) -> Result<InteriorPoint, Error> {
+    Ok(
+        InteriorPoint::new(solver_settings(opts, start, time_limit_s))?
+            .with_factorization(Factorization::faer_with_ordering(opts.kkt_ordering)),
+    )
+}
+
+/// The settings of the interior-point solver that [`solver`] configures (for experiments that
+/// change one of them, e.g. a diagnostic).
+pub fn solver_settings(opts: &PredictOptions, start: Start, time_limit_s: f64) -> IpmSettings {
     let (mu_init, push) = match start {
         Start::Cold => (opts.mu_init, 1e-2),
         Start::Refine => (opts.tolerance / 10.0, 1e-9),
         Start::Continuation => (1e-3, 1e-3),
     };
     let defaults = IpmSettings::default();
-    Ok(InteriorPoint::new(IpmSettings {
+    IpmSettings {
         // The solve's thread budget also bounds the inertia-correction trials factorised at
         // once (the iterates do not depend on it).
         trial_threads: opts.threads.map_or(defaults.trial_threads, |t| {
@@ -1514,8 +1523,7 @@ pub fn solver(
         bound_frac: push,
         watchdog_shortened_iter_trigger: opts.watchdog_trigger,
         ..defaults
-    })?
-    .with_factorization(Factorization::faer_with_ordering(opts.kkt_ordering)))
+    }
 }
 
 /// A solve stage: node count, status, iterations, wall-clock time (s).
