@@ -570,34 +570,24 @@ fn gravity_continuation_is_the_two_solves_in_a_row() {
 }
 
 /// A coarse stage that fails is tried once more on `COARSE_RETRY_EXTRA` more intervals
-/// instead of leaving the requested mesh to start from the built-in sketch. The case: the foot
-/// with toes and gastrocnemius and soleus tendons that reach `F_max` at 8 % strain, at
-/// 1.3 m/s, whose 24-node stage fails from the built-in guess (the restoration phase finds no
-/// acceptable step) while 32 nodes converge (docs/objectives.md, the Achilles tendon study),
-/// with the fallback Hessian without its stall rule (with the rule, the default, that 24-node
-/// stage converges).
+/// instead of leaving the requested mesh to start from the built-in sketch. The case: the
+/// realistic preset's model (`predict::realistic_model`) at 1.1 m/s with Eq. 35 from seed 4,
+/// whose 24-node stage fails (the restoration phase finds no acceptable step) while 32 nodes
+/// converge (measured 2026-12-25 in `gaitpred predict --gravity earth --speed 1.1 --preset
+/// realistic --starts 1 --perturb-seed 4`, whose first stages are this problem; until the
+/// restoration phase's proximity weight became IPOPT's, decision 18 of docs/prediction.md,
+/// the case was the foot with toes with 8 % tendons at 1.3 m/s, whose 24-node stage now
+/// converges).
 #[test]
 fn a_failed_coarse_stage_is_retried_on_a_finer_mesh() {
     use gaitpred::predict::{Status, COARSE_RETRY_EXTRA};
     let g = lowlimb_dyn::EARTH_GRAVITY;
-    let mut model = gait::model::toes_model(g).unwrap();
-    for m in model.leg_muscles.iter_mut() {
-        if matches!(m.muscle.params().name.as_str(), "gastrocnemius" | "soleus") {
-            let p = musculo_core::HillParams {
-                tendon_strain_at_fmax: 0.08,
-                ..m.muscle.params().clone()
-            };
-            m.muscle = musculo_core::HillMuscle::new(p).unwrap();
-        }
-    }
+    let model = gaitpred::predict::realistic_model(g).unwrap();
     let opts = PredictOptions {
-        speed_m_s: 1.3,
+        speed_m_s: 1.1,
         gravity_m_s2: g,
         nodes: 40,
-        hessian: collocation::HessianMode::ExactConvexifiedFallback {
-            above_delta_w: 1.0,
-            stall_iterations: 0,
-        },
+        guess_seed: Some(4),
         ..PredictOptions::default()
     };
     let half = solve_half_cycle(&model, &opts, None, &mut collocation::NoObserver).unwrap();

@@ -7,7 +7,9 @@
 //! s.t. r(w) - p + n = 0,   w_L <= w <= w_U,   p, n >= 0
 //! ```
 //!
-//! with `zeta = sqrt(mu)` and `D_R = diag(min(1, 1/|w_R|))`. The elastic variables `p`, `n` enter
+//! with `zeta = sqrt(mu_R)`, `mu_R` the phase's own barrier parameter as it decreases (IPOPT's
+//! `RestoIpoptNLP::Eta`, `eta_factor * mu^eta_mu_exponent` with 1 and 1/2 at the restoration
+//! problem's current `mu`), and `D_R = diag(min(1, 1/|w_R|))`. The elastic variables `p`, `n` enter
 //! linearly and with diagonal barrier terms, so they are eliminated from the linear system, which
 //! keeps the pattern of the main one with the diagonal `Sigma_p^-1 + Sigma_n^-1` in its
 //! constraint block. The phase ends as soon as a point reduces the violation of the starting
@@ -85,7 +87,6 @@ impl Ipm<'_> {
         let rho = st.restoration_penalty;
         let theta_start = Scaled::theta(&it.p.r);
         let w_ref = it.p.w.clone();
-        let zeta = mu.sqrt();
         let dr2: Vec<f64> = w_ref
             .iter()
             .map(|v| (1.0 / v.abs().max(1.0)).powi(2))
@@ -107,6 +108,9 @@ impl Ipm<'_> {
         let mu_min = self.mu_min();
         let mut rfilter = Filter::new(self.elastic_theta(&cur.p, &el));
         loop {
+            // The proximity weight at the phase's barrier parameter: a phase that starts at
+            // mu_R = max(mu, ||r||_inf) keeps close to w_R while its barrier is strong.
+            let zeta = mu_r.sqrt();
             // Optimality measures of the phase's problem.
             let jtl = self.sc.jt_mul(&cur.p.jac, &cur.lam);
             let mut dual = 0.0f64;
@@ -161,6 +165,7 @@ impl Ipm<'_> {
                     .max((st.mu_linear_decrease * mu_r).min(mu_r.powf(st.mu_superlinear_power)));
                 rfilter.clear();
             }
+            let zeta = mu_r.sqrt();
             self.iter += 1;
             // Search direction with p and n eliminated.
             let x = self.sc.to_full(&cur.p.w);
