@@ -12,6 +12,9 @@
 //! | `joints.stiffness` | `k`, the linear stiffness about `phi = 0` | N m/rad | 1 | >= 0 |
 //! | `joints.damping` | `b`, the linear damping | N m s/rad | 1 | >= 0 |
 //! | `joints.limit_stiffness` | `K2`, outside the range of motion | N m/rad^2 | 10000 | >= 0 |
+//! | `joints.hip_min`, `joints.hip_max` | the hip flexion range `phi_min`, `phi_max` | deg | -30, 160 | min < max |
+//! | `joints.knee_min`, `joints.knee_max` | the knee flexion range | deg | 0, 160 (gait2de: 5, 160) | min < max |
+//! | `joints.ankle_min`, `joints.ankle_max` | the ankle dorsiflexion range | deg | -60, 60 | min < max |
 //!
 //! For scale: PredSim, the 3D framework of Falisse et al. (J R Soc Interface 2019; PLoS One
 //! 2022), damps every joint with `b = 0.1` N m s/rad and no linear stiffness
@@ -66,14 +69,32 @@ pub enum JointParam {
     Damping,
     /// The quadratic stiffness `K2` outside the range of motion (N m/rad^2).
     LimitStiffness,
+    /// The lower end of the hip flexion range (deg).
+    HipMin,
+    /// The upper end of the hip flexion range (deg).
+    HipMax,
+    /// The lower end of the knee flexion range (deg): where the extension stop begins.
+    KneeMin,
+    /// The upper end of the knee flexion range (deg).
+    KneeMax,
+    /// The lower end of the ankle dorsiflexion range (deg).
+    AnkleMin,
+    /// The upper end of the ankle dorsiflexion range (deg).
+    AnkleMax,
 }
 
 impl JointParam {
     /// Every parameter, in the order results record them.
-    pub const ALL: [JointParam; 3] = [
+    pub const ALL: [JointParam; 9] = [
         JointParam::Stiffness,
         JointParam::Damping,
         JointParam::LimitStiffness,
+        JointParam::HipMin,
+        JointParam::HipMax,
+        JointParam::KneeMin,
+        JointParam::KneeMax,
+        JointParam::AnkleMin,
+        JointParam::AnkleMax,
     ];
 
     /// Its name in `joints.PARAM=VALUE`.
@@ -82,6 +103,12 @@ impl JointParam {
             JointParam::Stiffness => "joints.stiffness",
             JointParam::Damping => "joints.damping",
             JointParam::LimitStiffness => "joints.limit_stiffness",
+            JointParam::HipMin => "joints.hip_min",
+            JointParam::HipMax => "joints.hip_max",
+            JointParam::KneeMin => "joints.knee_min",
+            JointParam::KneeMax => "joints.knee_max",
+            JointParam::AnkleMin => "joints.ankle_min",
+            JointParam::AnkleMax => "joints.ankle_max",
         }
     }
 
@@ -91,15 +118,23 @@ impl JointParam {
             JointParam::Stiffness => "N m/rad",
             JointParam::Damping => "N m s/rad",
             JointParam::LimitStiffness => "N m/rad^2",
+            _ => "deg",
         }
     }
 
-    /// Sets it in the passive joint parameters.
+    /// Sets it in the passive joint parameters (a range end given in deg is stored in rad).
     pub fn set(self, p: &mut PassiveJointParams, value: f64) {
+        let rad = value.to_radians();
         match self {
             JointParam::Stiffness => p.stiffness_nm_per_rad = value,
             JointParam::Damping => p.damping_nms_per_rad = value,
             JointParam::LimitStiffness => p.limit_stiffness_nm_per_rad2 = value,
+            JointParam::HipMin => p.hip_range_rad[0] = rad,
+            JointParam::HipMax => p.hip_range_rad[1] = rad,
+            JointParam::KneeMin => p.knee_range_rad[0] = rad,
+            JointParam::KneeMax => p.knee_range_rad[1] = rad,
+            JointParam::AnkleMin => p.ankle_range_rad[0] = rad,
+            JointParam::AnkleMax => p.ankle_range_rad[1] = rad,
         }
     }
 }

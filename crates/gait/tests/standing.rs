@@ -612,6 +612,90 @@ fn joint_overrides_change_the_passive_joint_moments_and_are_recorded() {
     }
 }
 
+/// `--joint-param joints.knee_min=5` and the other range ends (deg): the range-of-motion term
+/// of that joint moves to the new end, `K2 (phi_min - phi)^2` against its closed form, the
+/// other joints keep theirs, and an end past the other one is an error naming the override
+/// and the field.
+#[test]
+fn joint_range_overrides_move_the_range_of_motion_in_degrees() {
+    use gait::JointOverride;
+    let parse =
+        |t: &[&str]| -> Vec<JointOverride> { t.iter().map(|s| s.parse().unwrap()).collect() };
+    let given = parse(&[
+        "joints.knee_min=5",
+        "joints.hip_max=100",
+        "joints.ankle_min=-20",
+    ]);
+    let paper = paper_model(EARTH_GRAVITY).unwrap();
+    let changed = paper.clone().with_joint_overrides(&given).unwrap();
+    let p = changed.skeleton.passive();
+    assert_eq!(p.knee_range_rad, [5f64.to_radians(), 160f64.to_radians()]);
+    assert_eq!(
+        p.hip_range_rad,
+        [(-30f64).to_radians(), 100f64.to_radians()]
+    );
+    assert_eq!(
+        p.ankle_range_rad,
+        [(-20f64).to_radians(), 60f64.to_radians()]
+    );
+    // knee at 2 deg (inside the built-in range, 3 deg below the new end), hip at 110 deg
+    // (10 deg above the new end), ankle at -25 deg (5 deg below the new end); no speeds
+    let deg = |j: usize| [110.0f64, 2.0, -25.0][j];
+    let (q, qd) = joint_state(changed.layout(), 9, |j| deg(j).to_radians(), |_, _| 0.0);
+    let (mut m0, mut m1) = (vec![0.0; 9], vec![0.0; 9]);
+    paper.skeleton.add_passive_forces(&q, &qd, &mut m0);
+    changed.skeleton.add_passive_forces(&q, &qd, &mut m1);
+    let k2 = 10_000.0;
+    let r = |d: f64| d.to_radians();
+    // the built-in joints: none of the three outside its range (hip 110 < 160, knee 2 > 0,
+    // ankle -25 > -60), so only the linear stiffness
+    // the changed joints: hip pushed down, knee and ankle up
+    let expected = [
+        -r(110.0) - k2 * (r(110.0) - r(100.0)).powi(2),
+        -r(2.0) + k2 * (r(5.0) - r(2.0)).powi(2),
+        -r(-25.0) + k2 * (r(-20.0) - r(-25.0)).powi(2),
+    ];
+    for leg in &changed.layout().legs {
+        for (j, c) in [leg.hip, leg.knee, leg.ankle].into_iter().enumerate() {
+            assert!(
+                (m0[c] + r(deg(j))).abs() < 1e-12,
+                "built-in joint {j}: {}",
+                m0[c]
+            );
+            assert!(
+                (m1[c] - expected[j]).abs() < 1e-9,
+                "joint {j}: {} against {}",
+                m1[c],
+                expected[j]
+            );
+        }
+    }
+    let recorded: Vec<String> = changed
+        .joint_overrides()
+        .iter()
+        .map(|o| o.to_string())
+        .collect();
+    assert_eq!(
+        recorded,
+        [
+            "joints.hip_max=100",
+            "joints.knee_min=5",
+            "joints.ankle_min=-20"
+        ]
+    );
+    for (text, names) in [
+        ("joints.knee_min=170", "knee_range_rad"),
+        ("joints.ankle_max=-70", "ankle_range_rad"),
+    ] {
+        let e = paper
+            .clone()
+            .with_joint_overrides(&parse(&[text]))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(text) && e.contains(names), "{e}");
+    }
+}
+
 /// Coordinates of `layout` (of `n`): every leg's hip, knee and ankle (joint `j` = 0, 1, 2) at
 /// `angle(j)` with rate `rate(j, leg)`, the rest zero but the hip height.
 fn joint_state(

@@ -318,9 +318,12 @@ enum Command {
         /// A named setup: `paper` (the default: Eq. 35 with the paper's model) or `realistic`
         /// (the foot with toes and the muscles' metabolic cost of transport, Bhargava 2004 with
         /// the fibres recruited by the activation, the goal `metabolic_activation`,
-        /// solved from the paper's optimum with the impact limit --max-grf 1.5; the combination
-        /// the study in docs/objectives.md found closest to measured walking). Not with
-        /// --objective.
+        /// solved from the paper's optimum with the impact limit --max-grf 1.5; the model
+        /// changed from sources as by `--muscle gastrocnemius.tendon_strain=0.066 --muscle
+        /// soleus.tendon_strain=0.066 --foot-param heel.stiffness=3.5e8 --joint-param
+        /// joints.damping=0.1 --joint-param joints.knee_min=5`, which options given here
+        /// override; the combination the study in docs/objectives.md found closest to
+        /// measured walking). Not with --objective.
         #[arg(long, value_enum, default_value_t = PresetArg::Paper)]
         preset: PresetArg,
         /// The foot: `paper` (one segment, the paper's) or `toes` (hindfoot and toes with a
@@ -360,10 +363,12 @@ enum Command {
         foot_param: Vec<String>,
         /// Change a passive joint parameter, on the hip, knee and ankle of both legs
         /// (repeatable): `joints.stiffness` (k of the passive moment -k phi - b phi', N m/rad,
-        /// built-in 1, >= 0), `joints.damping` (b, N m s/rad, built-in 1, >= 0) or
+        /// built-in 1, >= 0), `joints.damping` (b, N m s/rad, built-in 1, >= 0),
         /// `joints.limit_stiffness` (K2 outside the range of motion, N m/rad^2, built-in
-        /// 10000, >= 0); e.g. `--joint-param joints.damping=0.1` (PredSim's damping, Falisse
-        /// et al. 2019). Recorded in the result (`joint_overrides`), so `simulate`, `export`
+        /// 10000, >= 0) or an end of a range of motion in deg, `joints.hip_min`/`hip_max`
+        /// (built-in -30/160), `joints.knee_min`/`knee_max` (0/160; gait2de's knee_min is 5),
+        /// `joints.ankle_min`/`ankle_max` (-60/60), min below max; e.g. `--joint-param
+        /// joints.damping=0.1` (PredSim's damping, Falisse et al. 2019). Recorded in the result (`joint_overrides`), so `simulate`, `export`
         /// and `analyze` rebuild the same joints; with --config, as --muscle. See
         /// docs/model.md.
         #[arg(long, value_name = "joints.PARAM=VALUE")]
@@ -792,6 +797,16 @@ fn run(cli: Cli) -> CliResult {
                         .into(),
                 );
             }
+            // the preset's model changes first, so that a --muscle, --foot-param or
+            // --joint-param of the same parameter overrides them
+            let (muscles, feet, joints) = match preset {
+                PresetArg::Realistic => (
+                    [gaitpred::predict::realistic_muscle_overrides(), muscles].concat(),
+                    [gaitpred::predict::realistic_foot_overrides(), feet].concat(),
+                    [gaitpred::predict::realistic_joint_overrides(), joints].concat(),
+                ),
+                PresetArg::Paper => (muscles, feet, joints),
+            };
             let g = gravity.m_s2();
             let opts = PredictOptions {
                 speed_m_s: speed,

@@ -1027,21 +1027,43 @@ fn changed_feet_are_solved_recorded_and_rebuilt_by_the_other_commands() {
 
 /// `--joint-param joints.PARAM=VALUE`: recorded in summary.json and config.toml (the last
 /// value per parameter), rebuilt by `simulate` and `export`, shown by `gaitpred model`; the
-/// defaults (the paper's and the realistic preset) record none; bad values are named errors
-/// before any solve.
+/// paper's default records none, the realistic preset its own model changes (which the
+/// command line's override); bad values are named errors before any solve.
 #[test]
 fn changed_joints_are_recorded_and_rebuilt_by_the_other_commands() {
     let dir = scratch("joints");
     let recorded = |d: &Path| recorded_list(d, "joint_overrides");
-    // the defaults: the built-in joints
-    for (name, extra) in [("d", &[][..]), ("p", &["--preset", "realistic"][..])] {
-        let d = dir.join(name);
-        let mut args = vec!["--no-figures"];
-        args.extend_from_slice(extra);
-        let o = quick_prediction(&d, "1", &args);
-        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-        assert!(recorded(&d).is_empty(), "{name}: {:?}", recorded(&d));
-    }
+    // the paper's default: the built-in joints, and no other change either
+    let d = dir.join("d");
+    let o = quick_prediction(&d, "1", &["--no-figures"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(recorded(&d).is_empty(), "{:?}", recorded(&d));
+    assert!(recorded_list(&d, "muscle_overrides").is_empty());
+    assert!(recorded_list(&d, "foot_overrides").is_empty());
+    // the realistic preset: its model's changes, as the library's realistic_model makes them
+    let p = dir.join("p");
+    let o = quick_prediction(&p, "1", &["--no-figures", "--preset", "realistic"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let model = gaitpred::predict::realistic_model(9.81).unwrap();
+    let texts = |v: &[String]| v.to_vec();
+    let joints: Vec<String> = model
+        .joint_overrides()
+        .iter()
+        .map(|o| o.to_string())
+        .collect();
+    let muscles: Vec<String> = model
+        .muscle_overrides()
+        .iter()
+        .map(|o| o.to_string())
+        .collect();
+    assert_eq!(recorded(&p), texts(&joints));
+    assert_eq!(recorded(&p), ["joints.damping=0.1", "joints.knee_min=5"]);
+    assert_eq!(recorded_list(&p, "muscle_overrides"), texts(&muscles));
+    assert_eq!(muscles.len(), 2, "{muscles:?}");
+    assert_eq!(
+        recorded_list(&p, "foot_overrides"),
+        ["heel.stiffness=350000000"]
+    );
     let a = dir.join("a");
     let o = quick_prediction(
         &a,
@@ -1058,7 +1080,15 @@ fn changed_joints_are_recorded_and_rebuilt_by_the_other_commands() {
         ],
     );
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert_eq!(recorded(&a), ["joints.stiffness=2", "joints.damping=0.2"]);
+    // the command line's damping overrides the preset's; the preset's knee range stays
+    assert_eq!(
+        recorded(&a),
+        [
+            "joints.stiffness=2",
+            "joints.damping=0.2",
+            "joints.knee_min=5"
+        ]
+    );
     let cfg = std::fs::read_to_string(a.join("config.toml")).unwrap();
     assert!(
         cfg.contains("joint_param")
@@ -1075,14 +1105,22 @@ fn changed_joints_are_recorded_and_rebuilt_by_the_other_commands() {
         [
             "joints.stiffness=2",
             "joints.damping=0.2",
-            "joints.limit_stiffness=5000"
+            "joints.limit_stiffness=5000",
+            "joints.knee_min=5"
         ]
     );
     // simulate and export rebuild the joints from the record
     let sim = dir.join("sim");
     let o = simulate_one_stride(&a, &sim, &[]);
     assert!(sim.join("summary.json").exists(), "{}", stderr(&o));
-    assert_eq!(recorded(&sim), ["joints.stiffness=2", "joints.damping=0.2"]);
+    assert_eq!(
+        recorded(&sim),
+        [
+            "joints.stiffness=2",
+            "joints.damping=0.2",
+            "joints.knee_min=5"
+        ]
+    );
     let o = gaitpred(&["export", a.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     // a record that does not read is an error naming the file, not the built-in joints

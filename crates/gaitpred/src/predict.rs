@@ -163,6 +163,76 @@ pub fn realistic_goals() -> Vec<crate::goals::GoalSpec> {
     }]
 }
 
+/// The realistic preset's tendon compliance (strain at `F_max`) of the gastrocnemius and the
+/// soleus, the Achilles tendon: the in vivo peak strain of 4 % at 2 kN in walking that Kharazi
+/// et al. (Sci Rep 2021) measured (the paper's 0.04 gives 2.4 %). docs/objectives.md, "The
+/// realistic model".
+pub const REALISTIC_ACHILLES_TENDON_STRAIN: f64 = 0.066;
+
+/// The realistic preset's stiffness of the three heel points of the sole (N/m^3, Eq. 29's `a`;
+/// the paper's 5e7 times 7): the 8.7 mm compression under one body weight of the stiff heel
+/// pad of D'Hondt, De Groote & Afschrift (PLoS Comput Biol 2024). docs/objectives.md, "A
+/// stiffer heel pad".
+pub const REALISTIC_HEEL_STIFFNESS_N_PER_M3: f64 = 3.5e8;
+
+/// The realistic preset's joint damping (N m s/rad, all six joints): PredSim's (Falisse et
+/// al. 2019, 2022; `S.subject.damping_coefficient_all_dofs`) instead of gait2de's 1.
+pub const REALISTIC_JOINT_DAMPING_NMS_PER_RAD: f64 = 0.1;
+
+/// The realistic preset's lower end of the knee's range of motion (deg of flexion): gait2de's
+/// own, where the paper's default model lets the knee extend fully (docs/model.md, "Passive
+/// joint moments").
+pub const REALISTIC_KNEE_MIN_DEG: f64 = 5.0;
+
+/// The muscle changes of the `realistic` preset's model ([`realistic_model`]): the
+/// gastrocnemius's and the soleus's tendons at [`REALISTIC_ACHILLES_TENDON_STRAIN`].
+pub fn realistic_muscle_overrides() -> Vec<musculo_core::builtin::MuscleOverride> {
+    ["gastrocnemius", "soleus"]
+        .map(|m| musculo_core::builtin::MuscleOverride {
+            muscle: m.into(),
+            param: musculo_core::builtin::HillParam::TendonStrain,
+            value: REALISTIC_ACHILLES_TENDON_STRAIN,
+        })
+        .to_vec()
+}
+
+/// The foot changes of the `realistic` preset's model ([`realistic_model`]): the heel points
+/// at [`REALISTIC_HEEL_STIFFNESS_N_PER_M3`].
+pub fn realistic_foot_overrides() -> Vec<gait::FootOverride> {
+    vec![gait::FootOverride {
+        param: gait::FootParam::HeelStiffness,
+        value: REALISTIC_HEEL_STIFFNESS_N_PER_M3,
+    }]
+}
+
+/// The joint changes of the `realistic` preset's model ([`realistic_model`]): the damping
+/// [`REALISTIC_JOINT_DAMPING_NMS_PER_RAD`] and the knee's range from
+/// [`REALISTIC_KNEE_MIN_DEG`].
+pub fn realistic_joint_overrides() -> Vec<gait::JointOverride> {
+    vec![
+        gait::JointOverride {
+            param: gait::JointParam::Damping,
+            value: REALISTIC_JOINT_DAMPING_NMS_PER_RAD,
+        },
+        gait::JointOverride {
+            param: gait::JointParam::KneeMin,
+            value: REALISTIC_KNEE_MIN_DEG,
+        },
+    ]
+}
+
+/// The model of `gaitpred predict --preset realistic`: the foot with toes
+/// ([`gait::model::toes_model`]) with [`realistic_muscle_overrides`],
+/// [`realistic_foot_overrides`] and [`realistic_joint_overrides`] (recorded in the model, so a
+/// result's `summary.json` rebuilds it). Solve it with [`realistic_goals`],
+/// [`PredictOptions::paper_first`] and [`REALISTIC_MAX_VERTICAL_GRF_BW`].
+pub fn realistic_model(gravity_m_s2: f64) -> Result<gait::model::ToesModel, gait::ModelError> {
+    gait::model::toes_model(gravity_m_s2)?
+        .with_muscle_overrides(&realistic_muscle_overrides())?
+        .with_foot_overrides(&realistic_foot_overrides())?
+        .with_joint_overrides(&realistic_joint_overrides())
+}
+
 /// The default weight of [`Tracking`] (`gaitpred predict --track-weight`): on Winter's data at
 /// 1.325 m/s every joint angle then tracks within 2.6 deg RMS (within 2 deg without the GRF
 /// part); at 25 and more the solution scuffs its swing foot on the ground (three contacts per

@@ -330,7 +330,9 @@ fn the_realistic_preset_limits_the_impact_and_flexes_the_stance_knee() {
     assert!(p.solution.status.is_success());
     let paper_peak = peak_vertical_grf_bw(&paper_model, &p.solution.states);
     assert!(paper_peak > LIMIT + 0.1, "paper's optimum: {paper_peak} BW");
-    let model = gait::model::toes_model(9.81).unwrap();
+    // the preset's model: the foot with toes with its sourced changes (docs/objectives.md,
+    // "The realistic model"), whose knee range begins at 5 deg of flexion
+    let model = gaitpred::predict::realistic_model(9.81).unwrap();
     let preset = PredictOptions {
         goals: gaitpred::predict::realistic_goals(),
         paper_first: true,
