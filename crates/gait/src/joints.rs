@@ -176,7 +176,20 @@ impl JointOverride {
     pub fn apply(&self, p: &PassiveJointParams) -> Result<PassiveJointParams, ModelError> {
         let mut p = p.clone();
         self.param.set(&mut p, self.value);
-        p.validate().map_err(|e| self.error(e))?;
+        p.validate().map_err(|e| match e {
+            // a range is given in deg: say so in deg, not in the skeleton's rad
+            SkeletonError::BadRange {
+                field,
+                lower,
+                upper,
+            } if self.param.unit() == "deg" => self.error(format!(
+                "{field}: the range would be {:.6} to {:.6} deg; its lower end must be below \
+                 its upper end",
+                lower.to_degrees(),
+                upper.to_degrees()
+            )),
+            e => self.error(e),
+        })?;
         Ok(p)
     }
 

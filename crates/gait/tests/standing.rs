@@ -464,8 +464,7 @@ fn foot_overrides_change_the_sole_law_and_the_mtp_moment_and_are_recorded() {
 #[test]
 fn joint_overrides_change_the_passive_joint_moments_and_are_recorded() {
     use gait::JointOverride;
-    let parse =
-        |t: &[&str]| -> Vec<JointOverride> { t.iter().map(|s| s.parse().unwrap()).collect() };
+    let parse = joint_overrides;
     // the damping given twice: the last value counts
     let given = parse(&[
         "joints.damping=0.7",
@@ -593,6 +592,14 @@ fn joint_overrides_change_the_passive_joint_moments_and_are_recorded() {
         ("joints.damping=-0.1", "damping_nms_per_rad"),
         ("joints.stiffness=-1", "stiffness_nm_per_rad"),
         ("joints.limit_stiffness=-5", "limit_stiffness_nm_per_rad2"),
+        (
+            "joints.knee_min=170",
+            "knee_range_rad: the range would be 170.000000 to 160.000000 deg",
+        ),
+        (
+            "joints.ankle_max=-70",
+            "ankle_range_rad: the range would be -60.000000 to -70.000000 deg",
+        ),
     ] {
         let e = paper
             .clone()
@@ -613,14 +620,12 @@ fn joint_overrides_change_the_passive_joint_moments_and_are_recorded() {
 }
 
 /// `--joint-param joints.knee_min=5` and the other range ends (deg): the range-of-motion term
-/// of that joint moves to the new end, `K2 (phi_min - phi)^2` against its closed form, the
-/// other joints keep theirs, and an end past the other one is an error naming the override
-/// and the field.
+/// of that joint moves to the new end, `K2 (phi_min - phi)^2` against its closed form, and the
+/// other joints keep theirs (an end past the other one is among the named errors of the test
+/// above).
 #[test]
 fn joint_range_overrides_move_the_range_of_motion_in_degrees() {
-    use gait::JointOverride;
-    let parse =
-        |t: &[&str]| -> Vec<JointOverride> { t.iter().map(|s| s.parse().unwrap()).collect() };
+    let parse = joint_overrides;
     let given = parse(&[
         "joints.knee_min=5",
         "joints.hip_max=100",
@@ -683,17 +688,11 @@ fn joint_range_overrides_move_the_range_of_motion_in_degrees() {
             "joints.ankle_min=-20"
         ]
     );
-    for (text, names) in [
-        ("joints.knee_min=170", "knee_range_rad"),
-        ("joints.ankle_max=-70", "ankle_range_rad"),
-    ] {
-        let e = paper
-            .clone()
-            .with_joint_overrides(&parse(&[text]))
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains(text) && e.contains(names), "{e}");
-    }
+}
+
+/// Parsed `joints.PARAM=VALUE` texts (known to be well formed).
+fn joint_overrides(texts: &[&str]) -> Vec<gait::JointOverride> {
+    texts.iter().map(|s| s.parse().unwrap()).collect()
 }
 
 /// Coordinates of `layout` (of `n`): every leg's hip, knee and ankle (joint `j` = 0, 1, 2) at
