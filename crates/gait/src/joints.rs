@@ -122,6 +122,18 @@ impl JointParam {
         }
     }
 
+    /// The field of [`PassiveJointParams::validate`]'s errors that it sets.
+    pub fn field(self) -> &'static str {
+        match self {
+            JointParam::Stiffness => "passive.stiffness_nm_per_rad",
+            JointParam::Damping => "passive.damping_nms_per_rad",
+            JointParam::LimitStiffness => "passive.limit_stiffness_nm_per_rad2",
+            JointParam::HipMin | JointParam::HipMax => "passive.hip_range_rad",
+            JointParam::KneeMin | JointParam::KneeMax => "passive.knee_range_rad",
+            JointParam::AnkleMin | JointParam::AnkleMax => "passive.ankle_range_rad",
+        }
+    }
+
     /// Sets it in the passive joint parameters (a range end given in deg is stored in rad).
     pub fn set(self, p: &mut PassiveJointParams, value: f64) {
         let rad = value.to_radians();
@@ -174,31 +186,57 @@ impl JointOverride {
     /// `p` with this override's value set, validated: a value the skeleton refuses is an
     /// error naming the override and the field.
     pub fn apply(&self, p: &PassiveJointParams) -> Result<PassiveJointParams, ModelError> {
-        let mut p = p.clone();
-        self.param.set(&mut p, self.value);
-        p.validate().map_err(|e| match e {
-            // a range is given in deg: say so in deg, not in the skeleton's rad
-            SkeletonError::BadRange {
-                field,
-                lower,
-                upper,
-            } if self.param.unit() == "deg" => self.error(format!(
-                "{field}: the range would be {:.6} to {:.6} deg; its lower end must be below \
-                 its upper end",
-                lower.to_degrees(),
-                upper.to_degrees()
-            )),
-            e => self.error(e),
-        })?;
-        Ok(p)
+        Self::apply_all(std::slice::from_ref(self), p)
     }
 
-    /// `p` with `overrides` applied in order, each validated as by [`JointOverride::apply`].
+    /// `p` with `overrides` set in order (a later value of a parameter wins), then validated
+    /// once: a range whose two ends are given (`joints.ankle_max=80 joints.ankle_min=70`) is
+    /// checked as a whole, whatever the order, so that a result's record (in
+    /// [`JointParam::ALL`] order) rebuilds what the command line gave. A value the skeleton
+    /// refuses is an error naming the field and the last override that sets it (a range in
+    /// deg, the unit given).
     pub fn apply_all(
         overrides: &[JointOverride],
         p: &PassiveJointParams,
     ) -> Result<PassiveJointParams, ModelError> {
-        overrides.iter().try_fold(p.clone(), |p, o| o.apply(&p))
+        let mut p = p.clone();
+        for o in overrides {
+            o.param.set(&mut p, o.value);
+        }
+        p.validate().map_err(|e| {
+            let field = match &e {
+                SkeletonError::BadRange { field, .. }
+                | SkeletonError::Negative { field, .. }
+                | SkeletonError::NotPositive { field, .. }
+                | SkeletonError::NotFinite { field, .. } => field.clone(),
+                _ => String::new(),
+            };
+            let culprit = overrides
+                .iter()
+                .rev()
+                .find(|o| o.param.field() == field)
+                .or(overrides.last());
+            let Some(o) = culprit else {
+                return ModelError::Joint {
+                    text: String::new(),
+                    reason: e.to_string(),
+                };
+            };
+            match e {
+                SkeletonError::BadRange {
+                    field,
+                    lower,
+                    upper,
+                } if o.param.unit() == "deg" => o.error(format!(
+                    "{field}: the range would be {:.6} to {:.6} deg; its lower end must be below \
+                     its upper end",
+                    lower.to_degrees(),
+                    upper.to_degrees()
+                )),
+                e => o.error(e),
+            }
+        })?;
+        Ok(p)
     }
 
     /// An error about this override.

@@ -622,7 +622,8 @@ fn joint_overrides_change_the_passive_joint_moments_and_are_recorded() {
 /// `--joint-param joints.knee_min=5` and the other range ends (deg): the range-of-motion term
 /// of that joint moves to the new end, `K2 (phi_min - phi)^2` against its closed form, and the
 /// other joints keep theirs (an end past the other one is among the named errors of the test
-/// above).
+/// above). Both ends moved past the built-in other end (ankle 70..80 deg) are checked as one
+/// range, in either order, and the record rebuilds the same range.
 #[test]
 fn joint_range_overrides_move_the_range_of_motion_in_degrees() {
     let parse = joint_overrides;
@@ -688,6 +689,27 @@ fn joint_range_overrides_move_the_range_of_motion_in_degrees() {
             "joints.ankle_min=-20"
         ]
     );
+    let ankle_70_80 = [70f64.to_radians(), 80f64.to_radians()];
+    for given in [
+        ["joints.ankle_max=80", "joints.ankle_min=70"],
+        ["joints.ankle_min=70", "joints.ankle_max=80"],
+    ] {
+        let m = paper.clone().with_joint_overrides(&parse(&given)).unwrap();
+        assert_eq!(
+            m.skeleton.passive().ankle_range_rad,
+            ankle_70_80,
+            "{given:?}"
+        );
+        let rebuilt = paper
+            .clone()
+            .with_joint_overrides(m.joint_overrides())
+            .unwrap();
+        assert_eq!(
+            rebuilt.skeleton.passive(),
+            m.skeleton.passive(),
+            "{given:?}"
+        );
+    }
 }
 
 /// Parsed `joints.PARAM=VALUE` texts (known to be well formed).

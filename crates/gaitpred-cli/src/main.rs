@@ -322,8 +322,9 @@ enum Command {
         /// changed from sources as by `--muscle gastrocnemius.tendon_strain=0.066 --muscle
         /// soleus.tendon_strain=0.066 --foot-param heel.stiffness=3.5e8 --joint-param
         /// joints.damping=0.1 --joint-param joints.knee_min=5`, which options given here
-        /// override; the combination the study in docs/objectives.md found closest to
-        /// measured walking). Not with --objective.
+        /// override, also with --foot paper; the combination the study in docs/objectives.md
+        /// found closest to measured walking; the parameters in docs/model.md). Not with
+        /// --objective.
         #[arg(long, value_enum, default_value_t = PresetArg::Paper)]
         preset: PresetArg,
         /// The foot: `paper` (one segment, the paper's) or `toes` (hindfoot and toes with a
@@ -361,16 +362,17 @@ enum Command {
         /// with --config, as --muscle. See docs/model.md.
         #[arg(long, value_name = "PART.PARAM=VALUE")]
         foot_param: Vec<String>,
-        /// Change a passive joint parameter, on the hip, knee and ankle of both legs
-        /// (repeatable): `joints.stiffness` (k of the passive moment -k phi - b phi', N m/rad,
-        /// built-in 1, >= 0), `joints.damping` (b, N m s/rad, built-in 1, >= 0),
+        /// Change a passive joint parameter (repeatable): on the hip, knee and ankle of both
+        /// legs `joints.stiffness` (k of the passive moment -k phi - b phi', N m/rad, built-in
+        /// 1, >= 0), `joints.damping` (b, N m s/rad, built-in 1, >= 0) or
         /// `joints.limit_stiffness` (K2 outside the range of motion, N m/rad^2, built-in
-        /// 10000, >= 0) or an end of a range of motion in deg, `joints.hip_min`/`hip_max`
-        /// (built-in -30/160), `joints.knee_min`/`knee_max` (0/160; gait2de's knee_min is 5),
-        /// `joints.ankle_min`/`ankle_max` (-60/60), min below max; e.g. `--joint-param
-        /// joints.damping=0.1` (PredSim's damping, Falisse et al. 2019). Recorded in the result (`joint_overrides`), so `simulate`, `export`
-        /// and `analyze` rebuild the same joints; with --config, as --muscle. See
-        /// docs/model.md.
+        /// 10000, >= 0); on one joint of both legs an end of its range of motion in deg,
+        /// `joints.hip_min`/`hip_max` (built-in -30/160), `joints.knee_min`/`knee_max` (0/160;
+        /// gait2de's knee_min is 5) or `joints.ankle_min`/`ankle_max` (-60/60), min below max.
+        /// With --preset realistic the defaults are b = 0.1 and knee_min = 5. E.g.
+        /// `--joint-param joints.damping=0.1` (PredSim's damping, Falisse et al. 2019).
+        /// Recorded in the result (`joint_overrides`), so `simulate`, `export` and `analyze`
+        /// rebuild the same joints; with --config, as --muscle. See docs/model.md.
         #[arg(long, value_name = "joints.PARAM=VALUE")]
         joint_param: Vec<String>,
         /// An experiment file (TOML) with any of these options (keys: the long names with `_`

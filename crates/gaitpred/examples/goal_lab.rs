@@ -1,7 +1,8 @@
 //! Solver experiments on a goal-based prediction with the foot with toes (not part of the
-//! product): the preset's problem (`--preset realistic`: metabolic energy per distance, the
-//! vertical GRF limit) solved from a result, with the solver's diagnostics on, one line per
-//! iteration.
+//! product): the preset's objective (`--preset realistic`: metabolic energy per distance, the
+//! vertical GRF limit) on the foot with toes without the preset's model changes of 2026-12-25
+//! (add them with `MUSCLE` and `JOINT`; `gaitpred::predict::realistic_model` has them) solved
+//! from a result, with the solver's diagnostics on, one line per iteration.
 //!
 //! Run: `GUESS=DIR [SPEED=1.3] [MUSCLE=hamstrings.lslack=0.282,...] [JOINT=joints.damping=0.1]
 //! [DIAG_MU=1e-4] [START=continuation|refine|cold] [MAXIT=N] [HESS=0|1|2]

@@ -3,7 +3,9 @@
 //!
 //! Run: `cargo run --release -p gaitpred --example toes -- DIR [speed] [nodes] [objective|realistic]`
 //! e.g. `... -- out/toes 1.3 100 realistic` (Earth gravity; the objective as for
-//! `gaitpred predict --objective`, or `realistic` for the preset). With `PAPER_FIRST=1` in the
+//! `gaitpred predict --objective`, or `realistic` for the preset's objective; the model is the
+//! foot with toes without the preset's model changes of 2026-12-25, which
+//! `gaitpred::predict::realistic_model` has). With `PAPER_FIRST=1` in the
 //! environment a given objective is solved from the paper's optimum, as the preset is; with
 //! `ACHILLES_STRAIN=S` the gastrocnemius and soleus tendons reach `F_max` at strain `S`
 //! (default 0.04) instead; with `JOINT_DAMPING=B` the hip, knee and ankle have the passive

@@ -160,6 +160,8 @@ impl Ipm<'_> {
             if observer.stop_requested() {
                 return Outcome::Stopped(SolveStatus::Interrupted, None);
             }
+            // (The dual part of e_of keeps this iteration's zeta while mu_r falls; IPOPT
+            // recomputes it at each new mu. It only decides how far mu_r falls at once.)
             while mu_r > mu_min && e_of(mu_r) <= KAPPA_EPS * mu_r {
                 mu_r = mu_min
                     .max((st.mu_linear_decrease * mu_r).min(mu_r.powf(st.mu_superlinear_power)));
