@@ -265,11 +265,7 @@ fn muscle_overrides_change_the_volume_weights_and_are_recorded() {
     }
     // the vasti's weight halved relative to the paper's 0.387 (F_max 7403 -> 3701.5)
     assert!(report.muscles[4].volume_weight < 0.3);
-    let recorded: Vec<String> = model
-        .muscle_overrides()
-        .iter()
-        .map(|o| o.to_string())
-        .collect();
+    let recorded = texts(model.muscle_overrides());
     assert_eq!(recorded, ["vasti.fmax=3701.5", "soleus.lceopt=0.04"]);
     let moon = model.at_gravity(MOON_GRAVITY).unwrap();
     assert_eq!(moon.muscle_overrides(), model.muscle_overrides());
@@ -349,11 +345,7 @@ fn foot_overrides_change_the_sole_law_and_the_mtp_moment_and_are_recorded() {
     let plain = paper_model(EARTH_GRAVITY).unwrap();
     let fy_plain: f64 = plain.foot_forces(&q, &qd).iter().map(|f| f.total[1]).sum();
     assert!((fy_plain / (20.0 * per_point_fy) - 1.0).abs() > 0.5);
-    let recorded: Vec<String> = model
-        .foot_overrides()
-        .iter()
-        .map(|o| o.to_string())
-        .collect();
+    let recorded = texts(model.foot_overrides());
     assert_eq!(
         recorded,
         [
@@ -554,11 +546,7 @@ fn joint_overrides_change_the_passive_joint_moments_and_are_recorded() {
 
     // the record: the last value per parameter, in the parameters' order, kept at another
     // gravity and on other ground
-    let recorded: Vec<String> = changed
-        .joint_overrides()
-        .iter()
-        .map(|o| o.to_string())
-        .collect();
+    let recorded = texts(changed.joint_overrides());
     assert_eq!(
         recorded,
         [
@@ -676,11 +664,7 @@ fn joint_range_overrides_move_the_range_of_motion_in_degrees() {
             );
         }
     }
-    let recorded: Vec<String> = changed
-        .joint_overrides()
-        .iter()
-        .map(|o| o.to_string())
-        .collect();
+    let recorded = texts(changed.joint_overrides());
     assert_eq!(
         recorded,
         [
@@ -710,6 +694,11 @@ fn joint_range_overrides_move_the_range_of_motion_in_degrees() {
             "{given:?}"
         );
     }
+}
+
+/// The texts of recorded overrides (muscle, foot or joint), as `summary.json` writes them.
+fn texts<T: ToString>(overrides: &[T]) -> Vec<String> {
+    overrides.iter().map(T::to_string).collect()
 }
 
 /// Parsed `joints.PARAM=VALUE` texts (known to be well formed).

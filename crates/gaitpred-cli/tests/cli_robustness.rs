@@ -1045,20 +1045,13 @@ fn changed_joints_are_recorded_and_rebuilt_by_the_other_commands() {
     let o = quick_prediction(&p, "1", &["--no-figures", "--preset", "realistic"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let model = gaitpred::predict::realistic_model(9.81).unwrap();
-    let texts = |v: &[String]| v.to_vec();
-    let joints: Vec<String> = model
-        .joint_overrides()
-        .iter()
-        .map(|o| o.to_string())
-        .collect();
-    let muscles: Vec<String> = model
-        .muscle_overrides()
-        .iter()
-        .map(|o| o.to_string())
-        .collect();
-    assert_eq!(recorded(&p), texts(&joints));
+    fn texts<T: ToString>(v: &[T]) -> Vec<String> {
+        v.iter().map(T::to_string).collect()
+    }
+    let muscles = texts(model.muscle_overrides());
+    assert_eq!(recorded(&p), texts(model.joint_overrides()));
     assert_eq!(recorded(&p), ["joints.damping=0.1", "joints.knee_min=5"]);
-    assert_eq!(recorded_list(&p, "muscle_overrides"), texts(&muscles));
+    assert_eq!(recorded_list(&p, "muscle_overrides"), muscles);
     assert_eq!(muscles.len(), 2, "{muscles:?}");
     assert_eq!(
         recorded_list(&p, "foot_overrides"),
