@@ -303,7 +303,8 @@ enum Command {
         /// later (symmetric walking). Without it, missing columns are an error.
         #[arg(long, requires = "track")]
         track_mirror: bool,
-        /// The objective as goals instead of Eq. 35 alone: comma-separated
+        /// The objective as goals instead of Eq. 35 alone (with --preset realistic: instead of
+        /// the preset's): comma-separated
         /// `name=weight[/duration|/distance]` with names `effort` (Eq. 35; `effort^3` for
         /// another exponent), `metabolic` (Bhargava 2004, W/kg), `metabolic_activation` (the same,
         /// the fibres recruited by the activation as in Falisse et al. 2019's code, not the
@@ -316,15 +317,19 @@ enum Command {
         #[arg(long)]
         objective: Option<String>,
         /// A named setup: `paper` (the default: Eq. 35 with the paper's model) or `realistic`
-        /// (the foot with toes and the muscles' metabolic cost of transport, Bhargava 2004 with
-        /// the fibres recruited by the activation, the goal `metabolic_activation`,
-        /// solved from the paper's optimum with the impact limit --max-grf 1.5; the model
-        /// changed from sources as by `--muscle gastrocnemius.tendon_strain=0.066 --muscle
-        /// soleus.tendon_strain=0.066 --foot-param heel.stiffness=3.5e8 --joint-param
-        /// joints.damping=0.1 --joint-param joints.knee_min=5`, which options given here
-        /// override, also with --foot paper; the combination the study in docs/objectives.md
-        /// found closest to measured walking; the parameters in docs/model.md). Not with
-        /// --objective.
+        /// (the foot with toes and Falisse et al. 2019's three muscle terms, `--objective
+        /// metabolic_activation=0.005173/distance,effort=1,activation_rate=0.005275`: the
+        /// muscles' metabolic cost of transport, Bhargava 2004 with the fibres recruited by the
+        /// activation, plus squared activations and squared activation rates, each weighted to
+        /// contribute as much as Eq. 35 at the paper's 1.1 m/s optimum; solved from the paper's
+        /// optimum with the impact limit --max-grf 1.5; the model changed from sources as by
+        /// `--muscle gastrocnemius.tendon_strain=0.066 --muscle soleus.tendon_strain=0.066
+        /// --foot-param heel.stiffness=3.5e8 --joint-param joints.damping=0.1 --joint-param
+        /// joints.knee_min=5`). Options given here override the preset's: --objective replaces
+        /// its objective (still solved from the paper's optimum), --muscle, --foot-param and
+        /// --joint-param its model changes, also with --foot paper. The combination the study
+        /// in docs/objectives.md found closest to measured walking; the parameters in
+        /// docs/model.md.
         #[arg(long, value_enum, default_value_t = PresetArg::Paper)]
         preset: PresetArg,
         /// The foot: `paper` (one segment, the paper's) or `toes` (hindfoot and toes with a
@@ -792,13 +797,6 @@ fn run(cli: Cli) -> CliResult {
                 PresetArg::Realistic => FootArg::Toes,
                 PresetArg::Paper => FootArg::Paper,
             });
-            if preset == PresetArg::Realistic && objective.is_some() {
-                return Err(
-                    "--preset realistic: it sets the objective; it cannot be combined with \
-                     --objective"
-                        .into(),
-                );
-            }
             // the preset's model changes first, so that a --muscle, --foot-param or
             // --joint-param of the same parameter overrides them
             let (muscles, feet, joints) = match preset {
@@ -854,9 +852,10 @@ fn run(cli: Cli) -> CliResult {
                         .map_err(|e| format!("--track: {e}"))?,
                     ),
                 },
+                // a user's --objective replaces the preset's, as its model options do
                 goals: match (&objective, preset) {
-                    (_, PresetArg::Realistic) => gaitpred::predict::realistic_goals(),
-                    (None, _) => Vec::new(),
+                    (None, PresetArg::Realistic) => gaitpred::predict::realistic_goals(),
+                    (None, PresetArg::Paper) => Vec::new(),
                     (Some(text), _) => {
                         gaitpred::goals::GoalSpec::parse_list(text).map_err(|e| e.to_string())?
                     }

@@ -31,16 +31,6 @@ fn bad_options_are_named_errors_with_status_1() {
             vec!["predict", "--objective", "effort=1", "--exponent", "3"],
             "exponent",
         ),
-        (
-            vec![
-                "predict",
-                "--preset",
-                "realistic",
-                "--objective",
-                "effort=1",
-            ],
-            "--objective",
-        ),
         (vec!["predict", "--preset", "fancy"], "preset"),
     ] {
         let o = gaitpred(&args);

@@ -1025,6 +1025,87 @@ fn changed_feet_are_solved_recorded_and_rebuilt_by_the_other_commands() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The goals a result records (`summary.json`'s `goals`): name, weight and divisor of each.
+fn recorded_goals(dir: &Path) -> Vec<(String, f64, String)> {
+    json(&dir.join("summary.json"))["goals"]
+        .as_array()
+        .unwrap_or_else(|| panic!("no goals in {}", dir.display()))
+        .iter()
+        .map(|g| {
+            let spec = &g["spec"];
+            (
+                spec["kind"]["goal"].as_str().unwrap().to_string(),
+                spec["weight"].as_f64().unwrap(),
+                spec["per"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect()
+}
+
+/// `--preset realistic` minimises the library's `realistic_goals` (Falisse et al.'s three muscle
+/// terms); an `--objective` given with it replaces them and keeps the preset's model, and a
+/// re-run from the result's config.toml minimises the same goals.
+#[test]
+fn an_objective_given_with_the_realistic_preset_replaces_its_goals() {
+    let dir = scratch("preset-objective");
+    let p = dir.join("p");
+    let o = quick_prediction(&p, "1", &["--no-figures", "--preset", "realistic"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let want: Vec<(String, f64, String)> = gaitpred::predict::realistic_goals()
+        .iter()
+        .map(|g| {
+            let v = serde_json::to_value(g).unwrap();
+            (
+                v["kind"]["goal"].as_str().unwrap().to_string(),
+                g.weight,
+                v["per"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect();
+    assert_eq!(recorded_goals(&p), want);
+    let names: Vec<&str> = want.iter().map(|g| g.0.as_str()).collect();
+    assert_eq!(names, ["metabolic_activation", "effort", "activation_rate"]);
+    let q = dir.join("q");
+    let o = quick_prediction(
+        &q,
+        "1",
+        &[
+            "--no-figures",
+            "--preset",
+            "realistic",
+            "--objective",
+            "metabolic=0.01/distance",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let only = vec![("metabolic".to_string(), 0.01, "distance".to_string())];
+    assert_eq!(recorded_goals(&q), only);
+    // the preset's model stays
+    assert_eq!(
+        recorded_list(&q, "joint_overrides"),
+        recorded_list(&p, "joint_overrides")
+    );
+    assert_eq!(
+        recorded_list(&q, "foot_overrides"),
+        ["heel.stiffness=350000000"]
+    );
+    let c = dir.join("c");
+    let o = rerun_with_config(&q, &c, &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert_eq!(recorded_goals(&c), only);
+    // a bad objective with the preset is a named error before any solve
+    let o = gaitpred(&[
+        "predict",
+        "--preset",
+        "realistic",
+        "--objective",
+        "metabolism=1",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("metabolism"), "{}", stderr(&o));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// `--joint-param joints.PARAM=VALUE`: recorded in summary.json and config.toml (the last
 /// value per parameter), rebuilt by `simulate` and `export`, shown by `gaitpred model`; the
 /// paper's default records none, the realistic preset its own model changes (which the

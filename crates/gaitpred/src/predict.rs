@@ -133,10 +133,24 @@ pub struct PredictOptions {
     pub threads: Option<usize>,
 }
 
-/// Weight of the metabolic goal in the `realistic` preset (per J/(kg m)): it only scales the
-/// objective to Eq. 35's magnitude at walking speeds (cost of transport about 1.7 J/(kg m)
-/// times 0.005 is about 0.009), which the solver's settings are tuned for.
-pub const REALISTIC_METABOLIC_WEIGHT: f64 = 0.005;
+/// The reference of the `realistic` preset's weights: Eq. 35 at the paper's optimum (the paper's
+/// model and objective, Earth, 1.1 m/s, 100 nodes, the built-in start: 0.011295). Each of the
+/// preset's goals is weighted so that it contributes this much at that optimum, the principle of
+/// the composite objectives of docs/objectives.md (no weight is fitted to measured data).
+pub const REALISTIC_REFERENCE_EFFORT: f64 = 0.011295;
+
+/// Weight of the metabolic goal (`metabolic_activation` per distance, per J/(kg m)) in the
+/// `realistic` preset: [`REALISTIC_REFERENCE_EFFORT`] over its value at the paper's optimum,
+/// 2.1833 J/(kg m) (docs/objectives.md, "Falisse et al.'s muscle terms").
+pub const REALISTIC_METABOLIC_WEIGHT: f64 = 0.005173;
+
+/// Weight of Eq. 35 (`effort`, squared activations) in the `realistic` preset: 1, the paper's
+/// objective at its own scale (its value at the paper's optimum is the reference).
+pub const REALISTIC_EFFORT_WEIGHT: f64 = 1.0;
+
+/// Weight of the squared activation rates (`activation_rate`, per (1/s^2)) in the `realistic`
+/// preset: [`REALISTIC_REFERENCE_EFFORT`] over its value at the paper's optimum, 2.1414 1/s^2.
+pub const REALISTIC_ACTIVATION_RATE_WEIGHT: f64 = 0.005275;
 
 /// The impact limit of the `realistic` preset ([`PredictOptions::max_vertical_grf_bw`]): the
 /// feet's summed vertical ground reaction force at most 1.5 body weights at every node, the
@@ -149,18 +163,42 @@ pub const REALISTIC_MAX_VERTICAL_GRF_BW: f64 = crate::goals::IMPACT_THRESHOLD_BW
 /// and changed which of near-equal optima some starts reach (docs/prediction.md, decision 6).
 pub const DEFAULT_WATCHDOG_TRIGGER: usize = 0;
 
-/// The objective of the `realistic` preset (`gaitpred predict --preset realistic`): the muscles'
-/// metabolic cost of transport (Bhargava 2004, per distance, the fibres recruited by the
-/// activation as in the Falisse et al. 2019 code: goal `metabolic_activation`,
-/// [`crate::goals::Recruitment`]), solved from the paper's optimum
-/// ([`PredictOptions::paper_first`]) under the impact limit
-/// [`REALISTIC_MAX_VERTICAL_GRF_BW`]; docs/objectives.md gives the study behind the choice.
+/// The objective of the `realistic` preset (`gaitpred predict --preset realistic`): the three
+/// terms of Falisse et al. (2019) that act on the muscles, each weighted to contribute as much as
+/// Eq. 35 at the paper's optimum ([`REALISTIC_REFERENCE_EFFORT`]):
+/// * the muscles' metabolic cost of transport (Bhargava 2004, per distance, the fibres recruited
+///   by the activation as in the Falisse et al. 2019 code: goal `metabolic_activation`,
+///   [`crate::goals::Recruitment`]), weight [`REALISTIC_METABOLIC_WEIGHT`];
+/// * the squared activations (Eq. 35, goal `effort`), weight [`REALISTIC_EFFORT_WEIGHT`];
+/// * the squared activation rates (goal `activation_rate`), weight
+///   [`REALISTIC_ACTIVATION_RATE_WEIGHT`].
+///
+/// Solved from the paper's optimum ([`PredictOptions::paper_first`]) under the impact limit
+/// [`REALISTIC_MAX_VERTICAL_GRF_BW`]. The metabolic goal comes first, so that a result's first
+/// goal value is its cost of transport. docs/objectives.md gives the study behind the choice
+/// (before 2026-12-25 the preset's objective was the metabolic goal alone).
+///
+/// As text for `--objective`:
+/// `metabolic_activation=0.005173/distance,effort=1,activation_rate=0.005275`.
 pub fn realistic_goals() -> Vec<crate::goals::GoalSpec> {
-    vec![crate::goals::GoalSpec {
-        kind: crate::goals::GoalKind::MetabolicActivation,
-        weight: REALISTIC_METABOLIC_WEIGHT,
-        per: crate::goals::Per::Distance,
-    }]
+    use crate::goals::{GoalKind, GoalSpec, Per};
+    vec![
+        GoalSpec {
+            kind: GoalKind::MetabolicActivation,
+            weight: REALISTIC_METABOLIC_WEIGHT,
+            per: Per::Distance,
+        },
+        GoalSpec {
+            kind: GoalKind::Effort { exponent: 2.0 },
+            weight: REALISTIC_EFFORT_WEIGHT,
+            per: Per::Duration,
+        },
+        GoalSpec {
+            kind: GoalKind::ActivationRate,
+            weight: REALISTIC_ACTIVATION_RATE_WEIGHT,
+            per: Per::Duration,
+        },
+    ]
 }
 
 /// The realistic preset's tendon compliance (strain at `F_max`) of the gastrocnemius and the

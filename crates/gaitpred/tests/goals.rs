@@ -317,6 +317,17 @@ fn a_metabolic_prediction_converges() {
 /// as `gaitpred predict --preset realistic` solves it, from two starts (decision 15 of
 /// docs/prediction.md): at 24 nodes the built-in start alone is a knife-edge case whose path
 /// (and success) changes with round-off or with the fallback's stall rule.
+/// The preset's objective as docs/objectives.md and `realistic_goals`' docs write it for
+/// `--objective` is the preset's goals.
+#[test]
+fn the_realistic_objective_as_text_is_the_presets_goals() {
+    let text = "metabolic_activation=0.005173/distance,effort=1,activation_rate=0.005275";
+    assert_eq!(
+        GoalSpec::parse_list(text).unwrap(),
+        gaitpred::predict::realistic_goals()
+    );
+}
+
 #[test]
 fn the_realistic_preset_limits_the_impact_and_flexes_the_stance_knee() {
     use gaitpred::predict::REALISTIC_MAX_VERTICAL_GRF_BW as LIMIT;
