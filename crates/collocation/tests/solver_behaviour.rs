@@ -653,3 +653,97 @@ fn a_watchdog_without_whole_steps_is_an_invalid_setting() {
     })
     .is_ok());
 }
+
+/// Wachter & Biegler's counterexample (Math. Program. 88, 2000, "Failure of global convergence
+/// for a class of interior point methods for nonlinear programming"):
+/// `min x_0` s.t. `x_0^2 - x_1 - 1 = 0`, `x_0 - x_2 - 0.5 = 0`, `x_1, x_2 >= 0`, from
+/// `(-2, 1, 1)`; its solution is `(1, 0, 0.5)`. Interior-point methods whose steps satisfy the
+/// linearised constraints stall there at `x_0` about -1.5 with ever shorter steps.
+struct WachterBiegler;
+impl Nlp for WachterBiegler {
+    fn n_variables(&self) -> usize {
+        3
+    }
+    fn n_constraints(&self) -> usize {
+        2
+    }
+    fn variable_bounds(&self) -> Bounds {
+        Bounds {
+            lower: vec![f64::NEG_INFINITY, 0.0, 0.0],
+            upper: vec![f64::INFINITY; 3],
+        }
+    }
+    fn constraint_bounds(&self) -> Bounds {
+        Bounds::uniform(2, 0.0, 0.0)
+    }
+    fn initial_point(&self) -> Vec<f64> {
+        vec![-2.0, 1.0, 1.0]
+    }
+    fn objective(&self, x: &[f64]) -> f64 {
+        x[0]
+    }
+    fn gradient(&self, _x: &[f64], g: &mut [f64]) {
+        g.copy_from_slice(&[1.0, 0.0, 0.0]);
+    }
+    fn constraints(&self, x: &[f64], c: &mut [f64]) {
+        c[0] = x[0] * x[0] - x[1] - 1.0;
+        c[1] = x[0] - x[2] - 0.5;
+    }
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        vec![(0, 0), (0, 1), (1, 0), (1, 2)]
+    }
+    fn jacobian_values(&self, x: &[f64], v: &mut [f64]) {
+        v.copy_from_slice(&[2.0 * x[0], -1.0, 1.0, -1.0]);
+    }
+    fn hessian_structure(&self) -> Option<Vec<(usize, usize)>> {
+        Some(vec![(0, 0)])
+    }
+    fn hessian_values(&self, _x: &[f64], _s: f64, l: &[f64], v: &mut [f64]) {
+        v[0] = 2.0 * l[0];
+    }
+}
+
+/// On the counterexample the filter method does what IPOPT does: the same first steps into the
+/// stall, then the feasibility restoration phase, which ends at `(-1, 0, 0)`, a local minimiser
+/// of the l1 violation `|x_0^2 - x_1 - 1| + |x_0 - x_2 - 0.5|` over the bounds (there
+/// `x_1 = 0`, and on `-1 < x_0 < 0.5` the violation `1.5 - x_0 - x_0^2` rises to the right;
+/// for `x_0 < -1` the second term rises to the left): reported as locally infeasible, not as a
+/// solution. IPOPT 3.11 (Debian's coinor-libipopt, default options, C interface) from the
+/// same start: objective -1.7918891, -1.5096091, -1.5043463, -1.5040106 at iterations 1-4,
+/// restoration from iteration 5, "Converged to a point of local infeasibility" at
+/// `(-1, 0, 0)` after 16 iterations. (The solution returned is the least infeasible iterate,
+/// as after every unsuccessful solve, here one with `x_0` about -0.94 and violation 1.44 in
+/// the max-norm; the test checks where the iteration stopped.)
+#[test]
+fn the_wachter_biegler_counterexample_ends_where_ipopt_does() {
+    let sol = InteriorPoint::new(IpmSettings::default())
+        .unwrap()
+        .solve(&WachterBiegler, &mut NoObserver)
+        .unwrap();
+    assert_eq!(sol.status, SolveStatus::LocallyInfeasible);
+    let ipopt = [-1.7918891, -1.5096091, -1.5043463, -1.5040106];
+    for (k, f) in ipopt.iter().enumerate() {
+        let ours = sol.history[k + 1].objective;
+        assert!(
+            (ours - f).abs() < 2e-7,
+            "iteration {}: {ours} against IPOPT's {f}",
+            k + 1
+        );
+        assert!(!sol.history[k + 1].restoration);
+    }
+    assert!(
+        sol.history.iter().any(|r| r.restoration),
+        "the case must enter the restoration phase"
+    );
+    // The last iterate is IPOPT's point: x_0 = -1 (the objective) with violation 1.5 (the
+    // residual (0, -1.5) of (-1, 0, 0)).
+    let last = sol.history.last().unwrap();
+    assert!(last.restoration);
+    assert!((last.objective + 1.0).abs() < 1e-6, "{}", last.objective);
+    assert!(
+        (last.primal_infeasibility - 1.5).abs() < 1e-6,
+        "{}",
+        last.primal_infeasibility
+    );
+    assert!(sol.history.len() < 50, "{} iterations", sol.history.len());
+}
