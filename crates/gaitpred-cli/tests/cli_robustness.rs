@@ -1025,20 +1025,22 @@ fn changed_feet_are_solved_recorded_and_rebuilt_by_the_other_commands() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// The goals a result records (`summary.json`'s `goals`): name, weight and divisor of each.
+/// A goal spec as JSON (as `summary.json` writes it): its name, weight and divisor.
+fn goal_of(spec: &serde_json::Value) -> (String, f64, String) {
+    (
+        spec["kind"]["goal"].as_str().unwrap().to_string(),
+        spec["weight"].as_f64().unwrap(),
+        spec["per"].as_str().unwrap().to_string(),
+    )
+}
+
+/// The goals a result records (`summary.json`'s `goals`), by [`goal_of`].
 fn recorded_goals(dir: &Path) -> Vec<(String, f64, String)> {
     json(&dir.join("summary.json"))["goals"]
         .as_array()
         .unwrap_or_else(|| panic!("no goals in {}", dir.display()))
         .iter()
-        .map(|g| {
-            let spec = &g["spec"];
-            (
-                spec["kind"]["goal"].as_str().unwrap().to_string(),
-                spec["weight"].as_f64().unwrap(),
-                spec["per"].as_str().unwrap().to_string(),
-            )
-        })
+        .map(|g| goal_of(&g["spec"]))
         .collect()
 }
 
@@ -1053,14 +1055,7 @@ fn an_objective_given_with_the_realistic_preset_replaces_its_goals() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let want: Vec<(String, f64, String)> = gaitpred::predict::realistic_goals()
         .iter()
-        .map(|g| {
-            let v = serde_json::to_value(g).unwrap();
-            (
-                v["kind"]["goal"].as_str().unwrap().to_string(),
-                g.weight,
-                v["per"].as_str().unwrap().to_string(),
-            )
-        })
+        .map(|g| goal_of(&serde_json::to_value(g).unwrap()))
         .collect();
     assert_eq!(recorded_goals(&p), want);
     let names: Vec<&str> = want.iter().map(|g| g.0.as_str()).collect();

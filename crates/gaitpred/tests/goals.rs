@@ -309,14 +309,6 @@ fn a_metabolic_prediction_converges() {
     assert!((0.5..4.0).contains(&cot), "cost of transport {cot}");
 }
 
-/// The `realistic` preset (24 nodes, Earth, 1.1 m/s): the paper's problem is solved first and
-/// the metabolic problem from its optimum under the impact limit. The paper's optimum exceeds
-/// the limit (its heel strike), so the limit is active; the preset's result converges, keeps
-/// the summed vertical ground reaction force of every node at or below 1.5 body weights
-/// (recomputed from its states by the contact model), and flexes the stance knee. It is solved
-/// as `gaitpred predict --preset realistic` solves it, from two starts (decision 15 of
-/// docs/prediction.md): at 24 nodes the built-in start alone is a knife-edge case whose path
-/// (and success) changes with round-off or with the fallback's stall rule.
 /// The preset's objective as docs/objectives.md and `realistic_goals`' docs write it for
 /// `--objective` is the preset's goals.
 #[test]
@@ -328,6 +320,15 @@ fn the_realistic_objective_as_text_is_the_presets_goals() {
     );
 }
 
+/// The `realistic` preset (24 nodes, Earth, 1.1 m/s): the paper's problem is solved first and
+/// the goals' problem (Falisse et al.'s three muscle terms) from its optimum under the impact
+/// limit. The paper's optimum exceeds
+/// the limit (its heel strike), so the limit is active; the preset's result converges, keeps
+/// the summed vertical ground reaction force of every node at or below 1.5 body weights
+/// (recomputed from its states by the contact model), and flexes the stance knee. It is solved
+/// as `gaitpred predict --preset realistic` solves it, from two starts (decision 15 of
+/// docs/prediction.md): at 24 nodes the built-in start alone is a knife-edge case whose path
+/// (and success) changes with round-off or with the fallback's stall rule.
 #[test]
 fn the_realistic_preset_limits_the_impact_and_flexes_the_stance_knee() {
     use gaitpred::predict::REALISTIC_MAX_VERTICAL_GRF_BW as LIMIT;
