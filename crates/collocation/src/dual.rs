@@ -14,7 +14,7 @@
 //!
 //! Every elementary function is written as its value and first and second derivatives
 //! (`chain`), checked against num-dual's types, to the bit (up to the sign of zero), in
-//! `tests/dual.rs`. Two deliberate differences: `atan2(y, x)` with `|x| < |y|` differentiates
+//! `tests/suite/dual.rs`. Two deliberate differences: `atan2(y, x)` with `|x| < |y|` differentiates
 //! `-atan(x / y)`, finite at `x = 0`, where num-dual differentiates `atan(y / x)`; and where
 //! `f'` or `f''` is not finite (`sqrt` at 0) a zero derivative part stays zero, where
 //! num-dual's present-but-zero parts become NaN. The remainder `%`, which num-dual does not

@@ -563,3 +563,33 @@ fn point_motion<D: Scalar>(real: &BodyState<D>, local: [f64; 2]) -> ([D; 2], [D;
     let position = [o[0] + r[0], o[1] + r[1]];
     (r, position, real.velocity().at(r))
 }
+
+/// The model's derivatives compiled here for the two built-in models ([`crate::GaitModel`] and
+/// [`crate::model::ToesModel`]), so that the crates that use them (the gait tests, `gaitpred`
+/// and everything above it) link to one copy in builds that share generic instances (rustc's
+/// default at `opt-level` 0 and 1: the workspace's dev and test profiles) instead of compiling
+/// their own. Compiled in builds with debug assertions only; optimised builds do not share
+/// instances. See `gaitpred::instances` and docs/performance.md ("Build and test time (CI)").
+/// The count is the only use.
+#[cfg(debug_assertions)]
+#[doc(hidden)]
+pub fn builtin_model_instances() -> usize {
+    macro_rules! instances {
+        ($m:ty) => {
+            [
+                <$m as Dynamics>::residual::<f64> as *const (),
+                <$m as Dynamics>::residual_jacobian as *const (),
+                <$m as Dynamics>::lagrangian_hessian as *const (),
+                <$m>::residual::<f64> as *const (),
+                <$m>::foot_forces::<f64> as *const (),
+            ]
+        };
+    }
+    let paper = instances!(crate::GaitModel);
+    let toes = instances!(crate::model::ToesModel);
+    paper
+        .iter()
+        .chain(toes.iter())
+        .filter(|p| !p.is_null())
+        .count()
+}

@@ -1040,3 +1040,35 @@ pub fn save_analysis<S: Skeleton, M: Muscle, P: MusclePath, C: ContactModel>(
         },
     )
 }
+
+/// The figure functions compiled here for the two built-in models, so that the crates that draw
+/// them (the CLI, the tests) link to one copy in builds that share generic instances; see
+/// `gaitpred::instances` (docs/performance.md, "Build and test time (CI)"). The count is the only
+/// use. Compiled in builds with debug assertions only, like `gaitpred::instances`.
+#[cfg(debug_assertions)]
+#[doc(hidden)]
+pub fn builtin_model_instances() -> usize {
+    macro_rules! instances {
+        ($s:ty, $c:ty) => {
+            [
+                save_all::<$s, musculo_core::HillMuscle, musculo_core::LinearPath, $c> as *const (),
+                stick_figures::<$s, musculo_core::HillMuscle, musculo_core::LinearPath, $c>
+                    as *const (),
+                save_analysis::<$s, musculo_core::HillMuscle, musculo_core::LinearPath, $c>
+                    as *const (),
+                save_report::<$s, musculo_core::HillMuscle, musculo_core::LinearPath, $c>
+                    as *const (),
+            ]
+        };
+    }
+    let paper = instances!(SevenSegment, contact::SoleContact);
+    let toes = instances!(
+        lowlimb_dyn::FootWithToes,
+        contact::SplitContact<contact::SoleContact>
+    );
+    paper
+        .iter()
+        .chain(toes.iter())
+        .filter(|p| !p.is_null())
+        .count()
+}

@@ -20,6 +20,9 @@ pub mod compare;
 pub mod config;
 mod error;
 pub mod goals;
+#[cfg(debug_assertions)]
+#[doc(hidden)]
+pub mod instances;
 pub mod lqr;
 pub mod opensim;
 pub mod output;

@@ -1,0 +1,11 @@
+//! The integration tests of `gaitpred-cli`, one module per file, compiled as one test binary.
+//!
+//! One binary instead of one per file: `cargo test --workspace` then links the crate's code and
+//! compiles its generic instances once, and runs the files' tests side by side on every core
+//! (docs/performance.md, "Build and test time (CI)"). A new test file goes here as a module.
+
+mod cli_config;
+mod cli_model;
+mod cli_predict;
+mod cli_robustness;
+mod cli_sweep;
