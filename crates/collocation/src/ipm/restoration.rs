@@ -108,21 +108,25 @@ impl Ipm<'_> {
         let mu_min = self.mu_min();
         let mut rfilter = Filter::new(self.elastic_theta(&cur.p, &el));
         loop {
-            // The proximity weight at the phase's barrier parameter: a phase that starts at
-            // mu_R = max(mu, ||r||_inf) keeps close to w_R while its barrier is strong.
-            let zeta = mu_r.sqrt();
-            // Optimality measures of the phase's problem.
+            // Optimality measures of the phase's problem. Its objective depends on the
+            // barrier parameter through the proximity weight zeta = sqrt(mu_R) (a phase that
+            // starts at mu_R = max(mu, ||r||_inf) keeps close to w_R while its barrier is
+            // strong), so the dual infeasibility is a function of mu_R, as in IPOPT, whose
+            // restoration NLP declares that its objective depends on mu.
             let jtl = self.sc.jt_mul(&cur.p.jac, &cur.lam);
-            let mut dual = 0.0f64;
-            for i in 0..nw {
-                let g = zeta * dr2[i] * (cur.p.w[i] - w_ref[i]) + jtl[i] - cur.zl[i] + cur.zu[i];
-                dual = dual.max(g.abs());
-            }
+            let prox: Vec<f64> = (0..nw).map(|i| dr2[i] * (cur.p.w[i] - w_ref[i])).collect();
+            let rest: Vec<f64> = (0..nw).map(|i| jtl[i] - cur.zl[i] + cur.zu[i]).collect();
+            let mut dual_elastic = 0.0f64;
             for j in 0..m {
-                dual = dual
+                dual_elastic = dual_elastic
                     .max((rho - cur.lam[j] - el.zp[j]).abs())
                     .max((rho + cur.lam[j] - el.zn[j]).abs());
             }
+            let dual_at = |mu: f64| -> f64 {
+                let zeta = mu.sqrt();
+                (0..nw).fold(dual_elastic, |d, i| d.max((zeta * prox[i] + rest[i]).abs()))
+            };
+            let dual = dual_at(mu_r);
             let compl = |mu: f64| -> f64 {
                 let mut e = self.complementarity(&cur.p.w, &cur.zl, &cur.zu, mu);
                 for j in 0..m {
@@ -144,11 +148,16 @@ impl Ipm<'_> {
             let lsum: f64 = cur.lam.iter().map(|v| v.abs()).sum();
             let s_d = S_MAX.max((lsum + zsum) / ((m + nz) as f64)) / S_MAX;
             let s_c = S_MAX.max(zsum / nz as f64) / S_MAX;
-            let e_of = |mu: f64| (dual / s_d).max(inf_norm(&cr)).max(compl(mu) / s_c);
+            // The phase's error at barrier parameter `mu` (IPOPT's barrier error: its
+            // objective's weight and the complementarity target both at `mu`), and its overall
+            // optimality error (the objective at the current mu_R, complementarity to 0).
+            let cr_norm = inf_norm(&cr);
+            let e_of = |mu: f64| (dual_at(mu) / s_d).max(cr_norm).max(compl(mu) / s_c);
+            let e_overall = (dual / s_d).max(cr_norm).max(compl(0.0) / s_c);
             let prim = self.sc.primal_inf_orig(&cur.p.c_orig);
             let compl0 = compl(0.0);
             // The l1 problem is solved but the point is still infeasible: local infeasibility.
-            if e_of(0.0) <= st.tol && prim > st.constr_viol_tol {
+            if e_overall <= st.tol && prim > st.constr_viol_tol {
                 return Outcome::Stopped(SolveStatus::LocallyInfeasible, Some(cur));
             }
             if self.iter >= st.max_iter {
@@ -160,8 +169,6 @@ impl Ipm<'_> {
             if observer.stop_requested() {
                 return Outcome::Stopped(SolveStatus::Interrupted, None);
             }
-            // (The dual part of e_of keeps this iteration's zeta while mu_r falls; IPOPT
-            // recomputes it at each new mu. It only decides how far mu_r falls at once.)
             while mu_r > mu_min && e_of(mu_r) <= KAPPA_EPS * mu_r {
                 mu_r = mu_min
                     .max((st.mu_linear_decrease * mu_r).min(mu_r.powf(st.mu_superlinear_power)));
