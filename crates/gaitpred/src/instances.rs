@@ -17,7 +17,7 @@
 
 use crate::{analyze, lqr, opensim, predict, results, simulate};
 
-/// The instances for the model type `$m` (a concrete `GaitModel<S, M, P, C>`), as addresses.
+/// The entry points' instances for the model `GaitModel<$s, $mu, $p, $c>`, as addresses.
 macro_rules! instances {
     ($s:ty, $mu:ty, $p:ty, $c:ty) => {
         [
