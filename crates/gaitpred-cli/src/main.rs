@@ -295,8 +295,8 @@ enum Command {
         track_weight: f64,
         /// Weight of the ground-force part of the tracking term (per BW^2; 0: angles only):
         /// the mean squared difference of both feet's vertical and fore-aft ground reaction
-        /// forces from the data's (`winter` has them; a file if it has grf_vertical_<s>_bw and
-        /// grf_fore_aft_<s>_bw, as every trajectory.csv does). Needs --track.
+        /// forces from the data's (`winter` has them; a file if it has `grf_vertical_<s>_bw` and
+        /// `grf_fore_aft_<s>_bw` for s = r, l, as every trajectory.csv does). Needs --track.
         #[arg(long, requires = "track", default_value_t = gaitpred::predict::DEFAULT_TRACK_GRF_WEIGHT, allow_hyphen_values = true)]
         track_grf_weight: f64,
         /// With --track FILE without the left side's columns: use the right side half a cycle
@@ -601,7 +601,7 @@ enum Command {
     /// Predict over a plan: every combination of --speeds, --gravities, --gaits and
     /// --symmetries. Each (gravity, gait, symmetry) is a chain solved in ascending speed, each
     /// cell warm-started from the previous one; chains run --jobs at a time, and --shard I/N
-    /// runs a deterministic share of them (for job arrays). Cells go to DIR/cells/<name> (each
+    /// runs a deterministic share of them (for job arrays). Cells go to `DIR/cells/<name>` (each
     /// an ordinary result directory); a rerun skips cells with a result. Writes DIR/sweep.csv
     /// and DIR/gait_map.svg/.png. `gaitpred sweep merge DIR` rebuilds the table and figure from
     /// the cells (after sharded runs). See docs/sweep.md.
