@@ -152,10 +152,10 @@ impl Ipm<'_> {
             // objective's weight and the complementarity target both at `mu`), and its overall
             // optimality error (the objective at the current mu_R, complementarity to 0).
             let cr_norm = inf_norm(&cr);
-            let e_of = |mu: f64| (dual_at(mu) / s_d).max(cr_norm).max(compl(mu) / s_c);
-            let e_overall = (dual / s_d).max(cr_norm).max(compl(0.0) / s_c);
-            let prim = self.sc.primal_inf_orig(&cur.p.c_orig);
             let compl0 = compl(0.0);
+            let e_of = |mu: f64| (dual_at(mu) / s_d).max(cr_norm).max(compl(mu) / s_c);
+            let e_overall = (dual / s_d).max(cr_norm).max(compl0 / s_c);
+            let prim = self.sc.primal_inf_orig(&cur.p.c_orig);
             // The l1 problem is solved but the point is still infeasible: local infeasibility.
             if e_overall <= st.tol && prim > st.constr_viol_tol {
                 return Outcome::Stopped(SolveStatus::LocallyInfeasible, Some(cur));
