@@ -587,6 +587,8 @@ pub fn builtin_model_instances() -> usize {
     }
     let paper = instances!(crate::GaitModel);
     let toes = instances!(crate::model::ToesModel);
+    // Every address is read (none is null), so that no optimisation can drop the references
+    // as dead code, and the instances with them.
     paper
         .iter()
         .chain(toes.iter())

@@ -1066,6 +1066,8 @@ pub fn builtin_model_instances() -> usize {
         lowlimb_dyn::FootWithToes,
         contact::SplitContact<contact::SoleContact>
     );
+    // Every address is read (none is null), so that no optimisation can drop the references
+    // as dead code, and the instances with them.
     paper
         .iter()
         .chain(toes.iter())
